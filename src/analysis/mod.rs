@@ -1,0 +1,368 @@
+//! The shared LPC analysis core: audio → [`Frame`]s.
+//!
+//! Per frame (Lewis, "Linear prediction speech model" and "Algorithm"): pre-emphasis, a
+//! window of about two hops, the autocorrelation R(0..P), the Durbin recursion for the
+//! predictor coefficients a_k and reflection coefficients k_i, the normalized error E_P/R(0),
+//! the gain α, the RMS, and a voicing decision with F0 from the residual (see [`pitch`]).
+//! Both the lip-sync path and the synthesizer read these frames and nothing else.
+
+pub mod autocorrelation;
+pub mod filter;
+pub mod formants;
+pub mod levinson;
+pub mod pitch;
+pub mod spectrum;
+pub mod export;
+mod window;
+
+use serde::{Deserialize, Serialize};
+
+pub use formants::{Formant, formants};
+pub use spectrum::LpcSpectrum;
+pub use window::WindowKind;
+
+use crate::audio::{Audio, resample};
+use crate::error::{Error, Result};
+use autocorrelation::autocorrelation;
+use filter::{inverse_filter, pre_emphasis, pre_emphasis_coefficient};
+use levinson::levinson_durbin;
+use pitch::{FramePitch, PitchTracker, track_f0};
+
+/// Analysis settings. Defaults follow the paper: 20 kHz, order 24, 60 frames/s (twice a 30 fps
+/// animation), a window of two hops.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "camelCase", default)]
+pub struct AnalysisConfig {
+    /// The rate audio is resampled to before analysis, in Hz.
+    pub sample_rate_hz: u32,
+    /// LPC order P (number of predictor coefficients).
+    pub order: usize,
+    /// Analysis frames per second (the hop is `sample_rate_hz / frame_rate_hz` samples).
+    pub frame_rate_hz: f64,
+    /// Window length in milliseconds; `None` means two hops.
+    pub window_ms: Option<f64>,
+    /// Window shape.
+    pub window: WindowKind,
+    /// Corner of the one-pole pre-emphasis, μ = exp(−2π f / fs); 0 turns it off. The
+    /// coefficients describe the pre-emphasised signal, and the synthesizer de-emphasises.
+    pub pre_emphasis_hz: f64,
+    /// Voicing threshold on the residual's pitch-prediction error (see [`pitch`]): a frame is
+    /// voiced when its error is below this. Lewis's 0.3.
+    pub voicing_threshold: f64,
+    /// Lowest F0 searched, Hz (the 13 ms longest lag).
+    pub f0_min_hz: f64,
+    /// Highest F0 searched, Hz (the 2.5 ms shortest lag).
+    pub f0_max_hz: f64,
+    /// Frames this many dB or more below the file's loud level (its 99th-percentile frame RMS)
+    /// are silence: never voiced.
+    pub silence_db: f64,
+}
+
+impl Default for AnalysisConfig {
+    fn default() -> Self {
+        AnalysisConfig {
+            sample_rate_hz: 20_000,
+            order: 24,
+            frame_rate_hz: 60.0,
+            window_ms: None,
+            window: WindowKind::Hamming,
+            pre_emphasis_hz: 50.0,
+            voicing_threshold: 0.3,
+            f0_min_hz: 1000.0 / 13.0,
+            f0_max_hz: 400.0,
+            silence_db: 40.0,
+        }
+    }
+}
+
+impl AnalysisConfig {
+    /// Defaults at another rate, with the paper's rule of thumb for the order:
+    /// one pole pair per kHz plus four, P = rate / 1000 + 4.
+    pub fn for_rate(sample_rate_hz: u32) -> Self {
+        AnalysisConfig {
+            sample_rate_hz,
+            order: sample_rate_hz as usize / 1000 + 4,
+            ..Self::default()
+        }
+    }
+
+    /// The hop between frame centres, in (fractional) samples.
+    pub fn hop_samples(&self) -> f64 {
+        f64::from(self.sample_rate_hz) / self.frame_rate_hz
+    }
+
+    /// The window length in samples.
+    pub fn window_samples(&self) -> usize {
+        let ms = self.window_ms.unwrap_or(2000.0 / self.frame_rate_hz);
+        (ms * f64::from(self.sample_rate_hz) / 1000.0).round() as usize
+    }
+
+    /// The window length in milliseconds, after the two-hop default is applied.
+    pub fn window_length_ms(&self) -> f64 {
+        self.window_ms.unwrap_or(2000.0 / self.frame_rate_hz)
+    }
+
+    /// Checks every field; the error names the first bad one and its accepted range.
+    pub fn validate(&self) -> Result<()> {
+        let rate = f64::from(self.sample_rate_hz);
+        if !(4_000..=192_000).contains(&self.sample_rate_hz) {
+            return Err(Error::invalid("analysis rate", self.sample_rate_hz, "expected 4000-192000 Hz"));
+        }
+        if !(self.frame_rate_hz.is_finite() && self.frame_rate_hz >= 1.0 && self.frame_rate_hz <= rate / 8.0) {
+            return Err(Error::invalid(
+                "analysis frame rate",
+                self.frame_rate_hz,
+                format!("expected 1-{} frames/s at {} Hz", rate / 8.0, self.sample_rate_hz),
+            ));
+        }
+        if let Some(ms) = self.window_ms {
+            if !(ms.is_finite() && ms > 0.0 && ms <= 1000.0) {
+                return Err(Error::invalid("window length", ms, "expected 0-1000 ms"));
+            }
+        }
+        let window = self.window_samples();
+        if self.order == 0 || self.order > 100 || self.order >= window {
+            return Err(Error::invalid(
+                "order",
+                self.order,
+                format!("expected 1-{} (below the window's {window} samples)", (window.saturating_sub(1)).min(100)),
+            ));
+        }
+        if !(self.pre_emphasis_hz.is_finite() && (0.0..=rate / 4.0).contains(&self.pre_emphasis_hz)) {
+            return Err(Error::invalid("pre-emphasis", self.pre_emphasis_hz, format!("expected 0-{} Hz", rate / 4.0)));
+        }
+        if !(self.voicing_threshold.is_finite() && (0.0..=1.0).contains(&self.voicing_threshold)) {
+            return Err(Error::invalid("voicing threshold", self.voicing_threshold, "expected 0-1"));
+        }
+        if !(self.f0_min_hz.is_finite() && self.f0_min_hz >= 20.0 && self.f0_max_hz.is_finite()
+            && self.f0_max_hz > self.f0_min_hz * 1.5 && self.f0_max_hz <= 1000.0)
+        {
+            return Err(Error::invalid(
+                "pitch range",
+                format!("{}-{} Hz", self.f0_min_hz, self.f0_max_hz),
+                "expected 20 Hz <= min, max >= 1.5 x min, max <= 1000 Hz",
+            ));
+        }
+        if !(self.silence_db.is_finite() && (0.0..=200.0).contains(&self.silence_db)) {
+            return Err(Error::invalid("silence level", self.silence_db, "expected 0-200 dB"));
+        }
+        Ok(())
+    }
+}
+
+/// One analysis frame: what both the lip-sync path and the synthesizer read.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Frame {
+    /// Time of the frame centre, seconds.
+    #[serde(rename = "time")]
+    pub time_s: f64,
+    /// First sample (at the analysis rate) of the hop this frame owns.
+    #[serde(skip)]
+    pub start_sample: usize,
+    /// One past the last sample of the hop this frame owns.
+    #[serde(skip)]
+    pub end_sample: usize,
+    /// Gain α: RMS of the prediction error of the (pre-emphasised) signal, so α·x with a
+    /// unit-power excitation x has the frame's power through 1/A(z).
+    pub gain: f64,
+    /// Normalized prediction error E_P / R(0) in [0, 1]; 1 in a silent frame.
+    pub error: f64,
+    /// The residual's pitch-prediction error 1 − ρ in [0, 1] (see [`pitch`]): the error the
+    /// paper's 0.3 voicing threshold is compared with.
+    #[serde(rename = "voicingError")]
+    pub voicing_error: f64,
+    /// Window-weighted RMS of the input (not pre-emphasised) over the frame.
+    pub rms: f64,
+    /// Voicing decision.
+    pub voiced: bool,
+    /// Fundamental frequency in Hz for voiced frames.
+    #[serde(rename = "f0")]
+    pub f0_hz: Option<f64>,
+    /// Reflection coefficients k_1..k_P, every |k_i| < 1.
+    pub reflection: Vec<f64>,
+    /// Predictor coefficients a_1..a_P: s[t] ≈ Σ a_k s[t−k].
+    pub coefficients: Vec<f64>,
+}
+
+/// The result of analysing one signal: the frames plus the signals they describe.
+#[derive(Clone, Debug)]
+pub struct Analysis {
+    /// The settings used.
+    pub config: AnalysisConfig,
+    /// The input, mono, at the analysis rate.
+    pub signal: Vec<f64>,
+    /// The prediction residual of the pre-emphasised signal, frame by frame with the frames'
+    /// own coefficients: passing it through 1/A(z) and de-emphasis gives back `signal`.
+    pub residual: Vec<f64>,
+    /// The frames, in time order.
+    pub frames: Vec<Frame>,
+}
+
+impl Analysis {
+    /// Duration of the analysed signal in seconds.
+    pub fn duration_s(&self) -> f64 {
+        self.signal.len() as f64 / f64::from(self.config.sample_rate_hz)
+    }
+
+    /// The pre-emphasis coefficient μ the frames were made with (0 for none).
+    pub fn pre_emphasis_coefficient(&self) -> f64 {
+        pre_emphasis_coefficient(self.config.pre_emphasis_hz, f64::from(self.config.sample_rate_hz))
+    }
+}
+
+/// A reusable analyser: owns the window, the pitch tracker and the scratch buffers.
+#[derive(Clone, Debug)]
+pub struct Analyzer {
+    config: AnalysisConfig,
+    window: Vec<f64>,
+    window_energy: f64,
+    pitch: PitchTracker,
+    frame: Vec<f64>,
+    r: Vec<f64>,
+}
+
+impl Analyzer {
+    /// Builds an analyser after validating the configuration.
+    pub fn new(config: AnalysisConfig) -> Result<Self> {
+        config.validate()?;
+        let window = config.window.build(config.window_samples());
+        let window_energy = window.iter().map(|w| w * w).sum();
+        let pitch = PitchTracker::new(
+            f64::from(config.sample_rate_hz),
+            config.window_length_ms() / 1000.0,
+            config.f0_min_hz,
+            config.f0_max_hz,
+        );
+        Ok(Analyzer {
+            frame: vec![0.0; window.len()],
+            r: vec![0.0; config.order + 1],
+            window,
+            window_energy,
+            pitch,
+            config,
+        })
+    }
+
+    /// The configuration this analyser was built with.
+    pub fn config(&self) -> &AnalysisConfig {
+        &self.config
+    }
+
+    /// Resamples `audio` to the analysis rate if needed, then analyses it.
+    pub fn analyze_audio(&mut self, audio: &Audio) -> Result<Analysis> {
+        let audio = resample(audio, self.config.sample_rate_hz)?;
+        Ok(self.analyze(&audio.samples))
+    }
+
+    /// Analyses mono samples that are already at the analysis rate.
+    ///
+    /// Frame n owns the hop [round(n·hop), round((n+1)·hop)) and is centred at (n + ½)·hop;
+    /// there are ⌈len / hop⌉ frames. Windows reaching past either end see zeros.
+    pub fn analyze(&mut self, samples: &[f64]) -> Analysis {
+        let cfg = self.config;
+        let rate = f64::from(cfg.sample_rate_hz);
+        let hop = cfg.hop_samples();
+        let count = (samples.len() as f64 / hop).ceil() as usize;
+        let mu = pre_emphasis_coefficient(cfg.pre_emphasis_hz, rate);
+        let mut emphasized = vec![0.0; samples.len()];
+        pre_emphasis(samples, mu, &mut emphasized);
+
+        let mut frames = Vec::with_capacity(count);
+        let mut residual = vec![0.0; samples.len()];
+        for n in 0..count {
+            let start_sample = ((n as f64 * hop).round() as usize).min(samples.len());
+            let end_sample = (((n + 1) as f64 * hop).round() as usize).min(samples.len());
+            let centre = (n as f64 + 0.5) * hop;
+            let frame = self.lpc_frame(samples, &emphasized, centre, start_sample, end_sample);
+            inverse_filter(&emphasized, &frame.coefficients, start_sample, end_sample, &mut residual);
+            frames.push(frame);
+        }
+
+        // Voicing and F0 from the residual's pitch-prediction error.
+        let prepared = self.pitch.prepare(&residual);
+        let pitch: Vec<FramePitch> = (0..count)
+            .map(|n| self.pitch.frame(&prepared, (n as f64 + 0.5) * hop))
+            .collect();
+        let loud = loud_level(&frames);
+        let gate = loud * 10f64.powf(-cfg.silence_db / 20.0);
+        let voiced: Vec<bool> = frames
+            .iter()
+            .zip(&pitch)
+            .map(|(f, p)| f.rms > gate && p.voicing_error < cfg.voicing_threshold && !p.candidates.is_empty())
+            .collect();
+        let f0 = track_f0(&pitch, &voiced, 1.0 / cfg.frame_rate_hz, cfg.f0_min_hz);
+        for ((frame, p), f0) in frames.iter_mut().zip(&pitch).zip(f0) {
+            frame.voicing_error = p.voicing_error;
+            frame.f0_hz = f0;
+            frame.voiced = f0.is_some();
+        }
+        Analysis {
+            config: cfg,
+            signal: samples.to_vec(),
+            residual,
+            frames,
+        }
+    }
+
+    /// LPC of the frame centred at `centre` (fractional sample index).
+    fn lpc_frame(&mut self, raw: &[f64], emphasized: &[f64], centre: f64, start_sample: usize, end_sample: usize) -> Frame {
+        let len = self.window.len();
+        let first = (centre - len as f64 / 2.0).round() as isize;
+        let mut raw_energy = 0.0;
+        for (i, (slot, w)) in self.frame.iter_mut().zip(&self.window).enumerate() {
+            let idx = first + i as isize;
+            let (x, e) = if idx >= 0 && (idx as usize) < raw.len() {
+                (raw[idx as usize], emphasized[idx as usize])
+            } else {
+                (0.0, 0.0)
+            };
+            raw_energy += (x * w) * (x * w);
+            *slot = e * w;
+        }
+        autocorrelation(&self.frame, &mut self.r);
+        let r0 = self.r[0];
+        let order = self.config.order;
+        let mut coefficients = vec![0.0; order];
+        let mut reflection = vec![0.0; order];
+        let (error, gain) = if r0 > 1e-20 * len as f64 {
+            // White-noise correction of −90 dB keeps R positive definite on any input.
+            self.r[0] *= 1.0 + 1e-9;
+            let e = levinson_durbin(&self.r, &mut coefficients, &mut reflection);
+            let error = (e / r0).clamp(0.0, 1.0);
+            (error, (e.max(0.0) / self.window_energy).sqrt())
+        } else {
+            (1.0, 0.0)
+        };
+        Frame {
+            time_s: centre / f64::from(self.config.sample_rate_hz),
+            start_sample,
+            end_sample,
+            gain,
+            error,
+            voicing_error: 1.0,
+            rms: (raw_energy / self.window_energy).sqrt(),
+            voiced: false,
+            f0_hz: None,
+            reflection,
+            coefficients,
+        }
+    }
+}
+
+/// The file's loud level: the 99th percentile of frame RMS (robust to a stray click).
+fn loud_level(frames: &[Frame]) -> f64 {
+    if frames.is_empty() {
+        return 0.0;
+    }
+    let mut rms: Vec<f64> = frames.iter().map(|f| f.rms).collect();
+    rms.sort_by(f64::total_cmp);
+    rms[((rms.len() - 1) as f64 * 0.99).round() as usize]
+}
+
+/// Convenience: analyse `audio` with `config` in one call.
+pub fn analyze(audio: &Audio, config: AnalysisConfig) -> Result<Analysis> {
+    Analyzer::new(config)?.analyze_audio(audio)
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,321 @@
+//! Voicing and F0 from the LPC residual.
+//!
+//! The voicing measure is the normalized error of predicting the residual from one pitch
+//! period earlier: the residual is low-passed at 500 Hz, windowed, and its autocorrelation
+//! r(τ) is divided by that of the window, r_w(τ) (Boersma 1993, "Accurate short-term analysis
+//! of the fundamental frequency"). With ρ = max over lags 2.5–13 ms of
+//! (r(τ)/r(0)) / (r_w(τ)/r_w(0)), the error is 1 − ρ: near 0 for a periodic residual, near 1 for
+//! noise. This is the "normalized error" lpvox compares with the paper's 0.3 threshold.
+//!
+//! F0 is picked among the peaks of ρ by a Viterbi path over each voiced run with Praat's
+//! octave cost (prefer the higher of near-equal peaks) and octave-jump cost (prefer smooth
+//! tracks), which removes the octave errors a per-frame maximum makes.
+
+use std::f64::consts::PI;
+
+use super::autocorrelation::dot;
+
+/// The low-pass corner applied to the residual before the pitch search (part of the
+/// voicing measure's definition: the best threshold moves with it).
+pub const VOICING_LOWPASS_HZ: f64 = 500.0;
+/// The rate the low-passed residual is decimated to (at least), to make the lag search cheap.
+const DECIMATED_RATE_HZ: f64 = 4000.0;
+/// Most peaks kept per frame for the F0 path.
+const MAX_CANDIDATES: usize = 6;
+/// Praat's octave cost: bonus per octave up, so near-equal peaks resolve to the higher F0.
+const OCTAVE_COST: f64 = 0.01;
+/// Praat's octave-jump cost per octave between frames 10 ms apart.
+const OCTAVE_JUMP_COST: f64 = 0.35;
+
+/// One peak of the window-corrected autocorrelation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PitchCandidate {
+    /// Candidate F0 in Hz.
+    pub f0_hz: f64,
+    /// Window-corrected normalized autocorrelation at that lag (≈ 1 for a periodic residual).
+    pub strength: f64,
+}
+
+/// Per-frame result of the pitch search.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct FramePitch {
+    /// 1 − ρ, clamped to [0, 1]; 1 for a silent frame.
+    pub voicing_error: f64,
+    /// Peaks of ρ, strongest first.
+    pub candidates: Vec<PitchCandidate>,
+}
+
+/// A second-order section (RBJ cookbook low-pass), direct form II transposed.
+#[derive(Clone, Copy, Debug)]
+struct Biquad {
+    b: [f64; 3],
+    a: [f64; 2],
+}
+
+impl Biquad {
+    fn lowpass(cutoff_hz: f64, sample_rate_hz: f64, q: f64) -> Self {
+        let w0 = 2.0 * PI * cutoff_hz / sample_rate_hz;
+        let (sin, cos) = w0.sin_cos();
+        let alpha = sin / (2.0 * q);
+        let a0 = 1.0 + alpha;
+        let b1 = (1.0 - cos) / a0;
+        Biquad {
+            b: [b1 / 2.0, b1, b1 / 2.0],
+            a: [-2.0 * cos / a0, (1.0 - alpha) / a0],
+        }
+    }
+
+    fn run(&self, x: &mut [f64]) {
+        let (mut z1, mut z2) = (0.0, 0.0);
+        for s in x.iter_mut() {
+            let y = self.b[0] * *s + z1;
+            z1 = self.b[1] * *s - self.a[0] * y + z2;
+            z2 = self.b[2] * *s - self.a[1] * y;
+            *s = y;
+        }
+    }
+}
+
+/// Reusable pitch analyser: owns the window, its autocorrelation and the scratch buffers.
+#[derive(Clone, Debug)]
+pub struct PitchTracker {
+    sample_rate_hz: f64,
+    decimation: usize,
+    f0_min_hz: f64,
+    f0_max_hz: f64,
+    window: Vec<f64>,
+    /// r_w(τ)/r_w(0) for τ = 0..=lag_max.
+    window_correlation: Vec<f64>,
+    lag_min: usize,
+    lag_max: usize,
+    frame: Vec<f64>,
+    r: Vec<f64>,
+}
+
+impl PitchTracker {
+    /// A tracker for residuals at `sample_rate_hz`, searching F0 in `f0_min_hz..=f0_max_hz`
+    /// with a Hann window of `window_s` seconds (at least three periods of the lowest F0).
+    pub fn new(sample_rate_hz: f64, window_s: f64, f0_min_hz: f64, f0_max_hz: f64) -> Self {
+        let decimation = ((sample_rate_hz / DECIMATED_RATE_HZ).floor() as usize).max(1);
+        let rate = sample_rate_hz / decimation as f64;
+        let window_s = window_s.max(3.0 / f0_min_hz);
+        let len = ((window_s * rate).round() as usize).max(8);
+        let window = super::WindowKind::Hann.build(len);
+        let lag_min = ((rate / f0_max_hz).floor() as usize).max(2);
+        let lag_max = ((rate / f0_min_hz).ceil() as usize).min(len - 2).max(lag_min + 2);
+        let mut window_correlation = vec![0.0; lag_max + 2];
+        super::autocorrelation::autocorrelation(&window, &mut window_correlation);
+        let r0 = window_correlation[0];
+        for v in &mut window_correlation {
+            *v /= r0;
+        }
+        PitchTracker {
+            sample_rate_hz,
+            decimation,
+            f0_min_hz,
+            f0_max_hz,
+            window,
+            window_correlation,
+            lag_min,
+            lag_max,
+            frame: vec![0.0; len],
+            r: vec![0.0; lag_max + 2],
+        }
+    }
+
+    /// Low-passes the residual at [`VOICING_LOWPASS_HZ`] (4th-order Butterworth) and decimates
+    /// it to about 4 kHz.
+    pub fn prepare(&self, residual: &[f64]) -> Vec<f64> {
+        let mut x = residual.to_vec();
+        // Butterworth 4th order = two sections with Q = 1 / (2 cos(π/8)), 1 / (2 cos(3π/8)).
+        for q in [1.0 / (2.0 * (PI / 8.0).cos()), 1.0 / (2.0 * (3.0 * PI / 8.0).cos())] {
+            Biquad::lowpass(VOICING_LOWPASS_HZ, self.sample_rate_hz, q).run(&mut x);
+        }
+        x.into_iter().step_by(self.decimation).collect()
+    }
+
+    /// The voicing error and F0 candidates of the frame centred at `centre` (a sample index at
+    /// the full rate, may be fractional) of a [`prepare`](Self::prepare)d residual.
+    pub fn frame(&mut self, prepared: &[f64], centre: f64) -> FramePitch {
+        let len = self.window.len();
+        let centre_d = centre / self.decimation as f64;
+        let start = (centre_d - len as f64 / 2.0).round() as isize;
+        let mut mean = 0.0;
+        for (i, slot) in self.frame.iter_mut().enumerate() {
+            let idx = start + i as isize;
+            *slot = if idx >= 0 && (idx as usize) < prepared.len() {
+                prepared[idx as usize]
+            } else {
+                0.0
+            };
+            mean += *slot;
+        }
+        mean /= len as f64;
+        for (slot, w) in self.frame.iter_mut().zip(&self.window) {
+            *slot = (*slot - mean) * w;
+        }
+        let r0 = dot(&self.frame, &self.frame);
+        let silent = FramePitch {
+            voicing_error: 1.0,
+            candidates: Vec::new(),
+        };
+        if !(r0 > 1e-20) {
+            return silent;
+        }
+        let top = self.lag_max + 1;
+        for lag in self.lag_min - 1..=top {
+            self.r[lag] = dot(&self.frame[..len - lag], &self.frame[lag..]) / r0;
+        }
+        let rho = |lag: usize, r: &[f64]| r[lag] / self.window_correlation[lag].max(1e-3);
+        let rate = self.sample_rate_hz / self.decimation as f64;
+        let mut best = 0.0f64;
+        let mut candidates: Vec<PitchCandidate> = Vec::new();
+        for lag in self.lag_min..=self.lag_max {
+            let (prev, here, next) = (rho(lag - 1, &self.r), rho(lag, &self.r), rho(lag + 1, &self.r));
+            best = best.max(here);
+            if here > 0.0 && here >= prev && here > next {
+                // Parabolic interpolation of the peak position and height.
+                let denom = prev - 2.0 * here + next;
+                let shift = if denom < 0.0 { (0.5 * (prev - next) / denom).clamp(-0.5, 0.5) } else { 0.0 };
+                let height = here - 0.25 * (prev - next) * shift;
+                let f0 = rate / (lag as f64 + shift);
+                if f0 >= self.f0_min_hz * 0.98 && f0 <= self.f0_max_hz * 1.02 {
+                    candidates.push(PitchCandidate {
+                        f0_hz: f0,
+                        strength: height.min(1.0),
+                    });
+                }
+            }
+        }
+        candidates.sort_by(|a, b| b.strength.total_cmp(&a.strength));
+        candidates.truncate(MAX_CANDIDATES);
+        FramePitch {
+            voicing_error: (1.0 - best).clamp(0.0, 1.0),
+            candidates,
+        }
+    }
+}
+
+/// Picks one F0 per voiced frame by Viterbi over each run of consecutive voiced frames.
+///
+/// Local score: strength + OCTAVE_COST · log2(F0 / f0_min). Transition cost:
+/// OCTAVE_JUMP_COST · |log2(F0₁ / F0₂)| · (0.01 s / frame step), as in Praat's path finder.
+/// Frames that are voiced but have no candidate come out unvoiced (`None`).
+pub fn track_f0(
+    pitch: &[FramePitch],
+    voiced: &[bool],
+    frame_step_s: f64,
+    f0_min_hz: f64,
+) -> Vec<Option<f64>> {
+    let mut out = vec![None; pitch.len()];
+    let jump = OCTAVE_JUMP_COST * (0.01 / frame_step_s);
+    let score = |c: &PitchCandidate| c.strength + OCTAVE_COST * (c.f0_hz / f0_min_hz).log2();
+    let mut n = 0;
+    while n < pitch.len() {
+        if !voiced[n] || pitch[n].candidates.is_empty() {
+            n += 1;
+            continue;
+        }
+        let start = n;
+        while n < pitch.len() && voiced[n] && !pitch[n].candidates.is_empty() {
+            n += 1;
+        }
+        // Viterbi over frames start..n.
+        let mut total: Vec<f64> = pitch[start].candidates.iter().map(score).collect();
+        let mut back: Vec<Vec<usize>> = vec![vec![0; total.len()]];
+        for f in start + 1..n {
+            let prev_c = &pitch[f - 1].candidates;
+            let cur_c = &pitch[f].candidates;
+            let mut next_total = Vec::with_capacity(cur_c.len());
+            let mut next_back = Vec::with_capacity(cur_c.len());
+            for c in cur_c {
+                let (arg, val) = prev_c
+                    .iter()
+                    .zip(&total)
+                    .map(|(p, t)| t - jump * (c.f0_hz / p.f0_hz).log2().abs())
+                    .enumerate()
+                    .max_by(|a, b| a.1.total_cmp(&b.1))
+                    .unwrap_or((0, 0.0));
+                next_total.push(val + score(c));
+                next_back.push(arg);
+            }
+            total = next_total;
+            back.push(next_back);
+        }
+        let mut idx = total
+            .iter()
+            .enumerate()
+            .max_by(|a, b| a.1.total_cmp(b.1))
+            .map_or(0, |(i, _)| i);
+        for f in (start..n).rev() {
+            out[f] = Some(pitch[f].candidates[idx].f0_hz);
+            idx = back[f - start][idx];
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+
+    fn pulse_train(f0: f64, rate: f64, n: usize) -> Vec<f64> {
+        let period = rate / f0;
+        let mut x = vec![0.0; n];
+        let mut t = 0.0f64;
+        while (t as usize) < n {
+            // Spread each pulse over two samples by its fractional position, so the period is exact.
+            let i = t.floor() as usize;
+            let frac = t - t.floor();
+            x[i] += 1.0 - frac;
+            if i + 1 < n {
+                x[i + 1] += frac;
+            }
+            t += period;
+        }
+        x
+    }
+
+    #[test]
+    fn a_periodic_residual_has_low_error_and_the_right_f0() {
+        let rate = 20_000.0;
+        for f0 in [80.0, 120.0, 220.0, 390.0] {
+            let x = pulse_train(f0, rate, 20_000);
+            let mut tracker = PitchTracker::new(rate, 1.0 / 30.0, 1000.0 / 13.0, 400.0);
+            let prepared = tracker.prepare(&x);
+            let p = tracker.frame(&prepared, 10_000.0);
+            assert!(p.voicing_error < 0.05, "f0 {f0}: error {}", p.voicing_error);
+            let track = track_f0(&[p.clone(), p.clone(), p], &[true; 3], 1.0 / 60.0, 1000.0 / 13.0);
+            let got = track[1].unwrap();
+            assert!((got / f0 - 1.0).abs() < 0.01, "f0 {f0}: got {got}");
+        }
+    }
+
+    #[test]
+    fn white_noise_has_high_error_and_silence_has_error_one() {
+        let rate = 16_000.0;
+        let mut rng = rand::rngs::ChaCha8Rng::seed_from_u64(3);
+        let x: Vec<f64> = (0..16_000).map(|_| rng.random::<f64>() - 0.5).collect();
+        let mut tracker = PitchTracker::new(rate, 0.04, 77.0, 400.0);
+        let prepared = tracker.prepare(&x);
+        let mut errors: Vec<f64> = (1..15).map(|i| tracker.frame(&prepared, i as f64 * 1000.0).voicing_error).collect();
+        errors.sort_by(f64::total_cmp);
+        assert!(errors[errors.len() / 2] > 0.4, "median noise error {:?}", errors);
+        let silent = tracker.frame(&vec![0.0; 4000], 2000.0);
+        assert_eq!(silent.voicing_error, 1.0);
+        assert!(silent.candidates.is_empty());
+    }
+
+    #[test]
+    fn viterbi_prefers_a_smooth_track_over_an_isolated_octave_jump() {
+        let c = |f0_hz, strength| PitchCandidate { f0_hz, strength };
+        let steady = FramePitch { voicing_error: 0.1, candidates: vec![c(100.0, 0.9), c(200.0, 0.5)] };
+        // The middle frame's strongest peak is the octave above, barely.
+        let jumpy = FramePitch { voicing_error: 0.1, candidates: vec![c(200.0, 0.91), c(100.0, 0.9)] };
+        let track = track_f0(&[steady.clone(), jumpy, steady], &[true; 3], 0.01, 77.0);
+        assert_eq!(track, vec![Some(100.0); 3]);
+        let unvoiced = track_f0(&[FramePitch::default()], &[true], 0.01, 77.0);
+        assert_eq!(unvoiced, vec![None]);
+    }
+}

@@ -1,0 +1,356 @@
+//! Decoding audio files to mono `f64`.
+//!
+//! WAV goes through hound (8/16/24/32-bit integer PCM, 32-bit float, any channel count); if hound
+//! does not support a WAV's encoding (A-law, µ-law, ADPCM) symphonia gets a try. FLAC, Ogg Vorbis
+//! and MP3 are decoded by symphonia. Whatever the path, the result is validated: a channel count
+//! above zero, a sample rate in range, at least one sample, and only finite values.
+
+use std::io::Cursor;
+use std::path::Path;
+
+use symphonia::core::codecs::audio::AudioDecoderOptions;
+use symphonia::core::errors::Error as SymError;
+use symphonia::core::formats::probe::Hint;
+use symphonia::core::formats::{FormatOptions, TrackType};
+use symphonia::core::io::MediaSourceStream;
+use symphonia::core::meta::MetadataOptions;
+
+use super::{Audio, MAX_SAMPLE_RATE_HZ, MIN_SAMPLE_RATE_HZ, mix_to_mono};
+use crate::error::{Error, Result};
+
+/// Reads an audio file and mixes it to mono.
+///
+/// Errors name the file and the problem: missing file, directory, not audio, truncated or
+/// empty data, zero channels, a sample rate outside 1 kHz–768 kHz, NaN or infinite samples.
+pub fn read_audio(path: impl AsRef<Path>) -> Result<Audio> {
+    let path = path.as_ref();
+    let meta = std::fs::metadata(path).map_err(|e| Error::io(path, e))?;
+    if meta.is_dir() {
+        return Err(Error::IsDirectory { path: path.into() });
+    }
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    read_audio_bytes(&bytes, path)
+}
+
+/// Decodes audio held in memory; `path` is used for error messages and as a format hint.
+pub fn read_audio_bytes(bytes: &[u8], path: &Path) -> Result<Audio> {
+    if bytes.is_empty() {
+        return Err(Error::Empty { path: path.into() });
+    }
+    let is_riff_wave = bytes.len() >= 12 && &bytes[0..4] == b"RIFF" && &bytes[8..12] == b"WAVE";
+    let (interleaved, channels, rate) = if is_riff_wave {
+        match decode_wav(bytes, path) {
+            Ok(decoded) => decoded,
+            // hound reads PCM and float; let symphonia try the other WAV codecs.
+            Err(WavError::Unsupported(reason)) => {
+                decode_symphonia(bytes, path).map_err(|_| Error::Decode {
+                    path: path.into(),
+                    reason: format!("unsupported WAV encoding ({reason})"),
+                })?
+            }
+            Err(WavError::Fatal(e)) => return Err(e),
+        }
+    } else {
+        decode_symphonia(bytes, path)?
+    };
+    validate(interleaved, channels, rate, path)
+}
+
+fn validate(interleaved: Vec<f64>, channels: usize, rate: u32, path: &Path) -> Result<Audio> {
+    if channels == 0 {
+        return Err(Error::NoChannels { path: path.into() });
+    }
+    if !(MIN_SAMPLE_RATE_HZ..=MAX_SAMPLE_RATE_HZ).contains(&rate) {
+        return Err(Error::SampleRate {
+            path: path.into(),
+            sample_rate_hz: rate,
+        });
+    }
+    if let Some((index, &value)) = interleaved.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+        return Err(Error::NonFinite {
+            path: path.into(),
+            index,
+            value,
+        });
+    }
+    let samples = mix_to_mono(&interleaved, channels);
+    if samples.is_empty() {
+        return Err(Error::Empty { path: path.into() });
+    }
+    Ok(Audio {
+        samples,
+        sample_rate_hz: rate,
+        source_channels: u16::try_from(channels).unwrap_or(u16::MAX),
+    })
+}
+
+enum WavError {
+    Unsupported(String),
+    Fatal(Error),
+}
+
+fn decode_wav(bytes: &[u8], path: &Path) -> std::result::Result<(Vec<f64>, usize, u32), WavError> {
+    let fatal = |reason: String| {
+        WavError::Fatal(Error::Decode {
+            path: path.into(),
+            reason,
+        })
+    };
+    let reader = match hound::WavReader::new(Cursor::new(bytes)) {
+        Ok(r) => r,
+        Err(hound::Error::Unsupported) => return Err(WavError::Unsupported("hound".into())),
+        Err(hound::Error::FormatError(msg)) if msg.contains("channels") => {
+            return Err(WavError::Fatal(Error::NoChannels { path: path.into() }));
+        }
+        Err(hound::Error::FormatError(msg)) => return Err(fatal(format!("not a valid WAV file ({msg})"))),
+        Err(hound::Error::IoError(e)) => return Err(fatal(format!("truncated WAV header ({e})"))),
+        Err(e) => return Err(fatal(format!("not a valid WAV file ({e})"))),
+    };
+    let spec = reader.spec();
+    let channels = usize::from(spec.channels);
+    if channels == 0 {
+        return Err(WavError::Fatal(Error::NoChannels { path: path.into() }));
+    }
+    if !(MIN_SAMPLE_RATE_HZ..=MAX_SAMPLE_RATE_HZ).contains(&spec.sample_rate) {
+        return Err(WavError::Fatal(Error::SampleRate {
+            path: path.into(),
+            sample_rate_hz: spec.sample_rate,
+        }));
+    }
+    let declared = reader.len() as usize;
+    let truncated = |got: usize, e: hound::Error| {
+        fatal(format!(
+            "truncated WAV data: {got} of {declared} samples readable ({e})"
+        ))
+    };
+    let mut out = Vec::with_capacity(declared);
+    match (spec.sample_format, spec.bits_per_sample) {
+        (hound::SampleFormat::Float, 32) => {
+            for s in reader.into_samples::<f32>() {
+                out.push(f64::from(s.map_err(|e| truncated(out.len(), e))?));
+            }
+        }
+        (hound::SampleFormat::Int, bits @ 1..=32) => {
+            let scale = 1.0 / 2f64.powi(i32::from(bits) - 1);
+            for s in reader.into_samples::<i32>() {
+                out.push(f64::from(s.map_err(|e| truncated(out.len(), e))?) * scale);
+            }
+        }
+        (format, bits) => {
+            return Err(WavError::Unsupported(format!("{bits}-bit {format:?}")));
+        }
+    }
+    if out.len() % channels != 0 {
+        return Err(fatal(format!(
+            "truncated WAV data: {} samples is not a whole number of {channels}-channel frames",
+            out.len()
+        )));
+    }
+    Ok((out, channels, spec.sample_rate))
+}
+
+fn decode_symphonia(bytes: &[u8], path: &Path) -> Result<(Vec<f64>, usize, u32)> {
+    let decode_err = |reason: String| Error::Decode {
+        path: path.into(),
+        reason,
+    };
+    let mss = MediaSourceStream::new(Box::new(Cursor::new(bytes.to_vec())), Default::default());
+    let mut hint = Hint::new();
+    if let Some(ext) = path.extension().and_then(|e| e.to_str()) {
+        hint.with_extension(ext);
+    }
+    let mut format = symphonia::default::get_probe()
+        .probe(&hint, mss, FormatOptions::default(), MetadataOptions::default())
+        .map_err(|_| {
+            decode_err("not an audio file lpvox can read (WAV, FLAC, Ogg Vorbis, MP3)".into())
+        })?;
+    let track = format
+        .default_track(TrackType::Audio)
+        .ok_or_else(|| decode_err("no audio track".into()))?;
+    let track_id = track.id;
+    let params = track
+        .codec_params
+        .as_ref()
+        .and_then(|p| p.audio())
+        .ok_or_else(|| decode_err("no audio codec parameters".into()))?
+        .clone();
+    let mut decoder = symphonia::default::get_codecs()
+        .make_audio_decoder(&params, &AudioDecoderOptions::default())
+        .map_err(|e| decode_err(format!("unsupported codec ({e})")))?;
+
+    let mut channels = params.channels.as_ref().map_or(0, |c| c.count());
+    let mut rate = params.sample_rate.unwrap_or(0);
+    let mut planes: Vec<Vec<f64>> = Vec::new();
+    let mut mono: Vec<Vec<f64>> = Vec::new();
+    let mut good_packets = 0usize;
+    let mut bad_packets = 0usize;
+    loop {
+        let packet = match format.next_packet() {
+            Ok(Some(p)) => p,
+            Ok(None) => break,
+            Err(SymError::IoError(e)) if e.kind() == std::io::ErrorKind::UnexpectedEof => break,
+            Err(SymError::ResetRequired) => break,
+            Err(e) => return Err(decode_err(format!("damaged stream ({e})"))),
+        };
+        if packet.track_id != track_id {
+            continue;
+        }
+        match decoder.decode(&packet) {
+            Ok(buf) => {
+                good_packets += 1;
+                let spec = buf.spec();
+                channels = spec.channels().count();
+                rate = spec.rate();
+                buf.copy_to_vecs_planar::<f64>(&mut mono);
+                if planes.len() < mono.len() {
+                    planes.resize(mono.len(), Vec::new());
+                }
+                for (plane, chunk) in planes.iter_mut().zip(&mono) {
+                    plane.extend_from_slice(chunk);
+                }
+            }
+            Err(SymError::DecodeError(_)) | Err(SymError::IoError(_)) => bad_packets += 1,
+            Err(e) => return Err(decode_err(format!("decoding failed ({e})"))),
+        }
+    }
+    if good_packets == 0 && bad_packets > 0 {
+        return Err(decode_err(format!(
+            "damaged audio data: none of {bad_packets} packets decoded"
+        )));
+    }
+    if channels == 0 && good_packets > 0 {
+        return Err(Error::NoChannels { path: path.into() });
+    }
+    let frames = planes.iter().map(Vec::len).min().unwrap_or(0);
+    let channels = channels.max(planes.len().min(1));
+    let mut interleaved = Vec::with_capacity(frames * planes.len());
+    for i in 0..frames {
+        for plane in &planes {
+            interleaved.push(plane[i]);
+        }
+    }
+    let channels = if planes.is_empty() { channels } else { planes.len() };
+    Ok((interleaved, channels, rate))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn wav_bytes(spec: hound::WavSpec, write: impl FnOnce(&mut hound::WavWriter<&mut Cursor<Vec<u8>>>)) -> Vec<u8> {
+        let mut cursor = Cursor::new(Vec::new());
+        {
+            let mut w = hound::WavWriter::new(&mut cursor, spec).unwrap();
+            write(&mut w);
+            w.finalize().unwrap();
+        }
+        cursor.into_inner()
+    }
+
+    fn spec(channels: u16, rate: u32, bits: u16, format: hound::SampleFormat) -> hound::WavSpec {
+        hound::WavSpec {
+            channels,
+            sample_rate: rate,
+            bits_per_sample: bits,
+            sample_format: format,
+        }
+    }
+
+    #[test]
+    fn every_integer_depth_scales_full_scale_to_about_one() {
+        for bits in [8u16, 16, 24, 32] {
+            let max = if bits == 32 { i32::MAX } else { (1i32 << (bits - 1)) - 1 };
+            let min = if bits == 32 { i32::MIN } else { -(1i32 << (bits - 1)) };
+            let bytes = wav_bytes(spec(1, 8000, bits, hound::SampleFormat::Int), |w| {
+                for v in [0, max, min] {
+                    if bits == 8 {
+                        w.write_sample(v as i8).unwrap();
+                    } else if bits == 16 {
+                        w.write_sample(v as i16).unwrap();
+                    } else {
+                        w.write_sample(v).unwrap();
+                    }
+                }
+            });
+            let audio = read_audio_bytes(&bytes, Path::new("x.wav")).unwrap();
+            assert_eq!(audio.samples.len(), 3, "{bits}-bit");
+            assert_eq!(audio.samples[0], 0.0);
+            assert!((audio.samples[1] - 1.0).abs() < 1e-2, "{bits}-bit max {}", audio.samples[1]);
+            assert_eq!(audio.samples[2], -1.0, "{bits}-bit min");
+        }
+    }
+
+    #[test]
+    fn float_stereo_is_mixed_and_nan_is_refused() {
+        let bytes = wav_bytes(spec(2, 44100, 32, hound::SampleFormat::Float), |w| {
+            for v in [0.5f32, 0.25, -1.0, 1.0] {
+                w.write_sample(v).unwrap();
+            }
+        });
+        let audio = read_audio_bytes(&bytes, Path::new("s.wav")).unwrap();
+        assert_eq!(audio.samples, vec![0.375, 0.0]);
+        assert_eq!(audio.source_channels, 2);
+
+        let bad = wav_bytes(spec(1, 44100, 32, hound::SampleFormat::Float), |w| {
+            w.write_sample(0.1f32).unwrap();
+            w.write_sample(f32::NAN).unwrap();
+        });
+        let err = read_audio_bytes(&bad, Path::new("nan.wav")).unwrap_err();
+        assert!(matches!(err, Error::NonFinite { index: 1, .. }), "{err}");
+        let inf = wav_bytes(spec(1, 44100, 32, hound::SampleFormat::Float), |w| {
+            w.write_sample(f32::INFINITY).unwrap();
+        });
+        assert!(matches!(
+            read_audio_bytes(&inf, Path::new("inf.wav")),
+            Err(Error::NonFinite { index: 0, .. })
+        ));
+    }
+
+    #[test]
+    fn bad_inputs_get_errors_not_panics() {
+        let p = Path::new("bad.wav");
+        assert!(matches!(read_audio_bytes(b"", p), Err(Error::Empty { .. })));
+        assert!(matches!(
+            read_audio_bytes(b"hello, this is text and not audio at all", p),
+            Err(Error::Decode { .. })
+        ));
+        let good = wav_bytes(spec(1, 16000, 16, hound::SampleFormat::Int), |w| {
+            for i in 0..100 {
+                w.write_sample(i as i16).unwrap();
+            }
+        });
+        // Cut into the data chunk: hound sees fewer bytes than the header declares.
+        let cut = &good[..good.len() - 51];
+        let err = read_audio_bytes(cut, p).unwrap_err();
+        assert!(err.to_string().contains("truncated"), "{err}");
+        // A header and no data at all.
+        let empty = wav_bytes(spec(1, 16000, 16, hound::SampleFormat::Int), |_| {});
+        assert!(matches!(read_audio_bytes(&empty, p), Err(Error::Empty { .. })));
+        // Every prefix of a valid file is an error or a valid decode, never a panic.
+        for n in 0..good.len() {
+            let _ = read_audio_bytes(&good[..n], p);
+        }
+    }
+
+    #[test]
+    fn absurd_rates_and_zero_channels_are_refused() {
+        let mut bytes = wav_bytes(spec(1, 16000, 16, hound::SampleFormat::Int), |w| {
+            w.write_sample(1i16).unwrap();
+        });
+        // fmt chunk: sample rate at byte 24, byte rate (rate × block align 2) at 28.
+        bytes[24..28].copy_from_slice(&5u32.to_le_bytes());
+        bytes[28..32].copy_from_slice(&10u32.to_le_bytes());
+        assert!(matches!(
+            read_audio_bytes(&bytes, Path::new("r.wav")),
+            Err(Error::SampleRate { sample_rate_hz: 5, .. })
+        ));
+        bytes[24..28].copy_from_slice(&16000u32.to_le_bytes());
+        bytes[28..32].copy_from_slice(&32000u32.to_le_bytes());
+        bytes[22..24].copy_from_slice(&0u16.to_le_bytes());
+        let err = read_audio_bytes(&bytes, Path::new("c.wav")).unwrap_err();
+        assert!(
+            matches!(err, Error::NoChannels { .. } | Error::Decode { .. }),
+            "{err}"
+        );
+    }
+}

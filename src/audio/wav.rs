@@ -1,0 +1,183 @@
+//! Writing WAV files atomically, and the guard against overwriting an input.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+
+/// Sample encoding of a written WAV file.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum WavFormat {
+    /// 16-bit signed integer PCM (the default).
+    #[default]
+    Pcm16,
+    /// 32-bit IEEE float.
+    Float32,
+}
+
+/// What [`write_wav`] had to do to the signal.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct WavWriteReport {
+    /// The signal's absolute peak before writing.
+    pub peak: f64,
+    /// The gain applied to keep 16-bit output from clipping (1.0 when none was needed).
+    pub scaled_by: f64,
+}
+
+/// Writes mono samples as a WAV file, atomically (temporary file in the same folder, then rename).
+///
+/// 16-bit output never clips silently: a signal peaking above full scale is scaled down to
+/// 0.999 of full scale and the returned report says by how much. Float output keeps the values.
+pub fn write_wav(
+    path: &Path,
+    samples: &[f64],
+    sample_rate_hz: u32,
+    format: WavFormat,
+) -> Result<WavWriteReport> {
+    let peak = samples.iter().fold(0.0f64, |m, &s| m.max(s.abs()));
+    if !peak.is_finite() {
+        return Err(Error::invalid(
+            "output signal",
+            peak,
+            "samples must be finite",
+        ));
+    }
+    let scaled_by = if format == WavFormat::Pcm16 && peak > 1.0 {
+        0.999 / peak
+    } else {
+        1.0
+    };
+    let spec = match format {
+        WavFormat::Pcm16 => hound::WavSpec {
+            channels: 1,
+            sample_rate: sample_rate_hz,
+            bits_per_sample: 16,
+            sample_format: hound::SampleFormat::Int,
+        },
+        WavFormat::Float32 => hound::WavSpec {
+            channels: 1,
+            sample_rate: sample_rate_hz,
+            bits_per_sample: 32,
+            sample_format: hound::SampleFormat::Float,
+        },
+    };
+    let mut bytes = std::io::Cursor::new(Vec::with_capacity(44 + samples.len() * 4));
+    {
+        let hound_err = |e: hound::Error| Error::io(path, std::io::Error::other(e.to_string()));
+        let mut writer = hound::WavWriter::new(&mut bytes, spec).map_err(hound_err)?;
+        match format {
+            WavFormat::Pcm16 => {
+                for &s in samples {
+                    let v = (s * scaled_by * 32767.0).round().clamp(-32768.0, 32767.0) as i16;
+                    writer.write_sample(v).map_err(hound_err)?;
+                }
+            }
+            WavFormat::Float32 => {
+                for &s in samples {
+                    writer.write_sample(s as f32).map_err(hound_err)?;
+                }
+            }
+        }
+        writer.finalize().map_err(hound_err)?;
+    }
+    write_atomic(path, &bytes.into_inner())?;
+    Ok(WavWriteReport { peak, scaled_by })
+}
+
+/// Writes bytes to `path` atomically: a temporary sibling file is written, synced and renamed
+/// over the target, so a reader never sees a half-written file and a failed write leaves any
+/// existing file untouched.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    if path.is_dir() {
+        return Err(Error::IsDirectory { path: path.into() });
+    }
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "out".into());
+    let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
+    let result = (|| -> std::io::Result<()> {
+        let mut file = std::fs::File::create(&tmp)?;
+        file.write_all(bytes)?;
+        file.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
+    if let Err(e) = result {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(Error::io(path, e));
+    }
+    Ok(())
+}
+
+/// Refuses an output path that names one of the inputs (after resolving links and `..`).
+pub fn ensure_not_input(output: &Path, inputs: &[&Path]) -> Result<()> {
+    let Ok(out) = output.canonicalize() else {
+        return Ok(()); // the output does not exist yet, so it is no input
+    };
+    for input in inputs {
+        if input.canonicalize().is_ok_and(|i| i == out) {
+            return Err(Error::WouldOverwriteInput {
+                path: output.into(),
+            });
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::audio::read_audio;
+
+    #[test]
+    fn pcm16_round_trip_and_no_silent_clipping() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("a.wav");
+        let samples = [0.0, 0.5, -0.5, 0.25];
+        let report = write_wav(&path, &samples, 16_000, WavFormat::Pcm16).unwrap();
+        assert_eq!(report.scaled_by, 1.0);
+        let back = read_audio(&path).unwrap();
+        assert_eq!(back.sample_rate_hz, 16_000);
+        for (a, b) in back.samples.iter().zip(samples) {
+            assert!((a - b).abs() < 1.0 / 32767.0);
+        }
+        let loud = [0.0, 2.0, -1.5];
+        let report = write_wav(&path, &loud, 16_000, WavFormat::Pcm16).unwrap();
+        assert!((report.scaled_by - 0.999 / 2.0).abs() < 1e-12);
+        let back = read_audio(&path).unwrap();
+        assert!((back.samples[1] - 0.999).abs() < 1e-3, "{}", back.samples[1]);
+        assert!((back.samples[2] + 0.749).abs() < 1e-3);
+    }
+
+    #[test]
+    fn float32_keeps_values_beyond_full_scale() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("f.wav");
+        let report = write_wav(&path, &[1.5, -0.25], 8_000, WavFormat::Float32).unwrap();
+        assert_eq!(report.scaled_by, 1.0);
+        assert_eq!(read_audio(&path).unwrap().samples, vec![1.5, -0.25]);
+        // No temporary file is left behind.
+        let names: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
+        assert_eq!(names.len(), 1);
+    }
+
+    #[test]
+    fn the_input_is_never_an_output() {
+        let dir = tempfile::tempdir().unwrap();
+        let input = dir.path().join("in.wav");
+        std::fs::write(&input, b"x").unwrap();
+        let sneaky = dir.path().join(".").join("in.wav");
+        assert!(matches!(
+            ensure_not_input(&sneaky, &[&input]),
+            Err(Error::WouldOverwriteInput { .. })
+        ));
+        assert!(ensure_not_input(&dir.path().join("out.wav"), &[&input]).is_ok());
+    }
+}

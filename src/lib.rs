@@ -1,0 +1,10 @@
+#![doc = include_str!("../README.md")]
+#![warn(missing_docs)]
+
+pub mod analysis;
+pub mod audio;
+pub mod error;
+
+pub use analysis::{Analysis, AnalysisConfig, Analyzer, Frame, WindowKind};
+pub use audio::{Audio, read_audio};
+pub use error::{Error, Result};
