@@ -38,7 +38,7 @@ pub struct AnalysisArgs {
     /// Highest F0 searched [default: 400, a 2.5 ms period]
     #[arg(long = "f0-max", value_name = "HZ")]
     pub f0_max: Option<f64>,
-    /// Frames this far below the file's loud level are silence [default: 40]
+    /// Frames this far below the file's loud level are silence, never voiced [default: 30]
     #[arg(long = "silence-db", value_name = "DB")]
     pub silence_db: Option<f64>,
 }

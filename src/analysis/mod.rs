@@ -70,7 +70,7 @@ impl Default for AnalysisConfig {
             voicing_threshold: 0.3,
             f0_min_hz: 1000.0 / 13.0,
             f0_max_hz: 400.0,
-            silence_db: 40.0,
+            silence_db: 30.0,
         }
     }
 }
@@ -285,11 +285,12 @@ impl Analyzer {
             .collect();
         let loud = loud_level(&frames);
         let gate = loud * 10f64.powf(-cfg.silence_db / 20.0);
-        let voiced: Vec<bool> = frames
+        let allowed: Vec<bool> = frames
             .iter()
             .zip(&pitch)
-            .map(|(f, p)| f.rms > gate && p.voicing_error < cfg.voicing_threshold && !p.candidates.is_empty())
+            .map(|(f, p)| f.rms > gate && !p.candidates.is_empty())
             .collect();
+        let voiced = pitch::decide_voicing(&pitch, &allowed, cfg.voicing_threshold, pitch::VOICING_SWITCH_COST);
         let f0 = track_f0(&pitch, &voiced, 1.0 / cfg.frame_rate_hz, cfg.f0_min_hz);
         for ((frame, p), f0) in frames.iter_mut().zip(&pitch).zip(f0) {
             frame.voicing_error = p.voicing_error;

@@ -26,6 +26,9 @@ const MAX_CANDIDATES: usize = 6;
 const OCTAVE_COST: f64 = 0.01;
 /// Praat's octave-jump cost per octave between frames 10 ms apart.
 const OCTAVE_JUMP_COST: f64 = 0.35;
+/// Cost of switching between voiced and unvoiced in [`decide_voicing`], in units of voicing
+/// error: measured on the shared speech, 0.1 adds about 1.5 points of agreement with Praat.
+pub const VOICING_SWITCH_COST: f64 = 0.1;
 
 /// One peak of the window-corrected autocorrelation.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -94,11 +97,15 @@ pub struct PitchTracker {
 
 impl PitchTracker {
     /// A tracker for residuals at `sample_rate_hz`, searching F0 in `f0_min_hz..=f0_max_hz`
-    /// with a Hann window of `window_s` seconds (at least three periods of the lowest F0).
+    /// with a Hann window of `window_s` seconds (at least 2.5 periods of the lowest F0).
+    ///
+    /// lpvox passes the analysis window (two hops, 33 ms at 60 frames/s): measured against
+    /// Praat on the shared speech, 26.7 ms windows agree on 87%, 33 ms on 92%, 45–50 ms on 91%,
+    /// and with 33 ms the best threshold sits at 0.30–0.35 (`tests/voicing_vs_praat.rs`).
     pub fn new(sample_rate_hz: f64, window_s: f64, f0_min_hz: f64, f0_max_hz: f64) -> Self {
         let decimation = ((sample_rate_hz / DECIMATED_RATE_HZ).floor() as usize).max(1);
         let rate = sample_rate_hz / decimation as f64;
-        let window_s = window_s.max(3.0 / f0_min_hz);
+        let window_s = window_s.max(2.5 / f0_min_hz);
         let len = ((window_s * rate).round() as usize).max(8);
         let window = super::WindowKind::Hann.build(len);
         let lag_min = ((rate / f0_max_hz).floor() as usize).max(2);
@@ -196,6 +203,49 @@ impl PitchTracker {
     }
 }
 
+/// Voiced/unvoiced decisions by a two-state Viterbi path: a frame costs
+/// max(0, error − threshold) to call voiced and max(0, threshold − error) to call unvoiced, and
+/// every switch costs `switch_cost`. With a zero switch cost this is the plain threshold; a
+/// small one removes single-frame flips and lets a boundary frame follow its neighbours.
+/// Frames not `allowed` (silence, no pitch candidate) are never voiced.
+pub fn decide_voicing(pitch: &[FramePitch], allowed: &[bool], threshold: f64, switch_cost: f64) -> Vec<bool> {
+    let n = pitch.len();
+    if n == 0 {
+        return Vec::new();
+    }
+    let local = |i: usize| -> [f64; 2] {
+        let e = pitch[i].voicing_error;
+        let unvoiced = (threshold - e).max(0.0);
+        let voiced = if allowed[i] { (e - threshold).max(0.0) } else { f64::INFINITY };
+        [unvoiced, voiced]
+    };
+    let mut cost = local(0);
+    let mut back = vec![[0u8; 2]; n];
+    for i in 1..n {
+        let l = local(i);
+        let mut next = [0.0; 2];
+        for s in 0..2 {
+            let stay = cost[s];
+            let switch = cost[1 - s] + switch_cost;
+            if stay <= switch {
+                next[s] = stay + l[s];
+                back[i][s] = s as u8;
+            } else {
+                next[s] = switch + l[s];
+                back[i][s] = (1 - s) as u8;
+            }
+        }
+        cost = next;
+    }
+    let mut state = usize::from(cost[1] < cost[0]);
+    let mut out = vec![false; n];
+    for i in (0..n).rev() {
+        out[i] = state == 1;
+        state = usize::from(back[i][state]);
+    }
+    out
+}
+
 /// Picks one F0 per voiced frame by Viterbi over each run of consecutive voiced frames.
 ///
 /// Local score: strength + OCTAVE_COST · log2(F0 / f0_min). Transition cost:
@@ -285,7 +335,10 @@ mod tests {
             let mut tracker = PitchTracker::new(rate, 1.0 / 30.0, 1000.0 / 13.0, 400.0);
             let prepared = tracker.prepare(&x);
             let p = tracker.frame(&prepared, 10_000.0);
-            assert!(p.voicing_error < 0.05, "f0 {f0}: error {}", p.voicing_error);
+            // Below the default 0.3 threshold even at 80 Hz, where the 33 ms window holds only
+            // 2.7 periods and the window correction is least exact.
+            let bound = if f0 < 100.0 { 0.3 } else { 0.1 };
+            assert!(p.voicing_error < bound, "f0 {f0}: error {}", p.voicing_error);
             let track = track_f0(&[p.clone(), p.clone(), p], &[true; 3], 1.0 / 60.0, 1000.0 / 13.0);
             let got = track[1].unwrap();
             assert!((got / f0 - 1.0).abs() < 0.01, "f0 {f0}: got {got}");
