@@ -23,7 +23,7 @@ fn speech_dir() -> Option<PathBuf> {
 }
 
 #[test]
-fn voicing_agrees_with_praat_on_ninety_percent_of_frames_for_every_speaker() {
+fn voicing_and_f0_agree_with_praat_on_every_speaker() {
     let Some(dir) = speech_dir() else {
         panic!("the shared speech set is needed: set LPVOX_SPEECH_DIR or provide ../shared/data/speech");
     };
@@ -54,6 +54,8 @@ fn voicing_agrees_with_praat_on_ninety_percent_of_frames_for_every_speaker() {
     }
     let (mut frames, mut agree) = (0, 0);
     let mut worst = 1.0f64;
+    let mut worst_f0 = 1.0f64;
+    let (mut both, mut within) = (0, 0);
     for (speaker, a) in &per_speaker {
         let rate = a.agree as f64 / a.frames as f64;
         eprintln!(
@@ -63,10 +65,18 @@ fn voicing_agrees_with_praat_on_ninety_percent_of_frames_for_every_speaker() {
         frames += a.frames;
         agree += a.agree;
         worst = worst.min(rate);
+        worst_f0 = worst_f0.min(a.f0_within_20pct as f64 / a.both_voiced as f64);
+        both += a.both_voiced;
+        within += a.f0_within_20pct;
     }
+    let pooled_f0 = within as f64 / both as f64;
+    eprintln!("F0 within 20% of Praat's: pooled {pooled_f0:.4}, worst speaker {worst_f0:.3}");
     let pooled = agree as f64 / frames as f64;
     eprintln!("pooled voicing agreement {pooled:.4} over {frames} frames; worst speaker {worst:.3}");
     assert_eq!(per_speaker.len(), 7, "all seven speakers scored");
     assert!(pooled >= 0.90, "pooled agreement {pooled}");
     assert!(worst >= 0.90, "worst speaker {worst}");
+    // Gross pitch errors (octave jumps) are what the synthesizer would hear.
+    assert!(pooled_f0 >= 0.97, "F0 agreement pooled {pooled_f0}");
+    assert!(worst_f0 >= 0.95, "F0 agreement worst speaker {worst_f0}");
 }

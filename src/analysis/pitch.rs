@@ -22,8 +22,11 @@ pub const VOICING_LOWPASS_HZ: f64 = 500.0;
 const DECIMATED_RATE_HZ: f64 = 4000.0;
 /// Most peaks kept per frame for the F0 path.
 const MAX_CANDIDATES: usize = 6;
-/// Praat's octave cost: bonus per octave up, so near-equal peaks resolve to the higher F0.
-const OCTAVE_COST: f64 = 0.01;
+/// Octave cost: bonus per octave up, so near-equal peaks resolve to the higher F0. Praat uses
+/// 0.01 on the full-band signal; on the 500 Hz low-passed residual the subharmonic peak is
+/// stronger, and 0.05 halves the gross F0 errors against Praat on the shared speech (386 → 197
+/// frames of 14 000, mostly octave-down errors on the two female VCTK speakers).
+const OCTAVE_COST: f64 = 0.05;
 /// Praat's octave-jump cost per octave between frames 10 ms apart.
 const OCTAVE_JUMP_COST: f64 = 0.35;
 /// Cost of switching between voiced and unvoiced in [`decide_voicing`], in units of voicing
