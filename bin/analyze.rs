@@ -48,7 +48,11 @@ pub fn run(args: AnalyzeArgs) -> Result<()> {
         None if extension(args.output.as_ref()).as_deref() == Some("csv") => FrameFormat::Csv,
         None => FrameFormat::Json,
     };
-    let metadata = FrameMetadata::new(&analysis, &args.input.to_string_lossy(), audio.sample_rate_hz);
+    let metadata = FrameMetadata::new(
+        &analysis,
+        &args.input.to_string_lossy(),
+        audio.sample_rate_hz,
+    );
     let text = write_frames(&analysis, &metadata, args.formants, format);
     emit(args.output.as_deref(), &[&args.input], text.as_bytes())
 }

@@ -53,7 +53,10 @@ impl AnalysisArgs {
         };
         let config = AnalysisConfig {
             order: self.order.unwrap_or(base.order),
-            frame_rate_hz: self.analysis_fps.or(default_fps).unwrap_or(base.frame_rate_hz),
+            frame_rate_hz: self
+                .analysis_fps
+                .or(default_fps)
+                .unwrap_or(base.frame_rate_hz),
             window_ms: self.window_ms.or(base.window_ms),
             window: self.window.unwrap_or(base.window),
             pre_emphasis_hz: self.pre_emphasis.unwrap_or(base.pre_emphasis_hz),
@@ -90,5 +93,6 @@ pub fn emit(output: Option<&Path>, inputs: &[&Path], text: &[u8]) -> Result<()> 
 
 /// The lowercase extension of a path, if any.
 pub fn extension(path: Option<&PathBuf>) -> Option<String> {
-    path.and_then(|p| p.extension()).map(|e| e.to_string_lossy().to_ascii_lowercase())
+    path.and_then(|p| p.extension())
+        .map(|e| e.to_string_lossy().to_ascii_lowercase())
 }

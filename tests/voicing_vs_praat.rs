@@ -18,26 +18,47 @@ struct Agreement {
 fn speech_dir() -> Option<PathBuf> {
     let dir = std::env::var_os("LPVOX_SPEECH_DIR")
         .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/speech")));
+        .unwrap_or_else(|| {
+            PathBuf::from(concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/../shared/data/speech"
+            ))
+        });
     dir.is_dir().then_some(dir)
 }
 
 #[test]
 fn voicing_and_f0_agree_with_praat_on_every_speaker() {
     let Some(dir) = speech_dir() else {
-        panic!("the shared speech set is needed: set LPVOX_SPEECH_DIR or provide ../shared/data/speech");
+        panic!(
+            "the shared speech set is needed: set LPVOX_SPEECH_DIR or provide ../shared/data/speech"
+        );
     };
-    let reference = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/praat_voicing.tsv")).unwrap();
+    let reference = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/data/praat_voicing.tsv"
+    ))
+    .unwrap();
     let mut analyzer = Analyzer::new(AnalysisConfig::default()).unwrap();
     let mut per_speaker: BTreeMap<String, Agreement> = BTreeMap::new();
     for line in reference.lines().filter(|l| !l.starts_with('#')) {
         let cols: Vec<&str> = line.split('\t').collect();
-        let (utt, speaker, step, t0) = (cols[0], cols[1], cols[2].parse::<f64>().unwrap(), cols[3].parse::<f64>().unwrap());
+        let (utt, speaker, step, t0) = (
+            cols[0],
+            cols[1],
+            cols[2].parse::<f64>().unwrap(),
+            cols[3].parse::<f64>().unwrap(),
+        );
         let praat: Vec<f64> = cols[4].split(',').map(|v| v.parse().unwrap()).collect();
         let (folder, name) = utt.split_once('/').unwrap();
         let audio = read_audio(dir.join(folder).join("wav").join(format!("{name}.wav"))).unwrap();
         let analysis = analyzer.analyze_audio(&audio).unwrap();
-        let entry = per_speaker.entry(speaker.to_owned()).or_insert(Agreement { frames: 0, agree: 0, both_voiced: 0, f0_within_20pct: 0 });
+        let entry = per_speaker.entry(speaker.to_owned()).or_insert(Agreement {
+            frames: 0,
+            agree: 0,
+            both_voiced: 0,
+            f0_within_20pct: 0,
+        });
         for frame in &analysis.frames {
             let i = ((frame.time_s - t0) / step).round();
             if i < 0.0 || i as usize >= praat.len() {
@@ -60,7 +81,10 @@ fn voicing_and_f0_agree_with_praat_on_every_speaker() {
         let rate = a.agree as f64 / a.frames as f64;
         eprintln!(
             "{speaker:>10}: voicing agreement {:.3} over {} frames; F0 within 20% of Praat's on {:.3} of {} both-voiced frames",
-            rate, a.frames, a.f0_within_20pct as f64 / a.both_voiced.max(1) as f64, a.both_voiced
+            rate,
+            a.frames,
+            a.f0_within_20pct as f64 / a.both_voiced.max(1) as f64,
+            a.both_voiced
         );
         frames += a.frames;
         agree += a.agree;
@@ -72,7 +96,9 @@ fn voicing_and_f0_agree_with_praat_on_every_speaker() {
     let pooled_f0 = within as f64 / both as f64;
     eprintln!("F0 within 20% of Praat's: pooled {pooled_f0:.4}, worst speaker {worst_f0:.3}");
     let pooled = agree as f64 / frames as f64;
-    eprintln!("pooled voicing agreement {pooled:.4} over {frames} frames; worst speaker {worst:.3}");
+    eprintln!(
+        "pooled voicing agreement {pooled:.4} over {frames} frames; worst speaker {worst:.3}"
+    );
     assert_eq!(per_speaker.len(), 7, "all seven speakers scored");
     assert!(pooled >= 0.90, "pooled agreement {pooled}");
     assert!(worst >= 0.90, "worst speaker {worst}");

@@ -15,14 +15,23 @@ pub fn dot(a: &[f64], b: &[f64]) -> f64 {
         acc[2] += x[2] * y[2];
         acc[3] += x[3] * y[3];
     }
-    let tail: f64 = ca.remainder().iter().zip(cb.remainder()).map(|(x, y)| x * y).sum();
+    let tail: f64 = ca
+        .remainder()
+        .iter()
+        .zip(cb.remainder())
+        .map(|(x, y)| x * y)
+        .sum();
     (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
 /// Writes R(0) … R(r.len() − 1) of `x` into `r` (lags beyond the frame give 0).
 pub fn autocorrelation(x: &[f64], r: &mut [f64]) {
     for (lag, slot) in r.iter_mut().enumerate() {
-        *slot = if lag < x.len() { dot(&x[..x.len() - lag], &x[lag..]) } else { 0.0 };
+        *slot = if lag < x.len() {
+            dot(&x[..x.len() - lag], &x[lag..])
+        } else {
+            0.0
+        };
     }
 }
 

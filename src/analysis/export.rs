@@ -82,7 +82,12 @@ struct Document<'a> {
 }
 
 /// Renders the frames (and, if asked, each frame's formants) in `format`.
-pub fn write_frames(analysis: &Analysis, metadata: &FrameMetadata, with_formants: bool, format: FrameFormat) -> String {
+pub fn write_frames(
+    analysis: &Analysis,
+    metadata: &FrameMetadata,
+    with_formants: bool,
+    format: FrameFormat,
+) -> String {
     let rate = f64::from(analysis.config.sample_rate_hz);
     let formant_list = |f: &Frame| with_formants.then(|| formants(&f.coefficients, rate));
     match format {
@@ -92,7 +97,10 @@ pub fn write_frames(analysis: &Analysis, metadata: &FrameMetadata, with_formants
                 frames: analysis
                     .frames
                     .iter()
-                    .map(|frame| FrameRecord { frame, formants: formant_list(frame) })
+                    .map(|frame| FrameRecord {
+                        frame,
+                        formants: formant_list(frame),
+                    })
                     .collect(),
             };
             let mut s = serde_json::to_string_pretty(&doc).expect("frames serialise");
@@ -115,7 +123,16 @@ pub fn write_frames(analysis: &Analysis, metadata: &FrameMetadata, with_formants
             }
             s.push('\n');
             for (f, fm) in analysis.frames.iter().zip(&all) {
-                let _ = write!(s, "{},{},{},{},{},{},", f.time_s, f.gain, f.error, f.voicing_error, f.rms, u8::from(f.voiced));
+                let _ = write!(
+                    s,
+                    "{},{},{},{},{},{},",
+                    f.time_s,
+                    f.gain,
+                    f.error,
+                    f.voicing_error,
+                    f.rms,
+                    u8::from(f.voiced)
+                );
                 if let Some(f0) = f.f0_hz {
                     let _ = write!(s, "{f0}");
                 }

@@ -40,7 +40,9 @@ pub fn inverse_filter(signal: &[f64], a: &[f64], start: usize, end: usize, out: 
     for t in start..end {
         let mut acc = signal[t];
         for (k, &ak) in a.iter().enumerate() {
-            let Some(back) = t.checked_sub(k + 1) else { break };
+            let Some(back) = t.checked_sub(k + 1) else {
+                break;
+            };
             acc -= ak * signal[back];
         }
         out[t] = acc;
@@ -53,7 +55,9 @@ pub fn synthesis_filter(excitation: &[f64], a: &[f64], start: usize, end: usize,
     for t in start..end {
         let mut acc = excitation[t];
         for (k, &ak) in a.iter().enumerate() {
-            let Some(back) = t.checked_sub(k + 1) else { break };
+            let Some(back) = t.checked_sub(k + 1) else {
+                break;
+            };
             acc += ak * out[back];
         }
         out[t] = acc;
@@ -88,19 +92,29 @@ mod tests {
         for (s, t, a) in &segments {
             synthesis_filter(&e, a, *s, *t, &mut y);
         }
-        let max_err = x.iter().zip(&y).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        let max_err = x
+            .iter()
+            .zip(&y)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
         assert!(max_err < 1e-9, "max reconstruction error {max_err}");
     }
 
     #[test]
     fn de_emphasis_undoes_pre_emphasis() {
-        let x: Vec<f64> = (0..1000).map(|i| ((i * 7919) % 101) as f64 / 50.0 - 1.0).collect();
+        let x: Vec<f64> = (0..1000)
+            .map(|i| ((i * 7919) % 101) as f64 / 50.0 - 1.0)
+            .collect();
         let mu = pre_emphasis_coefficient(50.0, 20_000.0);
         assert!((mu - 0.984_414).abs() < 1e-6, "{mu}");
         let mut y = vec![0.0; x.len()];
         pre_emphasis(&x, mu, &mut y);
         de_emphasis(&mut y, mu);
-        let max_err = x.iter().zip(&y).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        let max_err = x
+            .iter()
+            .zip(&y)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
         assert!(max_err < 1e-12);
         assert_eq!(pre_emphasis_coefficient(0.0, 20_000.0), 0.0);
     }

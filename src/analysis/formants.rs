@@ -22,7 +22,9 @@ pub fn lpc_roots(coefficients: &[f64]) -> Vec<Complex<f64>> {
         return Vec::new();
     }
     // Monic polynomial, highest power first.
-    let poly: Vec<f64> = std::iter::once(1.0).chain(coefficients.iter().map(|a| -a)).collect();
+    let poly: Vec<f64> = std::iter::once(1.0)
+        .chain(coefficients.iter().map(|a| -a))
+        .collect();
     let eval = |z: Complex<f64>| -> (Complex<f64>, Complex<f64>) {
         let mut p = Complex::new(poly[0], 0.0);
         let mut dp = Complex::new(0.0, 0.0);
@@ -36,7 +38,12 @@ pub fn lpc_roots(coefficients: &[f64]) -> Vec<Complex<f64>> {
     let bound = 1.0 + coefficients.iter().fold(0.0f64, |m, a| m.max(a.abs()));
     let radius = bound.min(1.2);
     let mut z: Vec<Complex<f64>> = (0..degree)
-        .map(|i| Complex::from_polar(radius, std::f64::consts::TAU * (i as f64 + 0.25) / degree as f64 + 0.4))
+        .map(|i| {
+            Complex::from_polar(
+                radius,
+                std::f64::consts::TAU * (i as f64 + 0.25) / degree as f64 + 0.4,
+            )
+        })
         .collect();
     for _ in 0..500 {
         let mut max_step = 0.0f64;
@@ -123,12 +130,30 @@ mod tests {
     fn recovers_the_resonances_a_filter_was_built_from() {
         let fs = 20_000.0;
         let want = [
-            Formant { frequency: 730.0, bandwidth: 60.0 },
-            Formant { frequency: 1090.0, bandwidth: 100.0 },
-            Formant { frequency: 2440.0, bandwidth: 120.0 },
-            Formant { frequency: 3400.0, bandwidth: 175.0 },
-            Formant { frequency: 4500.0, bandwidth: 250.0 },
-            Formant { frequency: 7000.0, bandwidth: 400.0 },
+            Formant {
+                frequency: 730.0,
+                bandwidth: 60.0,
+            },
+            Formant {
+                frequency: 1090.0,
+                bandwidth: 100.0,
+            },
+            Formant {
+                frequency: 2440.0,
+                bandwidth: 120.0,
+            },
+            Formant {
+                frequency: 3400.0,
+                bandwidth: 175.0,
+            },
+            Formant {
+                frequency: 4500.0,
+                bandwidth: 250.0,
+            },
+            Formant {
+                frequency: 7000.0,
+                bandwidth: 400.0,
+            },
         ];
         let a = lpc_from_formants(&want, fs);
         assert_eq!(a.len(), 12);
@@ -145,7 +170,9 @@ mod tests {
         use rand::{RngExt, SeedableRng};
         let mut rng = rand::rngs::ChaCha8Rng::seed_from_u64(17);
         for order in [1usize, 2, 5, 24, 40] {
-            let k: Vec<f64> = (0..order).map(|_| 1.9 * (rng.random::<f64>() - 0.5)).collect();
+            let k: Vec<f64> = (0..order)
+                .map(|_| 1.9 * (rng.random::<f64>() - 0.5))
+                .collect();
             let mut a = vec![0.0; order];
             crate::analysis::levinson::reflection_to_lpc(&k, &mut a);
             let roots = lpc_roots(&a);

@@ -15,7 +15,10 @@
 /// stable filter. With R(0) ≤ 0 everything is zero and the returned error is R(0).
 pub fn levinson_durbin(r: &[f64], a: &mut [f64], k: &mut [f64]) -> f64 {
     let order = a.len();
-    assert!(k.len() == order && r.len() > order, "levinson_durbin: r needs P+1 lags");
+    assert!(
+        k.len() == order && r.len() > order,
+        "levinson_durbin: r needs P+1 lags"
+    );
     a.fill(0.0);
     k.fill(0.0);
     let mut error = r[0];
@@ -76,7 +79,7 @@ pub fn lpc_to_reflection(a: &[f64], k: &mut [f64]) -> bool {
     for i in (0..a.len()).rev() {
         let ki = cur[i];
         k[i] = ki;
-        if !(ki.abs() < 1.0) {
+        if ki.is_nan() || ki.abs() >= 1.0 {
             return false;
         }
         let denom = 1.0 - ki * ki;
@@ -97,15 +100,19 @@ mod tests {
     fn solve_dense(mut m: Vec<Vec<f64>>, mut b: Vec<f64>) -> Vec<f64> {
         let n = b.len();
         for col in 0..n {
-            let piv = (col..n).max_by(|&x, &y| m[x][col].abs().total_cmp(&m[y][col].abs())).unwrap();
+            let piv = (col..n)
+                .max_by(|&x, &y| m[x][col].abs().total_cmp(&m[y][col].abs()))
+                .unwrap();
             m.swap(col, piv);
             b.swap(col, piv);
-            for row in col + 1..n {
-                let f = m[row][col] / m[col][col];
-                for c in col..n {
-                    m[row][c] -= f * m[col][c];
+            let (top, rest) = m.split_at_mut(col + 1);
+            let pivot_row = &top[col];
+            for (offset, row) in rest.iter_mut().enumerate() {
+                let f = row[col] / pivot_row[col];
+                for (x, p) in row[col..].iter_mut().zip(&pivot_row[col..]) {
+                    *x -= f * p;
                 }
-                b[row] -= f * b[col];
+                b[col + 1 + offset] -= f * b[col];
             }
         }
         let mut x = vec![0.0; n];

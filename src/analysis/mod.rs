@@ -7,12 +7,12 @@
 //! Both the lip-sync path and the synthesizer read these frames and nothing else.
 
 pub mod autocorrelation;
+pub mod export;
 pub mod filter;
 pub mod formants;
 pub mod levinson;
 pub mod pitch;
 pub mod spectrum;
-pub mod export;
 mod window;
 
 use serde::{Deserialize, Serialize};
@@ -106,13 +106,24 @@ impl AnalysisConfig {
     pub fn validate(&self) -> Result<()> {
         let rate = f64::from(self.sample_rate_hz);
         if !(4_000..=192_000).contains(&self.sample_rate_hz) {
-            return Err(Error::invalid("analysis rate", self.sample_rate_hz, "expected 4000-192000 Hz"));
+            return Err(Error::invalid(
+                "analysis rate",
+                self.sample_rate_hz,
+                "expected 4000-192000 Hz",
+            ));
         }
-        if !(self.frame_rate_hz.is_finite() && self.frame_rate_hz >= 1.0 && self.frame_rate_hz <= rate / 8.0) {
+        if !(self.frame_rate_hz.is_finite()
+            && self.frame_rate_hz >= 1.0
+            && self.frame_rate_hz <= rate / 8.0)
+        {
             return Err(Error::invalid(
                 "analysis frame rate",
                 self.frame_rate_hz,
-                format!("expected 1-{} frames/s at {} Hz", rate / 8.0, self.sample_rate_hz),
+                format!(
+                    "expected 1-{} frames/s at {} Hz",
+                    rate / 8.0,
+                    self.sample_rate_hz
+                ),
             ));
         }
         if let Some(ms) = self.window_ms {
@@ -125,17 +136,32 @@ impl AnalysisConfig {
             return Err(Error::invalid(
                 "order",
                 self.order,
-                format!("expected 1-{} (below the window's {window} samples)", (window.saturating_sub(1)).min(100)),
+                format!(
+                    "expected 1-{} (below the window's {window} samples)",
+                    (window.saturating_sub(1)).min(100)
+                ),
             ));
         }
-        if !(self.pre_emphasis_hz.is_finite() && (0.0..=rate / 4.0).contains(&self.pre_emphasis_hz)) {
-            return Err(Error::invalid("pre-emphasis", self.pre_emphasis_hz, format!("expected 0-{} Hz", rate / 4.0)));
+        if !(self.pre_emphasis_hz.is_finite() && (0.0..=rate / 4.0).contains(&self.pre_emphasis_hz))
+        {
+            return Err(Error::invalid(
+                "pre-emphasis",
+                self.pre_emphasis_hz,
+                format!("expected 0-{} Hz", rate / 4.0),
+            ));
         }
         if !(self.voicing_threshold.is_finite() && (0.0..=1.0).contains(&self.voicing_threshold)) {
-            return Err(Error::invalid("voicing threshold", self.voicing_threshold, "expected 0-1"));
+            return Err(Error::invalid(
+                "voicing threshold",
+                self.voicing_threshold,
+                "expected 0-1",
+            ));
         }
-        if !(self.f0_min_hz.is_finite() && self.f0_min_hz >= 20.0 && self.f0_max_hz.is_finite()
-            && self.f0_max_hz > self.f0_min_hz * 1.5 && self.f0_max_hz <= 1000.0)
+        if !(self.f0_min_hz.is_finite()
+            && self.f0_min_hz >= 20.0
+            && self.f0_max_hz.is_finite()
+            && self.f0_max_hz > self.f0_min_hz * 1.5
+            && self.f0_max_hz <= 1000.0)
         {
             return Err(Error::invalid(
                 "pitch range",
@@ -144,7 +170,11 @@ impl AnalysisConfig {
             ));
         }
         if !(self.silence_db.is_finite() && (0.0..=200.0).contains(&self.silence_db)) {
-            return Err(Error::invalid("silence level", self.silence_db, "expected 0-200 dB"));
+            return Err(Error::invalid(
+                "silence level",
+                self.silence_db,
+                "expected 0-200 dB",
+            ));
         }
         Ok(())
     }
@@ -206,7 +236,10 @@ impl Analysis {
 
     /// The pre-emphasis coefficient μ the frames were made with (0 for none).
     pub fn pre_emphasis_coefficient(&self) -> f64 {
-        pre_emphasis_coefficient(self.config.pre_emphasis_hz, f64::from(self.config.sample_rate_hz))
+        pre_emphasis_coefficient(
+            self.config.pre_emphasis_hz,
+            f64::from(self.config.sample_rate_hz),
+        )
     }
 }
 
@@ -274,7 +307,13 @@ impl Analyzer {
             let end_sample = (((n + 1) as f64 * hop).round() as usize).min(samples.len());
             let centre = (n as f64 + 0.5) * hop;
             let frame = self.lpc_frame(samples, &emphasized, centre, start_sample, end_sample);
-            inverse_filter(&emphasized, &frame.coefficients, start_sample, end_sample, &mut residual);
+            inverse_filter(
+                &emphasized,
+                &frame.coefficients,
+                start_sample,
+                end_sample,
+                &mut residual,
+            );
             frames.push(frame);
         }
 
@@ -290,7 +329,12 @@ impl Analyzer {
             .zip(&pitch)
             .map(|(f, p)| f.rms > gate && !p.candidates.is_empty())
             .collect();
-        let voiced = pitch::decide_voicing(&pitch, &allowed, cfg.voicing_threshold, pitch::VOICING_SWITCH_COST);
+        let voiced = pitch::decide_voicing(
+            &pitch,
+            &allowed,
+            cfg.voicing_threshold,
+            pitch::VOICING_SWITCH_COST,
+        );
         let f0 = track_f0(&pitch, &voiced, 1.0 / cfg.frame_rate_hz, cfg.f0_min_hz);
         for ((frame, p), f0) in frames.iter_mut().zip(&pitch).zip(f0) {
             frame.voicing_error = p.voicing_error;
@@ -306,7 +350,14 @@ impl Analyzer {
     }
 
     /// LPC of the frame centred at `centre` (fractional sample index).
-    fn lpc_frame(&mut self, raw: &[f64], emphasized: &[f64], centre: f64, start_sample: usize, end_sample: usize) -> Frame {
+    fn lpc_frame(
+        &mut self,
+        raw: &[f64],
+        emphasized: &[f64],
+        centre: f64,
+        start_sample: usize,
+        end_sample: usize,
+    ) -> Frame {
         let len = self.window.len();
         let first = (centre - len as f64 / 2.0).round() as isize;
         let mut raw_energy = 0.0;

@@ -112,7 +112,9 @@ impl PitchTracker {
         let len = ((window_s * rate).round() as usize).max(8);
         let window = super::WindowKind::Hann.build(len);
         let lag_min = ((rate / f0_max_hz).floor() as usize).max(2);
-        let lag_max = ((rate / f0_min_hz).ceil() as usize).min(len - 2).max(lag_min + 2);
+        let lag_max = ((rate / f0_min_hz).ceil() as usize)
+            .min(len - 2)
+            .max(lag_min + 2);
         let mut window_correlation = vec![0.0; lag_max + 2];
         super::autocorrelation::autocorrelation(&window, &mut window_correlation);
         let r0 = window_correlation[0];
@@ -138,7 +140,10 @@ impl PitchTracker {
     pub fn prepare(&self, residual: &[f64]) -> Vec<f64> {
         let mut x = residual.to_vec();
         // Butterworth 4th order = two sections with Q = 1 / (2 cos(π/8)), 1 / (2 cos(3π/8)).
-        for q in [1.0 / (2.0 * (PI / 8.0).cos()), 1.0 / (2.0 * (3.0 * PI / 8.0).cos())] {
+        for q in [
+            1.0 / (2.0 * (PI / 8.0).cos()),
+            1.0 / (2.0 * (3.0 * PI / 8.0).cos()),
+        ] {
             Biquad::lowpass(VOICING_LOWPASS_HZ, self.sample_rate_hz, q).run(&mut x);
         }
         x.into_iter().step_by(self.decimation).collect()
@@ -169,7 +174,7 @@ impl PitchTracker {
             voicing_error: 1.0,
             candidates: Vec::new(),
         };
-        if !(r0 > 1e-20) {
+        if r0.is_nan() || r0 <= 1e-20 {
             return silent;
         }
         let top = self.lag_max + 1;
@@ -181,12 +186,20 @@ impl PitchTracker {
         let mut best = 0.0f64;
         let mut candidates: Vec<PitchCandidate> = Vec::new();
         for lag in self.lag_min..=self.lag_max {
-            let (prev, here, next) = (rho(lag - 1, &self.r), rho(lag, &self.r), rho(lag + 1, &self.r));
+            let (prev, here, next) = (
+                rho(lag - 1, &self.r),
+                rho(lag, &self.r),
+                rho(lag + 1, &self.r),
+            );
             best = best.max(here);
             if here > 0.0 && here >= prev && here > next {
                 // Parabolic interpolation of the peak position and height.
                 let denom = prev - 2.0 * here + next;
-                let shift = if denom < 0.0 { (0.5 * (prev - next) / denom).clamp(-0.5, 0.5) } else { 0.0 };
+                let shift = if denom < 0.0 {
+                    (0.5 * (prev - next) / denom).clamp(-0.5, 0.5)
+                } else {
+                    0.0
+                };
                 let height = here - 0.25 * (prev - next) * shift;
                 let f0 = rate / (lag as f64 + shift);
                 if f0 >= self.f0_min_hz * 0.98 && f0 <= self.f0_max_hz * 1.02 {
@@ -211,7 +224,12 @@ impl PitchTracker {
 /// every switch costs `switch_cost`. With a zero switch cost this is the plain threshold; a
 /// small one removes single-frame flips and lets a boundary frame follow its neighbours.
 /// Frames not `allowed` (silence, no pitch candidate) are never voiced.
-pub fn decide_voicing(pitch: &[FramePitch], allowed: &[bool], threshold: f64, switch_cost: f64) -> Vec<bool> {
+pub fn decide_voicing(
+    pitch: &[FramePitch],
+    allowed: &[bool],
+    threshold: f64,
+    switch_cost: f64,
+) -> Vec<bool> {
     let n = pitch.len();
     if n == 0 {
         return Vec::new();
@@ -219,12 +237,16 @@ pub fn decide_voicing(pitch: &[FramePitch], allowed: &[bool], threshold: f64, sw
     let local = |i: usize| -> [f64; 2] {
         let e = pitch[i].voicing_error;
         let unvoiced = (threshold - e).max(0.0);
-        let voiced = if allowed[i] { (e - threshold).max(0.0) } else { f64::INFINITY };
+        let voiced = if allowed[i] {
+            (e - threshold).max(0.0)
+        } else {
+            f64::INFINITY
+        };
         [unvoiced, voiced]
     };
     let mut cost = local(0);
     let mut back = vec![[0u8; 2]; n];
-    for i in 1..n {
+    for (i, step) in back.iter_mut().enumerate().skip(1) {
         let l = local(i);
         let mut next = [0.0; 2];
         for s in 0..2 {
@@ -232,10 +254,10 @@ pub fn decide_voicing(pitch: &[FramePitch], allowed: &[bool], threshold: f64, sw
             let switch = cost[1 - s] + switch_cost;
             if stay <= switch {
                 next[s] = stay + l[s];
-                back[i][s] = s as u8;
+                step[s] = s as u8;
             } else {
                 next[s] = switch + l[s];
-                back[i][s] = (1 - s) as u8;
+                step[s] = (1 - s) as u8;
             }
         }
         cost = next;
@@ -341,8 +363,17 @@ mod tests {
             // Below the default 0.3 threshold even at 80 Hz, where the 33 ms window holds only
             // 2.7 periods and the window correction is least exact.
             let bound = if f0 < 100.0 { 0.3 } else { 0.1 };
-            assert!(p.voicing_error < bound, "f0 {f0}: error {}", p.voicing_error);
-            let track = track_f0(&[p.clone(), p.clone(), p], &[true; 3], 1.0 / 60.0, 1000.0 / 13.0);
+            assert!(
+                p.voicing_error < bound,
+                "f0 {f0}: error {}",
+                p.voicing_error
+            );
+            let track = track_f0(
+                &[p.clone(), p.clone(), p],
+                &[true; 3],
+                1.0 / 60.0,
+                1000.0 / 13.0,
+            );
             let got = track[1].unwrap();
             assert!((got / f0 - 1.0).abs() < 0.01, "f0 {f0}: got {got}");
         }
@@ -355,9 +386,15 @@ mod tests {
         let x: Vec<f64> = (0..16_000).map(|_| rng.random::<f64>() - 0.5).collect();
         let mut tracker = PitchTracker::new(rate, 0.04, 77.0, 400.0);
         let prepared = tracker.prepare(&x);
-        let mut errors: Vec<f64> = (1..15).map(|i| tracker.frame(&prepared, i as f64 * 1000.0).voicing_error).collect();
+        let mut errors: Vec<f64> = (1..15)
+            .map(|i| tracker.frame(&prepared, i as f64 * 1000.0).voicing_error)
+            .collect();
         errors.sort_by(f64::total_cmp);
-        assert!(errors[errors.len() / 2] > 0.4, "median noise error {:?}", errors);
+        assert!(
+            errors[errors.len() / 2] > 0.4,
+            "median noise error {:?}",
+            errors
+        );
         let silent = tracker.frame(&vec![0.0; 4000], 2000.0);
         assert_eq!(silent.voicing_error, 1.0);
         assert!(silent.candidates.is_empty());
@@ -366,9 +403,15 @@ mod tests {
     #[test]
     fn viterbi_prefers_a_smooth_track_over_an_isolated_octave_jump() {
         let c = |f0_hz, strength| PitchCandidate { f0_hz, strength };
-        let steady = FramePitch { voicing_error: 0.1, candidates: vec![c(100.0, 0.9), c(200.0, 0.5)] };
+        let steady = FramePitch {
+            voicing_error: 0.1,
+            candidates: vec![c(100.0, 0.9), c(200.0, 0.5)],
+        };
         // The middle frame's strongest peak is the octave above, barely.
-        let jumpy = FramePitch { voicing_error: 0.1, candidates: vec![c(200.0, 0.91), c(100.0, 0.9)] };
+        let jumpy = FramePitch {
+            voicing_error: 0.1,
+            candidates: vec![c(200.0, 0.91), c(100.0, 0.9)],
+        };
         let track = track_f0(&[steady.clone(), jumpy, steady], &[true; 3], 0.01, 77.0);
         assert_eq!(track, vec![Some(100.0); 3]);
         let unvoiced = track_f0(&[FramePitch::default()], &[true], 0.01, 77.0);

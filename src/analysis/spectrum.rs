@@ -17,7 +17,9 @@ pub struct LpcSpectrum {
 
 impl std::fmt::Debug for LpcSpectrum {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("LpcSpectrum").field("points", &self.points).finish()
+        f.debug_struct("LpcSpectrum")
+            .field("points", &self.points)
+            .finish()
     }
 }
 
@@ -101,7 +103,9 @@ mod tests {
         for points in [1usize, 8, 32, 64] {
             let mut spec = LpcSpectrum::new(points);
             for order in [0usize, 1, 10, 24, 63, 64, 130] {
-                let k: Vec<f64> = (0..order).map(|_| 1.6 * (rng.random::<f64>() - 0.5)).collect();
+                let k: Vec<f64> = (0..order)
+                    .map(|_| 1.6 * (rng.random::<f64>() - 0.5))
+                    .collect();
                 let mut a = vec![0.0; order];
                 crate::analysis::levinson::reflection_to_lpc(&k, &mut a);
                 let gain = rng.random::<f64>() + 0.1;
@@ -112,7 +116,10 @@ mod tests {
                 let scale = 1.0 + a.iter().map(|x| x.abs()).sum::<f64>();
                 for (f, s) in fast.iter().zip(&slow) {
                     let (fa, sa) = (gain / f, gain / s);
-                    assert!((fa - sa).abs() <= 1e-12 * scale, "N {points} P {order}: |A| {fa} vs {sa}");
+                    assert!(
+                        (fa - sa).abs() <= 1e-12 * scale,
+                        "N {points} P {order}: |A| {fa} vs {sa}"
+                    );
                 }
             }
         }
@@ -126,7 +133,12 @@ mod tests {
         let mut spec = LpcSpectrum::new(32);
         let mut out = vec![0.0; 32];
         spec.magnitude(&a, 1.0, &mut out);
-        let peak = out.iter().enumerate().max_by(|x, y| x.1.total_cmp(y.1)).unwrap().0;
+        let peak = out
+            .iter()
+            .enumerate()
+            .max_by(|x, y| x.1.total_cmp(y.1))
+            .unwrap()
+            .0;
         assert_eq!(peak, 8);
     }
 }

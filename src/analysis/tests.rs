@@ -43,18 +43,40 @@ fn median(mut v: Vec<f64>) -> f64 {
 
 /// A vowel-like all-pole filter: /a/ formants at 20 kHz.
 fn vowel_a(rate: f64) -> Vec<f64> {
-    let f = |frequency, bandwidth| Formant { frequency, bandwidth };
-    lpc_from_formants(&[f(730.0, 80.0), f(1090.0, 90.0), f(2440.0, 120.0), f(3400.0, 200.0)], rate)
+    let f = |frequency, bandwidth| Formant {
+        frequency,
+        bandwidth,
+    };
+    lpc_from_formants(
+        &[
+            f(730.0, 80.0),
+            f(1090.0, 90.0),
+            f(2440.0, 120.0),
+            f(3400.0, 200.0),
+        ],
+        rate,
+    )
 }
 
 #[test]
 fn recovers_known_ar_coefficients_from_noise_and_pulse_excitation() {
     let rate = 20_000.0;
-    let f = |frequency, bandwidth| Formant { frequency, bandwidth };
+    let f = |frequency, bandwidth| Formant {
+        frequency,
+        bandwidth,
+    };
     // Resonances spread over the band keep the polynomial well conditioned, so a_k errors
     // measure the estimator rather than the sensitivity of clustered roots.
     let ar4 = lpc_from_formants(&[f(1000.0, 200.0), f(3500.0, 300.0)], rate);
-    let ar8 = lpc_from_formants(&[f(800.0, 150.0), f(2500.0, 200.0), f(5000.0, 300.0), f(7500.0, 400.0)], rate);
+    let ar8 = lpc_from_formants(
+        &[
+            f(800.0, 150.0),
+            f(2500.0, 200.0),
+            f(5000.0, 300.0),
+            f(7500.0, 400.0),
+        ],
+        rate,
+    );
     for (name, truth) in [("AR(4)", ar4), ("AR(8)", ar8)] {
         let config = AnalysisConfig {
             order: truth.len(),
@@ -93,15 +115,31 @@ fn residual_through_the_synthesis_filter_reconstructs_the_input() {
     let peak = s.iter().fold(0.0f64, |m, x| m.max(x.abs()));
     let s: Vec<f64> = s.iter().map(|x| 0.8 * x / peak).collect();
     for pre_emphasis_hz in [0.0, 50.0] {
-        let config = AnalysisConfig { pre_emphasis_hz, ..AnalysisConfig::default() };
+        let config = AnalysisConfig {
+            pre_emphasis_hz,
+            ..AnalysisConfig::default()
+        };
         let analysis = Analyzer::new(config).unwrap().analyze(&s);
         let mut y = vec![0.0; s.len()];
         for f in &analysis.frames {
-            synthesis_filter(&analysis.residual, &f.coefficients, f.start_sample, f.end_sample, &mut y);
+            synthesis_filter(
+                &analysis.residual,
+                &f.coefficients,
+                f.start_sample,
+                f.end_sample,
+                &mut y,
+            );
         }
         de_emphasis(&mut y, analysis.pre_emphasis_coefficient());
-        let max_err = s.iter().zip(&y).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
-        assert!(max_err < 1e-9, "pre-emphasis {pre_emphasis_hz}: max error {max_err}");
+        let max_err = s
+            .iter()
+            .zip(&y)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(
+            max_err < 1e-9,
+            "pre-emphasis {pre_emphasis_hz}: max error {max_err}"
+        );
         // The frames tile the signal exactly.
         assert_eq!(analysis.frames[0].start_sample, 0);
         assert_eq!(analysis.frames.last().unwrap().end_sample, s.len());
@@ -118,14 +156,24 @@ fn f0_of_pulse_excited_vowels_is_within_two_percent() {
         let s = all_pole(&vowel_a(rate), &pulse_train(f0, rate, 20_000));
         let peak = s.iter().fold(0.0f64, |m, x| m.max(x.abs()));
         let s: Vec<f64> = s.iter().map(|x| 0.5 * x / peak).collect();
-        let analysis = Analyzer::new(AnalysisConfig::default()).unwrap().analyze(&s);
+        let analysis = Analyzer::new(AnalysisConfig::default())
+            .unwrap()
+            .analyze(&s);
         let inner = &analysis.frames[3..analysis.frames.len() - 3];
         let voiced = inner.iter().filter(|f| f.voiced).count();
         assert_eq!(voiced, inner.len(), "f0 {f0}: every inner frame voiced");
         for fr in inner {
             let got = fr.f0_hz.unwrap();
-            assert!((got / f0 - 1.0).abs() < 0.02, "f0 {f0}: frame at {:.3}s says {got}", fr.time_s);
-            assert!(fr.voicing_error < 0.3, "f0 {f0}: voicing error {}", fr.voicing_error);
+            assert!(
+                (got / f0 - 1.0).abs() < 0.02,
+                "f0 {f0}: frame at {:.3}s says {got}",
+                fr.time_s
+            );
+            assert!(
+                fr.voicing_error < 0.3,
+                "f0 {f0}: voicing error {}",
+                fr.voicing_error
+            );
         }
     }
 }
@@ -136,15 +184,23 @@ fn noise_excitation_is_unvoiced_at_the_default_threshold() {
     let s = all_pole(&vowel_a(rate), &white_noise(20_000, 9));
     let peak = s.iter().fold(0.0f64, |m, x| m.max(x.abs()));
     let s: Vec<f64> = s.iter().map(|x| 0.5 * x / peak).collect();
-    let analysis = Analyzer::new(AnalysisConfig::default()).unwrap().analyze(&s);
+    let analysis = Analyzer::new(AnalysisConfig::default())
+        .unwrap()
+        .analyze(&s);
     let voiced = analysis.frames.iter().filter(|f| f.voiced).count();
-    assert!(voiced * 10 < analysis.frames.len(), "{voiced} of {} noise frames voiced", analysis.frames.len());
+    assert!(
+        voiced * 10 < analysis.frames.len(),
+        "{voiced} of {} noise frames voiced",
+        analysis.frames.len()
+    );
 }
 
 #[test]
 fn frame_count_and_times_follow_the_hop() {
     let s = vec![0.0; 20_000]; // 1 s at 20 kHz
-    let analysis = Analyzer::new(AnalysisConfig::default()).unwrap().analyze(&s);
+    let analysis = Analyzer::new(AnalysisConfig::default())
+        .unwrap()
+        .analyze(&s);
     assert_eq!(analysis.frames.len(), 60);
     assert!((analysis.frames[0].time_s - 0.5 / 60.0).abs() < 1e-12);
     assert!((analysis.frames[59].time_s - 59.5 / 60.0).abs() < 1e-12);
@@ -153,7 +209,9 @@ fn frame_count_and_times_follow_the_hop() {
 #[test]
 fn degenerate_signals_give_finite_stable_frames() {
     let n = 8_000;
-    let square: Vec<f64> = (0..n).map(|i| if (i / 50) % 2 == 0 { 1.0 } else { -1.0 }).collect();
+    let square: Vec<f64> = (0..n)
+        .map(|i| if (i / 50) % 2 == 0 { 1.0 } else { -1.0 })
+        .collect();
     let mut impulse = vec![0.0; n];
     impulse[n / 2] = 1.0;
     let cases: [(&str, Vec<f64>); 5] = [
@@ -164,25 +222,50 @@ fn degenerate_signals_give_finite_stable_frames() {
         ("one sample", vec![0.3]),
     ];
     for (name, s) in cases {
-        let analysis = Analyzer::new(AnalysisConfig::default()).unwrap().analyze(&s);
+        let analysis = Analyzer::new(AnalysisConfig::default())
+            .unwrap()
+            .analyze(&s);
         assert!(!analysis.frames.is_empty(), "{name}");
         for f in &analysis.frames {
             assert_frame_sane(f, name);
         }
-        assert!(analysis.residual.iter().all(|x| x.is_finite()), "{name}: residual");
+        assert!(
+            analysis.residual.iter().all(|x| x.is_finite()),
+            "{name}: residual"
+        );
         if name == "silence" {
-            assert!(analysis.frames.iter().all(|f| f.error == 1.0 && f.voicing_error == 1.0 && !f.voiced));
+            assert!(
+                analysis
+                    .frames
+                    .iter()
+                    .all(|f| f.error == 1.0 && f.voicing_error == 1.0 && !f.voiced)
+            );
         }
     }
 }
 
 fn assert_frame_sane(f: &Frame, name: &str) {
-    assert!(f.gain.is_finite() && f.gain >= 0.0, "{name}: gain {}", f.gain);
+    assert!(
+        f.gain.is_finite() && f.gain >= 0.0,
+        "{name}: gain {}",
+        f.gain
+    );
     assert!((0.0..=1.0).contains(&f.error), "{name}: error {}", f.error);
-    assert!((0.0..=1.0).contains(&f.voicing_error), "{name}: voicing error {}", f.voicing_error);
+    assert!(
+        (0.0..=1.0).contains(&f.voicing_error),
+        "{name}: voicing error {}",
+        f.voicing_error
+    );
     assert!(f.rms.is_finite(), "{name}: rms");
-    assert!(f.reflection.iter().all(|k| k.abs() < 1.0), "{name}: |k| >= 1 in {:?}", f.reflection);
-    assert!(f.coefficients.iter().all(|a| a.is_finite()), "{name}: coefficients");
+    assert!(
+        f.reflection.iter().all(|k| k.abs() < 1.0),
+        "{name}: |k| >= 1 in {:?}",
+        f.reflection
+    );
+    assert!(
+        f.coefficients.iter().all(|a| a.is_finite()),
+        "{name}: coefficients"
+    );
     assert_eq!(f.voiced, f.f0_hz.is_some());
     if let Some(f0) = f.f0_hz {
         assert!(f0.is_finite() && f0 > 50.0 && f0 < 500.0, "{name}: f0 {f0}");
@@ -192,18 +275,46 @@ fn assert_frame_sane(f: &Frame, name: &str) {
 #[test]
 fn invalid_configs_are_refused_with_the_field_named() {
     let bad = [
-        AnalysisConfig { order: 0, ..AnalysisConfig::default() },
-        AnalysisConfig { order: 5000, ..AnalysisConfig::default() },
-        AnalysisConfig { sample_rate_hz: 100, ..AnalysisConfig::default() },
-        AnalysisConfig { frame_rate_hz: f64::NAN, ..AnalysisConfig::default() },
-        AnalysisConfig { frame_rate_hz: 0.0, ..AnalysisConfig::default() },
-        AnalysisConfig { window_ms: Some(-1.0), ..AnalysisConfig::default() },
-        AnalysisConfig { voicing_threshold: 1.5, ..AnalysisConfig::default() },
-        AnalysisConfig { f0_min_hz: 300.0, f0_max_hz: 310.0, ..AnalysisConfig::default() },
+        AnalysisConfig {
+            order: 0,
+            ..AnalysisConfig::default()
+        },
+        AnalysisConfig {
+            order: 5000,
+            ..AnalysisConfig::default()
+        },
+        AnalysisConfig {
+            sample_rate_hz: 100,
+            ..AnalysisConfig::default()
+        },
+        AnalysisConfig {
+            frame_rate_hz: f64::NAN,
+            ..AnalysisConfig::default()
+        },
+        AnalysisConfig {
+            frame_rate_hz: 0.0,
+            ..AnalysisConfig::default()
+        },
+        AnalysisConfig {
+            window_ms: Some(-1.0),
+            ..AnalysisConfig::default()
+        },
+        AnalysisConfig {
+            voicing_threshold: 1.5,
+            ..AnalysisConfig::default()
+        },
+        AnalysisConfig {
+            f0_min_hz: 300.0,
+            f0_max_hz: 310.0,
+            ..AnalysisConfig::default()
+        },
     ];
     for config in bad {
         let err = Analyzer::new(config).unwrap_err();
-        assert!(matches!(err, Error::InvalidParameter { .. }), "{config:?}: {err}");
+        assert!(
+            matches!(err, Error::InvalidParameter { .. }),
+            "{config:?}: {err}"
+        );
     }
     assert_eq!(AnalysisConfig::for_rate(16_000).order, 20);
     assert_eq!(AnalysisConfig::default().window_samples(), 667);

@@ -76,7 +76,9 @@ impl FromStr for WindowKind {
         WindowKind::ALL
             .into_iter()
             .find(|w| w.name().eq_ignore_ascii_case(s))
-            .ok_or_else(|| crate::Error::invalid("window", s, "one of hamming, hann, blackman, rectangular"))
+            .ok_or_else(|| {
+                crate::Error::invalid("window", s, "one of hamming, hann, blackman, rectangular")
+            })
     }
 }
 

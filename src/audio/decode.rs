@@ -102,7 +102,9 @@ fn decode_wav(bytes: &[u8], path: &Path) -> std::result::Result<(Vec<f64>, usize
         Err(hound::Error::FormatError(msg)) if msg.contains("channels") => {
             return Err(WavError::Fatal(Error::NoChannels { path: path.into() }));
         }
-        Err(hound::Error::FormatError(msg)) => return Err(fatal(format!("not a valid WAV file ({msg})"))),
+        Err(hound::Error::FormatError(msg)) => {
+            return Err(fatal(format!("not a valid WAV file ({msg})")));
+        }
         Err(hound::Error::IoError(e)) => return Err(fatal(format!("truncated WAV header ({e})"))),
         Err(e) => return Err(fatal(format!("not a valid WAV file ({e})"))),
     };
@@ -160,7 +162,12 @@ fn decode_symphonia(bytes: &[u8], path: &Path) -> Result<(Vec<f64>, usize, u32)>
         hint.with_extension(ext);
     }
     let mut format = symphonia::default::get_probe()
-        .probe(&hint, mss, FormatOptions::default(), MetadataOptions::default())
+        .probe(
+            &hint,
+            mss,
+            FormatOptions::default(),
+            MetadataOptions::default(),
+        )
         .map_err(|_| {
             decode_err("not an audio file lpvox can read (WAV, FLAC, Ogg Vorbis, MP3)".into())
         })?;
@@ -229,7 +236,11 @@ fn decode_symphonia(bytes: &[u8], path: &Path) -> Result<(Vec<f64>, usize, u32)>
             interleaved.push(plane[i]);
         }
     }
-    let channels = if planes.is_empty() { channels } else { planes.len() };
+    let channels = if planes.is_empty() {
+        channels
+    } else {
+        planes.len()
+    };
     Ok((interleaved, channels, rate))
 }
 
@@ -237,7 +248,10 @@ fn decode_symphonia(bytes: &[u8], path: &Path) -> Result<(Vec<f64>, usize, u32)>
 mod tests {
     use super::*;
 
-    fn wav_bytes(spec: hound::WavSpec, write: impl FnOnce(&mut hound::WavWriter<&mut Cursor<Vec<u8>>>)) -> Vec<u8> {
+    fn wav_bytes(
+        spec: hound::WavSpec,
+        write: impl FnOnce(&mut hound::WavWriter<&mut Cursor<Vec<u8>>>),
+    ) -> Vec<u8> {
         let mut cursor = Cursor::new(Vec::new());
         {
             let mut w = hound::WavWriter::new(&mut cursor, spec).unwrap();
@@ -259,8 +273,16 @@ mod tests {
     #[test]
     fn every_integer_depth_scales_full_scale_to_about_one() {
         for bits in [8u16, 16, 24, 32] {
-            let max = if bits == 32 { i32::MAX } else { (1i32 << (bits - 1)) - 1 };
-            let min = if bits == 32 { i32::MIN } else { -(1i32 << (bits - 1)) };
+            let max = if bits == 32 {
+                i32::MAX
+            } else {
+                (1i32 << (bits - 1)) - 1
+            };
+            let min = if bits == 32 {
+                i32::MIN
+            } else {
+                -(1i32 << (bits - 1))
+            };
             let bytes = wav_bytes(spec(1, 8000, bits, hound::SampleFormat::Int), |w| {
                 for v in [0, max, min] {
                     if bits == 8 {
@@ -275,7 +297,11 @@ mod tests {
             let audio = read_audio_bytes(&bytes, Path::new("x.wav")).unwrap();
             assert_eq!(audio.samples.len(), 3, "{bits}-bit");
             assert_eq!(audio.samples[0], 0.0);
-            assert!((audio.samples[1] - 1.0).abs() < 1e-2, "{bits}-bit max {}", audio.samples[1]);
+            assert!(
+                (audio.samples[1] - 1.0).abs() < 1e-2,
+                "{bits}-bit max {}",
+                audio.samples[1]
+            );
             assert_eq!(audio.samples[2], -1.0, "{bits}-bit min");
         }
     }
@@ -325,7 +351,10 @@ mod tests {
         assert!(err.to_string().contains("truncated"), "{err}");
         // A header and no data at all.
         let empty = wav_bytes(spec(1, 16000, 16, hound::SampleFormat::Int), |_| {});
-        assert!(matches!(read_audio_bytes(&empty, p), Err(Error::Empty { .. })));
+        assert!(matches!(
+            read_audio_bytes(&empty, p),
+            Err(Error::Empty { .. })
+        ));
         // Every prefix of a valid file is an error or a valid decode, never a panic.
         for n in 0..good.len() {
             let _ = read_audio_bytes(&good[..n], p);
@@ -342,7 +371,10 @@ mod tests {
         bytes[28..32].copy_from_slice(&10u32.to_le_bytes());
         assert!(matches!(
             read_audio_bytes(&bytes, Path::new("r.wav")),
-            Err(Error::SampleRate { sample_rate_hz: 5, .. })
+            Err(Error::SampleRate {
+                sample_rate_hz: 5,
+                ..
+            })
         ));
         bytes[24..28].copy_from_slice(&16000u32.to_le_bytes());
         bytes[28..32].copy_from_slice(&32000u32.to_le_bytes());

@@ -21,7 +21,8 @@ pub fn resample(audio: &Audio, to_hz: u32) -> Result<Audio> {
         reason,
     };
     let frames = audio.samples.len();
-    let input = InterleavedSlice::new(&audio.samples[..], 1, frames).map_err(|e| err(e.to_string()))?;
+    let input =
+        InterleavedSlice::new(&audio.samples[..], 1, frames).map_err(|e| err(e.to_string()))?;
     let mut resampler = Fft::<f64>::new(from_hz as usize, to_hz as usize, 1024, 1, FixedSync::Both)
         .map_err(|e| err(e.to_string()))?;
     let output = resampler
@@ -49,7 +50,11 @@ mod tests {
             .collect();
         let out = resample(&Audio::mono(samples, from), 20_000).unwrap();
         let expected_len = (n as f64 * 20_000.0 / 44_100.0).ceil() as usize;
-        assert!(out.samples.len().abs_diff(expected_len) <= 1, "{} vs {expected_len}", out.samples.len());
+        assert!(
+            out.samples.len().abs_diff(expected_len) <= 1,
+            "{} vs {expected_len}",
+            out.samples.len()
+        );
         // Fit amplitude and phase over the middle: the level is kept, and the start-up delay is
         // trimmed to within half an output sample (rubato trims whole samples).
         let (mut in_phase, mut quadrature) = (0.0, 0.0);

@@ -152,7 +152,11 @@ mod tests {
         let report = write_wav(&path, &loud, 16_000, WavFormat::Pcm16).unwrap();
         assert!((report.scaled_by - 0.999 / 2.0).abs() < 1e-12);
         let back = read_audio(&path).unwrap();
-        assert!((back.samples[1] - 0.999).abs() < 1e-3, "{}", back.samples[1]);
+        assert!(
+            (back.samples[1] - 0.999).abs() < 1e-3,
+            "{}",
+            back.samples[1]
+        );
         assert!((back.samples[2] + 0.749).abs() < 1e-3);
     }
 
