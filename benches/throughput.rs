@@ -21,6 +21,37 @@ fn main() {
         median.as_secs_f64() * 3600.0 / seconds
     );
 
+    // Kernels in the same process: the lag-blocked autocorrelation the analyser uses against
+    // one dot product per lag, on every 667-sample frame of the signal at order 24.
+    let frames: Vec<&[f64]> = signal.chunks_exact(667).collect();
+    let padded: Vec<Vec<f64>> = frames
+        .iter()
+        .map(|f| {
+            let mut p = f.to_vec();
+            p.resize(
+                lpvox::analysis::autocorrelation::padded_len(667, 0, 25),
+                0.0,
+            );
+            p
+        })
+        .collect();
+    let mut r = vec![0.0; 25];
+    let blocked = common::median_time(9, || {
+        for p in &padded {
+            lpvox::analysis::autocorrelation::autocorrelation_padded(p, 667, 0, &mut r);
+        }
+    });
+    let per_lag = common::median_time(9, || {
+        for f in &frames {
+            for (lag, slot) in r.iter_mut().enumerate() {
+                *slot = lpvox::analysis::autocorrelation::dot(&f[..f.len() - lag], &f[lag..]);
+            }
+        }
+    });
+    let audio_s = (frames.len() * 667) as f64 / 20_000.0;
+    common::report("autocorrelation 667 x 25, lag-blocked", blocked, audio_s);
+    common::report("autocorrelation 667 x 25, dot per lag", per_lag, audio_s);
+
     // The LPC part alone (no pitch search), for the 17k multiply-adds per frame estimate.
     let mut spectrum = lpvox::analysis::LpcSpectrum::new(32);
     let analysis = analyzer.analyze(&signal);

@@ -19,6 +19,7 @@ pub enum Format {
 
 /// Analyse speech into LPC frames: gain, errors, voicing, F0, reflection and predictor coefficients
 #[derive(Args, Debug)]
+#[command(allow_negative_numbers = true)]
 pub struct AnalyzeArgs {
     /// Input audio (WAV, FLAC, Ogg Vorbis, MP3)
     pub input: PathBuf,

@@ -30,7 +30,18 @@ fn run(cli: Cli) -> Result<ExitCode> {
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(err) if !err.use_stderr() => err.exit(), // --help, --version
+        Err(err) => {
+            // One line, like every other lpvox error; `--help` has the rest.
+            let text = err.to_string();
+            let first = text.lines().next().unwrap_or("invalid arguments");
+            let message = first.trim_start_matches("error: ");
+            eprintln!("lpvox: error: {message} (see lpvox --help)");
+            return ExitCode::from(2);
+        }
+    };
     match run(cli) {
         Ok(code) => code,
         Err(err) => {

@@ -7,7 +7,15 @@
 use std::time::{Duration, Instant};
 
 /// Median wall time of `runs` calls of `f` (after one untimed warm-up call).
+///
+/// `LPVOX_BENCH_RUNS=1` overrides the count, e.g. to count instructions under
+/// `valgrind --tool=callgrind`, which is repeatable when the machine is busy.
 pub fn median_time<T>(runs: usize, mut f: impl FnMut() -> T) -> Duration {
+    let runs = std::env::var("LPVOX_BENCH_RUNS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(runs)
+        .max(1);
     std::hint::black_box(f());
     let mut times: Vec<Duration> = (0..runs)
         .map(|_| {

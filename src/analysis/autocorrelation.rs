@@ -1,5 +1,9 @@
 //! The autocorrelation of a windowed frame (Lewis, eq. for R(τ); Rabiner & Schafer 8.1.1):
 //! R(τ) = Σ_n x[n] x[n+τ], τ = 0..P.
+//!
+//! The fast path is a lag-blocked direct sum ([`autocorrelation_padded`]); measured with
+//! `cargo bench --bench throughput` it beats both one dot product per lag and the FFT route
+//! (|FFT|² of the zero-padded frame, inverse-transformed) at LPC orders.
 
 /// Dot product with four independent accumulators, so the compiler can vectorise it.
 #[inline]
@@ -26,12 +30,65 @@ pub fn dot(a: &[f64], b: &[f64]) -> f64 {
 
 /// Writes R(0) … R(r.len() − 1) of `x` into `r` (lags beyond the frame give 0).
 pub fn autocorrelation(x: &[f64], r: &mut [f64]) {
-    for (lag, slot) in r.iter_mut().enumerate() {
-        *slot = if lag < x.len() {
-            dot(&x[..x.len() - lag], &x[lag..])
-        } else {
-            0.0
-        };
+    autocorrelation_from_lag(x, 0, r);
+}
+
+/// Writes R(first_lag) … R(first_lag + r.len() − 1) of `x` into `r`.
+pub fn autocorrelation_from_lag(x: &[f64], first_lag: usize, r: &mut [f64]) {
+    let mut padded = x.to_vec();
+    padded.resize(padded_len(x.len(), first_lag, r.len()), 0.0);
+    autocorrelation_padded(&padded, x.len(), first_lag, r);
+}
+
+/// Lags computed together by [`autocorrelation_padded`].
+pub const LAG_BLOCK: usize = 16;
+
+/// The buffer length [`autocorrelation_padded`] needs for a frame of `len` samples.
+pub fn padded_len(len: usize, first_lag: usize, lags: usize) -> usize {
+    len + first_lag + lags.div_ceil(LAG_BLOCK).max(1) * LAG_BLOCK
+}
+
+/// The allocation-free kernel behind [`autocorrelation_from_lag`]: `x` holds the frame's `len`
+/// samples followed by zeros up to [`padded_len`].
+///
+/// Lag-parallel in blocks of [`LAG_BLOCK`]: for each n, acc[j] += x[n]·x[n+τ₀+j] over a
+/// fixed-size block the compiler keeps in vector registers (no loop-carried memory traffic,
+/// no per-lag reduction). Compiled for AVX2 + FMA where the CPU has them.
+pub fn autocorrelation_padded(x: &[f64], len: usize, first_lag: usize, r: &mut [f64]) {
+    assert!(
+        x.len() >= padded_len(len, first_lag, r.len()),
+        "frame buffer not padded"
+    );
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+        // SAFETY: the CPU has the features the function is compiled for (checked just above).
+        unsafe { autocorrelation_avx2(x, len, first_lag, r) };
+        return;
+    }
+    autocorrelation_kernel(x, len, first_lag, r);
+}
+
+/// [`autocorrelation_kernel`] compiled for AVX2 + FMA.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn autocorrelation_avx2(x: &[f64], len: usize, first_lag: usize, r: &mut [f64]) {
+    autocorrelation_kernel(x, len, first_lag, r);
+}
+
+#[inline(always)]
+fn autocorrelation_kernel(x: &[f64], len: usize, first_lag: usize, r: &mut [f64]) {
+    for (b, block) in r.chunks_mut(LAG_BLOCK).enumerate() {
+        let lag0 = first_lag + b * LAG_BLOCK;
+        let mut acc = [0.0f64; LAG_BLOCK];
+        for (n, &xn) in x[..len].iter().enumerate() {
+            let ahead: &[f64; LAG_BLOCK] = x[n + lag0..n + lag0 + LAG_BLOCK]
+                .try_into()
+                .expect("padded");
+            for j in 0..LAG_BLOCK {
+                acc[j] += xn * ahead[j];
+            }
+        }
+        block.copy_from_slice(&acc[..block.len()]);
     }
 }
 
@@ -47,12 +104,23 @@ mod tests {
             let x: Vec<f64> = (0..len).map(|_| rng.random::<f64>() - 0.5).collect();
             let mut r = vec![0.0; 30];
             autocorrelation(&x, &mut r);
+            let mut shifted = vec![0.0; 9];
+            autocorrelation_from_lag(&x, 7, &mut shifted);
             for (lag, &got) in r.iter().enumerate() {
                 let mut want = 0.0;
                 for n in 0..len.saturating_sub(lag) {
                     want += x[n] * x[n + lag];
                 }
                 assert!((got - want).abs() < 1e-12, "len {len} lag {lag}");
+                assert!(
+                    (dot(&x[..len.saturating_sub(lag)], &x[lag.min(len)..]) - want).abs() < 1e-12
+                );
+                if (7..16).contains(&lag) {
+                    assert!(
+                        (shifted[lag - 7] - want).abs() < 1e-12,
+                        "from lag 7: len {len} lag {lag}"
+                    );
+                }
             }
         }
     }

@@ -6,6 +6,8 @@
 //! input to rounding error (Lewis, "Linear prediction speech resynthesis": the residual
 //! x_t = s_t − Σ a_k s_{t−k} drives the all-pole filter).
 
+use super::autocorrelation::dot;
+
 /// The one-pole pre-emphasis coefficient for a corner frequency: μ = exp(−2π f / fs)
 /// (Praat's "pre-emphasis from" recipe); 0 Hz gives μ = 0, no emphasis.
 pub fn pre_emphasis_coefficient(pre_emphasis_hz: f64, sample_rate_hz: f64) -> f64 {
@@ -37,30 +39,60 @@ pub fn de_emphasis(y: &mut [f64], mu: f64) {
 /// Residual e[t] = s[t] − Σ_k a_k s[t−k] for t in `start..end`, written to `out[start..end]`;
 /// samples before the start of `signal` count as zero.
 pub fn inverse_filter(signal: &[f64], a: &[f64], start: usize, end: usize, out: &mut [f64]) {
-    for t in start..end {
-        let mut acc = signal[t];
-        for (k, &ak) in a.iter().enumerate() {
-            let Some(back) = t.checked_sub(k + 1) else {
-                break;
-            };
-            acc -= ak * signal[back];
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+        // SAFETY: the CPU has the features the function is compiled for (checked just above).
+        unsafe { inverse_filter_avx2(signal, a, start, end, out) };
+        return;
+    }
+    inverse_filter_kernel(signal, a, start, end, out);
+}
+
+/// [`inverse_filter_kernel`] compiled for AVX2 + FMA (4 lanes, fused multiply-add).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn inverse_filter_avx2(signal: &[f64], a: &[f64], start: usize, end: usize, out: &mut [f64]) {
+    inverse_filter_kernel(signal, a, start, end, out);
+}
+
+#[inline(always)]
+fn inverse_filter_kernel(signal: &[f64], a: &[f64], start: usize, end: usize, out: &mut [f64]) {
+    if start >= end {
+        return;
+    }
+    // FIR form, one tap at a time over the whole segment: out −= a_k · s[t−k]. Each pass is an
+    // axpy over contiguous memory, which vectorises (a dot product per sample does not).
+    let out = &mut out[start..end];
+    out.copy_from_slice(&signal[start..end]);
+    for (k, &ak) in a.iter().enumerate() {
+        let lag = k + 1;
+        // Outputs t < lag have no s[t − lag]: it counts as zero.
+        let skip = lag.saturating_sub(start);
+        if skip >= out.len() {
+            break;
         }
-        out[t] = acc;
+        let past = &signal[start + skip - lag..end - lag];
+        for (o, &p) in out[skip..].iter_mut().zip(past) {
+            *o -= ak * p;
+        }
     }
 }
 
 /// All-pole synthesis s[t] = e[t] + Σ_k a_k s[t−k] for t in `start..end`, reading the
 /// excitation from `excitation[t]` and the past output from `out` itself (state carried).
 pub fn synthesis_filter(excitation: &[f64], a: &[f64], start: usize, end: usize, out: &mut [f64]) {
-    for t in start..end {
+    let order = a.len();
+    let reversed: Vec<f64> = a.iter().rev().copied().collect();
+    let warm = end.min(order.max(start));
+    for t in start..warm {
         let mut acc = excitation[t];
-        for (k, &ak) in a.iter().enumerate() {
-            let Some(back) = t.checked_sub(k + 1) else {
-                break;
-            };
-            acc += ak * out[back];
+        for (k, &ak) in a.iter().enumerate().take(t) {
+            acc += ak * out[t - k - 1];
         }
         out[t] = acc;
+    }
+    for t in warm..end {
+        out[t] = excitation[t] + dot(&reversed, &out[t - order..t]);
     }
 }
 

@@ -23,7 +23,7 @@ pub use window::WindowKind;
 
 use crate::audio::{Audio, resample};
 use crate::error::{Error, Result};
-use autocorrelation::autocorrelation;
+use autocorrelation::{autocorrelation_padded, padded_len};
 use filter::{inverse_filter, pre_emphasis, pre_emphasis_coefficient};
 use levinson::levinson_durbin;
 use pitch::{FramePitch, PitchTracker, track_f0};
@@ -267,7 +267,7 @@ impl Analyzer {
             config.f0_max_hz,
         );
         Ok(Analyzer {
-            frame: vec![0.0; window.len()],
+            frame: vec![0.0; padded_len(window.len(), 0, config.order + 1)],
             r: vec![0.0; config.order + 1],
             window,
             window_energy,
@@ -284,7 +284,7 @@ impl Analyzer {
     /// Resamples `audio` to the analysis rate if needed, then analyses it.
     pub fn analyze_audio(&mut self, audio: &Audio) -> Result<Analysis> {
         let audio = resample(audio, self.config.sample_rate_hz)?;
-        Ok(self.analyze(&audio.samples))
+        Ok(self.analyze_signal(audio.samples))
     }
 
     /// Analyses mono samples that are already at the analysis rate.
@@ -292,6 +292,12 @@ impl Analyzer {
     /// Frame n owns the hop [round(n·hop), round((n+1)·hop)) and is centred at (n + ½)·hop;
     /// there are ⌈len / hop⌉ frames. Windows reaching past either end see zeros.
     pub fn analyze(&mut self, samples: &[f64]) -> Analysis {
+        self.analyze_signal(samples.to_vec())
+    }
+
+    /// [`analyze`](Self::analyze) taking ownership of the signal (no copy).
+    pub fn analyze_signal(&mut self, signal: Vec<f64>) -> Analysis {
+        let samples = &signal[..];
         let cfg = self.config;
         let rate = f64::from(cfg.sample_rate_hz);
         let hop = cfg.hop_samples();
@@ -343,7 +349,7 @@ impl Analyzer {
         }
         Analysis {
             config: cfg,
-            signal: samples.to_vec(),
+            signal,
             residual,
             frames,
         }
@@ -371,7 +377,7 @@ impl Analyzer {
             raw_energy += (x * w) * (x * w);
             *slot = e * w;
         }
-        autocorrelation(&self.frame, &mut self.r);
+        autocorrelation_padded(&self.frame, len, 0, &mut self.r);
         let r0 = self.r[0];
         let order = self.config.order;
         let mut coefficients = vec![0.0; order];
