@@ -21,6 +21,17 @@ fn main() {
         median.as_secs_f64() * 3600.0 / seconds
     );
 
+    // The peer scripts' frame settings (20 ms Hamming frames every 10 ms), for comparison with
+    // `../shared/tools/peers/bench_lpc_analysis.py` (Praat "To LPC" on the same material).
+    let peer = AnalysisConfig {
+        frame_rate_hz: 100.0,
+        window_ms: Some(20.0),
+        ..config
+    };
+    let mut peer_analyzer = Analyzer::new(peer).unwrap();
+    let median = common::median_time(9, || peer_analyzer.analyze(&signal));
+    common::report("analysis at 100 frames/s, 20 ms window", median, seconds);
+
     // Kernels in the same process: the lag-blocked autocorrelation the analyser uses against
     // one dot product per lag, on every 667-sample frame of the signal at order 24.
     let frames: Vec<&[f64]> = signal.chunks_exact(667).collect();
