@@ -6,7 +6,7 @@
 //! input to rounding error (Lewis, "Linear prediction speech resynthesis": the residual
 //! x_t = s_t − Σ a_k s_{t−k} drives the all-pole filter).
 
-use super::autocorrelation::dot;
+use super::kernels::{dot, has_avx2_fma, madd};
 
 /// The one-pole pre-emphasis coefficient for a corner frequency: μ = exp(−2π f / fs)
 /// (Praat's "pre-emphasis from" recipe); 0 Hz gives μ = 0, no emphasis.
@@ -40,23 +40,29 @@ pub fn de_emphasis(y: &mut [f64], mu: f64) {
 /// samples before the start of `signal` count as zero.
 pub fn inverse_filter(signal: &[f64], a: &[f64], start: usize, end: usize, out: &mut [f64]) {
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+    if has_avx2_fma() {
         // SAFETY: the CPU has the features the function is compiled for (checked just above).
         unsafe { inverse_filter_avx2(signal, a, start, end, out) };
         return;
     }
-    inverse_filter_kernel(signal, a, start, end, out);
+    inverse_filter_kernel::<false>(signal, a, start, end, out);
 }
 
 /// [`inverse_filter_kernel`] compiled for AVX2 + FMA (4 lanes, fused multiply-add).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 fn inverse_filter_avx2(signal: &[f64], a: &[f64], start: usize, end: usize, out: &mut [f64]) {
-    inverse_filter_kernel(signal, a, start, end, out);
+    inverse_filter_kernel::<true>(signal, a, start, end, out);
 }
 
 #[inline(always)]
-fn inverse_filter_kernel(signal: &[f64], a: &[f64], start: usize, end: usize, out: &mut [f64]) {
+fn inverse_filter_kernel<const FUSED: bool>(
+    signal: &[f64],
+    a: &[f64],
+    start: usize,
+    end: usize,
+    out: &mut [f64],
+) {
     if start >= end {
         return;
     }
@@ -73,7 +79,7 @@ fn inverse_filter_kernel(signal: &[f64], a: &[f64], start: usize, end: usize, ou
         }
         let past = &signal[start + skip - lag..end - lag];
         for (o, &p) in out[skip..].iter_mut().zip(past) {
-            *o -= ak * p;
+            *o = madd::<FUSED>(-ak, p, *o);
         }
     }
 }

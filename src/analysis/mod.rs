@@ -10,6 +10,7 @@ pub mod autocorrelation;
 pub mod export;
 pub mod filter;
 pub mod formants;
+pub mod kernels;
 pub mod levinson;
 pub mod pitch;
 pub mod spectrum;
@@ -24,7 +25,7 @@ pub use window::WindowKind;
 use crate::audio::{Audio, resample};
 use crate::error::{Error, Result};
 use autocorrelation::{autocorrelation_padded, padded_len};
-use filter::{inverse_filter, pre_emphasis, pre_emphasis_coefficient};
+use filter::{inverse_filter, pre_emphasis_coefficient};
 use levinson::levinson_durbin;
 use pitch::{FramePitch, PitchTracker, track_f0};
 
@@ -303,23 +304,18 @@ impl Analyzer {
         let hop = cfg.hop_samples();
         let count = (samples.len() as f64 / hop).ceil() as usize;
         let mu = pre_emphasis_coefficient(cfg.pre_emphasis_hz, rate);
-        let mut emphasized = vec![0.0; samples.len()];
-        pre_emphasis(samples, mu, &mut emphasized);
-
         let mut frames = Vec::with_capacity(count);
         let mut residual = vec![0.0; samples.len()];
+        // The residual of the pre-emphasised signal, e = A(z)(1 − μz⁻¹)s, taken straight from
+        // the raw signal with the combined order-(P+1) filter: no pre-emphasised copy is kept.
+        let mut combined = vec![0.0; cfg.order + 1];
         for n in 0..count {
             let start_sample = ((n as f64 * hop).round() as usize).min(samples.len());
             let end_sample = (((n + 1) as f64 * hop).round() as usize).min(samples.len());
             let centre = (n as f64 + 0.5) * hop;
-            let frame = self.lpc_frame(samples, &emphasized, centre, start_sample, end_sample);
-            inverse_filter(
-                &emphasized,
-                &frame.coefficients,
-                start_sample,
-                end_sample,
-                &mut residual,
-            );
+            let frame = self.lpc_frame(samples, mu, centre, start_sample, end_sample);
+            emphasis_into_predictor(&frame.coefficients, mu, &mut combined);
+            inverse_filter(samples, &combined, start_sample, end_sample, &mut residual);
             frames.push(frame);
         }
 
@@ -359,7 +355,7 @@ impl Analyzer {
     fn lpc_frame(
         &mut self,
         raw: &[f64],
-        emphasized: &[f64],
+        mu: f64,
         centre: f64,
         start_sample: usize,
         end_sample: usize,
@@ -367,15 +363,33 @@ impl Analyzer {
         let len = self.window.len();
         let first = (centre - len as f64 / 2.0).round() as isize;
         let mut raw_energy = 0.0;
-        for (i, (slot, w)) in self.frame.iter_mut().zip(&self.window).enumerate() {
-            let idx = first + i as isize;
-            let (x, e) = if idx >= 0 && (idx as usize) < raw.len() {
-                (raw[idx as usize], emphasized[idx as usize])
-            } else {
-                (0.0, 0.0)
+        if first >= 1 && first as usize + len <= raw.len() {
+            // Inside the signal: whole-slice loops that vectorise. Pre-emphasis on the fly,
+            // e[n] = x[n] − μ x[n−1].
+            let start = first as usize;
+            let cur = &raw[start..start + len];
+            let prev = &raw[start - 1..start - 1 + len];
+            for (((slot, &w), &x), &p) in self.frame.iter_mut().zip(&self.window).zip(cur).zip(prev)
+            {
+                *slot = (x - mu * p) * w;
+            }
+            raw_energy = windowed_energy(cur, &self.window);
+        } else {
+            // At the edges: zeros outside the signal.
+            let sample = |idx: isize| {
+                if idx >= 0 && (idx as usize) < raw.len() {
+                    raw[idx as usize]
+                } else {
+                    0.0
+                }
             };
-            raw_energy += (x * w) * (x * w);
-            *slot = e * w;
+            let mut prev = sample(first - 1);
+            for (i, (slot, w)) in self.frame.iter_mut().zip(&self.window).enumerate() {
+                let x = sample(first + i as isize);
+                raw_energy += (x * w) * (x * w);
+                *slot = (x - mu * prev) * w;
+                prev = x;
+            }
         }
         autocorrelation_padded(&self.frame, len, 0, &mut self.r);
         let r0 = self.r[0];
@@ -405,6 +419,38 @@ impl Analyzer {
             coefficients,
         }
     }
+}
+
+/// Σ (x[n] w[n])², with eight accumulators so it vectorises.
+fn windowed_energy(x: &[f64], w: &[f64]) -> f64 {
+    let mut acc = [0.0f64; 8];
+    let mut cx = x.chunks_exact(8);
+    let mut cw = w.chunks_exact(8);
+    for (a, b) in (&mut cx).zip(&mut cw) {
+        for i in 0..8 {
+            let v = a[i] * b[i];
+            acc[i] += v * v;
+        }
+    }
+    let tail: f64 = cx
+        .remainder()
+        .iter()
+        .zip(cw.remainder())
+        .map(|(a, b)| (a * b) * (a * b))
+        .sum();
+    acc.iter().sum::<f64>() + tail
+}
+
+/// The predictor of A(z)(1 − μz⁻¹), order P + 1: a'_1 = a_1 + μ, a'_k = a_k − μ a_{k−1},
+/// a'_{P+1} = −μ a_P. Filtering the raw signal with it gives the residual of the pre-emphasised
+/// signal.
+fn emphasis_into_predictor(a: &[f64], mu: f64, out: &mut [f64]) {
+    let p = a.len();
+    out[0] = a.first().copied().unwrap_or(0.0) + mu;
+    for k in 1..p {
+        out[k] = a[k] - mu * a[k - 1];
+    }
+    out[p] = if p > 0 { -mu * a[p - 1] } else { -mu };
 }
 
 /// The file's loud level: the 99th percentile of frame RMS (robust to a stray click).

@@ -13,7 +13,7 @@
 
 use std::f64::consts::PI;
 
-use super::autocorrelation::dot;
+use super::kernels::{dot, dot_kernel, has_avx2_fma};
 
 /// The low-pass corner applied to the residual before the pitch search (part of the
 /// voicing measure's definition: the best threshold moves with it).
@@ -77,7 +77,7 @@ fn lowpass_taps(cutoff_hz: f64, sample_rate_hz: f64, half_len: usize) -> Vec<f64
 /// out[m] = Σ_j taps[j] · x[m·step + j − half] (zeros beyond the ends): filter and decimate in
 /// one pass, computing only the kept outputs.
 #[inline(always)]
-fn fir_decimate_kernel(x: &[f64], taps: &[f64], step: usize) -> Vec<f64> {
+fn fir_decimate_kernel<const FUSED: bool>(x: &[f64], taps: &[f64], step: usize) -> Vec<f64> {
     let half = taps.len() / 2;
     let count = x.len().div_ceil(step);
     let mut out = Vec::with_capacity(count);
@@ -86,7 +86,7 @@ fn fir_decimate_kernel(x: &[f64], taps: &[f64], step: usize) -> Vec<f64> {
         let lo = centre.saturating_sub(half);
         let hi = (centre + half + 1).min(x.len());
         let first_tap = lo + half - centre;
-        out.push(dot(&taps[first_tap..first_tap + (hi - lo)], &x[lo..hi]));
+        out.push(dot_kernel::<FUSED>(&taps[first_tap..], &x[lo..hi]));
     }
     out
 }
@@ -94,16 +94,16 @@ fn fir_decimate_kernel(x: &[f64], taps: &[f64], step: usize) -> Vec<f64> {
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
 fn fir_decimate_avx2(x: &[f64], taps: &[f64], step: usize) -> Vec<f64> {
-    fir_decimate_kernel(x, taps, step)
+    fir_decimate_kernel::<true>(x, taps, step)
 }
 
 fn fir_decimate(x: &[f64], taps: &[f64], step: usize) -> Vec<f64> {
     #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+    if has_avx2_fma() {
         // SAFETY: the CPU has the features the function is compiled for (checked just above).
         return unsafe { fir_decimate_avx2(x, taps, step) };
     }
-    fir_decimate_kernel(x, taps, step)
+    fir_decimate_kernel::<false>(x, taps, step)
 }
 
 /// Reusable pitch analyser: owns the window, its autocorrelation and the scratch buffers.
