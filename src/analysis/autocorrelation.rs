@@ -68,14 +68,31 @@ fn autocorrelation_kernel<const FUSED: bool>(
         // Every window x[n + lag0 ..][..LAG_BLOCK] for n < len lies inside `ahead`, so the
         // compiler can drop the per-sample bounds checks.
         let ahead = &x[lag0..lag0 + len + LAG_BLOCK - 1];
-        let mut acc = [0.0f64; LAG_BLOCK];
-        for (n, &xn) in head.iter().enumerate() {
-            let window = &ahead[n..n + LAG_BLOCK];
+        // Two sets of accumulators, for even and odd n: twice as many independent chains, so
+        // the multiply-adds are limited by throughput rather than by their latency.
+        let mut even = [0.0f64; LAG_BLOCK];
+        let mut odd = [0.0f64; LAG_BLOCK];
+        let pairs = len / 2;
+        for p in 0..pairs {
+            let n = 2 * p;
+            let (x0, x1) = (head[n], head[n + 1]);
+            let w0 = &ahead[n..n + LAG_BLOCK];
+            let w1 = &ahead[n + 1..n + 1 + LAG_BLOCK];
             for j in 0..LAG_BLOCK {
-                acc[j] = madd::<FUSED>(xn, window[j], acc[j]);
+                even[j] = madd::<FUSED>(x0, w0[j], even[j]);
+                odd[j] = madd::<FUSED>(x1, w1[j], odd[j]);
             }
         }
-        block.copy_from_slice(&acc[..block.len()]);
+        if len % 2 == 1 {
+            let n = len - 1;
+            let w = &ahead[n..n + LAG_BLOCK];
+            for j in 0..LAG_BLOCK {
+                even[j] = madd::<FUSED>(head[n], w[j], even[j]);
+            }
+        }
+        for ((out, e), o) in block.iter_mut().zip(&even).zip(&odd) {
+            *out = e + o;
+        }
     }
 }
 
