@@ -2,6 +2,7 @@
 
 mod analyze;
 mod common;
+mod lipsync;
 
 use std::process::ExitCode;
 
@@ -20,11 +21,19 @@ struct Cli {
 #[derive(Subcommand, Debug)]
 enum Command {
     Analyze(analyze::AnalyzeArgs),
+    Lipsync(lipsync::LipsyncArgs),
+    Train(lipsync::TrainArgs),
+    Calibrate(lipsync::CalibrateArgs),
+    Eval(lipsync::EvalArgs),
 }
 
 fn run(cli: Cli) -> Result<ExitCode> {
     match cli.command {
         Command::Analyze(args) => analyze::run(args)?,
+        Command::Lipsync(args) => lipsync::run_lipsync(args)?,
+        Command::Train(args) => lipsync::run_train(args)?,
+        Command::Calibrate(args) => lipsync::run_calibrate(args)?,
+        Command::Eval(args) => lipsync::run_eval(args)?,
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -4,6 +4,7 @@
 pub mod analysis;
 pub mod audio;
 pub mod error;
+pub mod lipsync;
 
 pub use analysis::{Analysis, AnalysisConfig, Analyzer, Frame, WindowKind};
 pub use audio::{Audio, read_audio};

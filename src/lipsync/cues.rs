@@ -1,0 +1,278 @@
+//! Timed segments: the phonetic script at the analysis rate, and mouth cues on the animation
+//! frame grid with animation timing (minimum hold, no single-frame shapes, closures anticipated).
+//!
+//! Following the paper's advice, the classifier runs at twice the animation rate (or more)
+//! and its scores are low-pass filtered down: each animation frame's cost is the
+//! overlap-weighted sum of the costs of the analysis frames it covers (a box filter over the
+//! animation frame), and a Viterbi pass at the animation rate with a minimum hold of at least
+//! two frames picks the shapes.
+
+use serde::Serialize;
+
+use super::classes::{Shape, ShapeSet};
+use super::decode::CostMatrix;
+use crate::analysis::Frame;
+
+/// A labelled time span `[start_s, end_s)`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Segment<L> {
+    /// Start, seconds.
+    #[serde(rename = "start")]
+    pub start_s: f64,
+    /// End, seconds.
+    #[serde(rename = "end")]
+    pub end_s: f64,
+    /// The label.
+    pub value: L,
+}
+
+/// Merges runs of equal labels over consecutive spans `bounds[i]..bounds[i + 1]`.
+fn merge<L: Copy + PartialEq>(labels: &[L], bounds: &[f64]) -> Vec<Segment<L>> {
+    let mut out: Vec<Segment<L>> = Vec::new();
+    for (i, &value) in labels.iter().enumerate() {
+        let (start_s, end_s) = (bounds[i], bounds[i + 1]);
+        match out.last_mut() {
+            Some(last) if last.value == value => last.end_s = end_s,
+            _ => out.push(Segment {
+                start_s,
+                end_s,
+                value,
+            }),
+        }
+    }
+    out
+}
+
+/// Segments from one label per analysis frame: frame n spans the hop it owns,
+/// [start_sample, end_sample) at `sample_rate_hz`; the first starts at 0 and the last ends at
+/// `duration_s`, so the segments cover the file without gaps or overlaps.
+pub fn frame_segments<L: Copy + PartialEq>(
+    labels: &[L],
+    frames: &[Frame],
+    sample_rate_hz: u32,
+    duration_s: f64,
+) -> Vec<Segment<L>> {
+    assert_eq!(labels.len(), frames.len());
+    if frames.is_empty() {
+        return Vec::new();
+    }
+    let rate = f64::from(sample_rate_hz);
+    let mut bounds: Vec<f64> = std::iter::once(0.0)
+        .chain(frames[1..].iter().map(|f| f.start_sample as f64 / rate))
+        .collect();
+    bounds.push(duration_s);
+    // Frames whose hop starts past the end (rounding) collapse onto it.
+    for b in bounds.iter_mut() {
+        *b = b.min(duration_s);
+    }
+    merge(labels, &bounds)
+        .into_iter()
+        .filter(|s| s.end_s > s.start_s)
+        .collect()
+}
+
+/// Number of animation frames covering `duration_s` at `fps` (the last may be partial).
+pub fn animation_frames(duration_s: f64, fps: f64) -> usize {
+    ((duration_s * fps - 1e-9).ceil() as usize).max(1)
+}
+
+/// Costs per animation frame: the overlap-weighted sum of the analysis frames' costs over the
+/// animation frame, in units of a 1/60 s frame (so the weight of the evidence per second does
+/// not depend on the analysis or animation rate).
+pub fn animation_costs(
+    costs: &CostMatrix,
+    frames: &[Frame],
+    sample_rate_hz: u32,
+    duration_s: f64,
+    fps: f64,
+) -> CostMatrix {
+    let rate = f64::from(sample_rate_hz);
+    let count = animation_frames(duration_s, fps);
+    let mut out = CostMatrix::zeros(count, costs.labels);
+    let hop_bounds = |n: usize| -> (f64, f64) {
+        let start = if n == 0 {
+            0.0
+        } else {
+            frames[n].start_sample as f64 / rate
+        };
+        let end = if n + 1 == frames.len() {
+            duration_s.max(start)
+        } else {
+            frames[n].end_sample as f64 / rate
+        };
+        (start, end)
+    };
+    let mut n = 0;
+    for j in 0..count {
+        let (a, b) = (
+            j as f64 / fps,
+            ((j + 1) as f64 / fps).min(duration_s.max(j as f64 / fps)),
+        );
+        // Analysis frames overlapping [a, b).
+        while n + 1 < frames.len() && hop_bounds(n).1 <= a {
+            n += 1;
+        }
+        let mut m = n;
+        let row = out.row_mut(j);
+        let mut weight_total = 0.0;
+        while m < frames.len() {
+            let (s, e) = hop_bounds(m);
+            if s >= b {
+                break;
+            }
+            let w = (e.min(b) - s.max(a)).max(0.0) * 60.0;
+            if w > 0.0 {
+                weight_total += w;
+                for (o, c) in row.iter_mut().zip(costs.row(m)) {
+                    *o += w * c;
+                }
+            }
+            m += 1;
+        }
+        if weight_total == 0.0 && !frames.is_empty() {
+            // A sliver past the last hop: use the nearest frame with a nominal weight.
+            let m = n.min(frames.len() - 1);
+            row.copy_from_slice(costs.row(m));
+        }
+    }
+    out
+}
+
+/// Mouth-cue timing.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CueTiming {
+    /// Animation frames per second.
+    pub fps: f64,
+    /// Shortest cue, animation frames (the decoder enforces it; at least 2 means no
+    /// single-frame shapes).
+    pub min_hold_frames: usize,
+    /// Closed shapes (A) start this many frames early, taken from the shape before when it
+    /// stays at least `min_hold_frames` long (lips close before a b/p/m is heard).
+    pub anticipation_frames: usize,
+    /// The shapes allowed in the output.
+    pub shapes: ShapeSet,
+}
+
+/// Moves the start of every A run `anticipation` frames earlier where the run before it is an
+/// open shape that keeps at least `min_hold` frames.
+pub fn anticipate_closures(path: &mut [Shape], anticipation: usize, min_hold: usize) {
+    if anticipation == 0 {
+        return;
+    }
+    let mut j = 1;
+    while j < path.len() {
+        if path[j] == Shape::A && path[j - 1] != Shape::A && path[j - 1] != Shape::X {
+            let prev = path[j - 1];
+            let mut start = j;
+            while start > 0 && path[start - 1] == prev {
+                start -= 1;
+            }
+            let prev_len = j - start;
+            let shift = anticipation.min(prev_len.saturating_sub(min_hold));
+            for p in &mut path[j - shift..j] {
+                *p = Shape::A;
+            }
+        }
+        j += 1;
+    }
+}
+
+/// Cues from one shape per animation frame: frame j spans [j / fps, (j + 1) / fps), the last
+/// ends at `duration_s`; shapes outside the allowed set become their basic substitutes.
+pub fn build_cues(path: &[Shape], duration_s: f64, timing: &CueTiming) -> Vec<Segment<Shape>> {
+    let mut shapes: Vec<Shape> = path.to_vec();
+    anticipate_closures(
+        &mut shapes,
+        timing.anticipation_frames,
+        timing.min_hold_frames,
+    );
+    for s in &mut shapes {
+        *s = timing.shapes.convert(*s);
+    }
+    let mut bounds: Vec<f64> = (0..shapes.len())
+        .map(|j| (j as f64 / timing.fps).min(duration_s))
+        .collect();
+    bounds.push(duration_s);
+    merge(&shapes, &bounds)
+        .into_iter()
+        .filter(|s| s.end_s > s.start_s)
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn frames(count: usize, hop: usize) -> Vec<Frame> {
+        (0..count)
+            .map(|n| Frame {
+                time_s: 0.0,
+                start_sample: n * hop,
+                end_sample: (n + 1) * hop,
+                gain: 0.0,
+                error: 1.0,
+                voicing_error: 1.0,
+                rms: 0.0,
+                voiced: false,
+                f0_hz: None,
+                reflection: vec![],
+                coefficients: vec![],
+            })
+            .collect()
+    }
+
+    #[test]
+    fn frame_segments_cover_the_file_exactly() {
+        let f = frames(5, 100); // 1000 Hz, 0.1 s hops, duration 0.47 s
+        let segs = frame_segments(&[1, 1, 2, 2, 3], &f, 1000, 0.47);
+        assert_eq!(segs.len(), 3);
+        assert_eq!(segs[0].start_s, 0.0);
+        assert_eq!((segs[0].end_s, segs[1].start_s), (0.2, 0.2));
+        assert_eq!(segs[2].end_s, 0.47);
+    }
+
+    #[test]
+    fn animation_costs_are_box_filtered_analysis_costs() {
+        // 60 analysis frames/s, 30 animation frames/s: each animation frame is the sum of two.
+        let f = frames(6, 100); // hop 100 samples at 6000 Hz = 1/60 s
+        let costs = CostMatrix {
+            labels: 2,
+            data: vec![0.0, 1.0, 1.0, 0.0, 2.0, 2.0, 4.0, 0.0, 1.0, 1.0, 3.0, 5.0],
+        };
+        let anim = animation_costs(&costs, &f, 6000, 0.1, 30.0);
+        assert_eq!(anim.frames(), 3);
+        let expect = [[1.0, 1.0], [6.0, 2.0], [4.0, 6.0]];
+        for (j, e) in expect.iter().enumerate() {
+            for (k, want) in e.iter().enumerate() {
+                assert!(
+                    (anim.row(j)[k] - want).abs() < 1e-9,
+                    "{j} {k}: {:?}",
+                    anim.row(j)
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn closures_are_anticipated_without_breaking_the_hold() {
+        use Shape::*;
+        let mut p = vec![C, C, C, C, A, A, X, X, B, B, A, A];
+        anticipate_closures(&mut p, 1, 2);
+        assert_eq!(p, vec![C, C, C, A, A, A, X, X, B, B, A, A]);
+        let cues = build_cues(
+            &p,
+            0.4,
+            &CueTiming {
+                fps: 30.0,
+                min_hold_frames: 2,
+                anticipation_frames: 0,
+                shapes: ShapeSet::BASIC,
+            },
+        );
+        // Basic shapes: X becomes A and merges with its neighbours.
+        let values: Vec<Shape> = cues.iter().map(|c| c.value).collect();
+        assert_eq!(values, vec![C, A, B, A]);
+        assert_eq!(cues.last().unwrap().end_s, 0.4);
+        assert!((cues[1].start_s - 0.1).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,105 @@
+//! lpvox JSON: one object
+//! `{"metadata": {"soundFile", "duration", "sampleRate", "frameRate", "fps"},
+//!   "frames": [{"time", "gain", "error", "voiced", "best", "bestDistance", "second", "secondDistance"}],
+//!   "phonemes": [{"start", "end", "phoneme"}], "mouthCues": [{"start", "end", "value"}],
+//!   "tracks": {"fps", "jawOpen": [...], "lipWidth": [...], "lipRounding": [...],
+//!              "lowerLipTuck": [...], "lipClosure": [...]}}`,
+//! one record per line. Times in seconds (6 decimals: boundaries shared by neighbouring
+//! segments print identically, so the segments tile the file).
+
+use std::fmt::Write as _;
+
+use super::{OutputInfo, number};
+use crate::lipsync::LipSyncResult;
+
+fn quoted(s: &str) -> String {
+    serde_json::to_string(s).expect("strings serialise")
+}
+
+fn array(s: &mut String, name: &str, values: &[f64], last: bool) {
+    let _ = write!(s, "    {}: [", quoted(name));
+    for (i, v) in values.iter().enumerate() {
+        if i > 0 {
+            s.push_str(", ");
+        }
+        s.push_str(&number(*v, 4));
+    }
+    s.push_str(if last { "]\n" } else { "],\n" });
+}
+
+/// The JSON text.
+pub fn write(r: &LipSyncResult, info: &OutputInfo) -> String {
+    let mut s = String::with_capacity(200 + r.frames.len() * 140 + r.tracks.len() * 40);
+    s.push_str("{\n  \"metadata\": {\n");
+    let _ = writeln!(s, "    \"soundFile\": {},", quoted(&info.sound_file));
+    let _ = writeln!(s, "    \"duration\": {},", number(r.duration_s, 6));
+    let _ = writeln!(s, "    \"sampleRate\": {},", r.sample_rate_hz);
+    let _ = writeln!(s, "    \"frameRate\": {},", number(r.frame_rate_hz, 6));
+    let _ = writeln!(s, "    \"fps\": {}", number(r.fps, 6));
+    s.push_str("  },\n  \"frames\": [\n");
+    for (i, f) in r.frames.iter().enumerate() {
+        let c = &f.candidates;
+        let _ = write!(
+            s,
+            "    {{\"time\": {}, \"gain\": {}, \"error\": {}, \"voiced\": {}, \"best\": \"{}\", \"bestDistance\": {}, \"second\": \"{}\", \"secondDistance\": {}}}",
+            number(f.time_s, 6),
+            number_sig(f.gain),
+            number(f.error, 6),
+            f.voiced,
+            c.best,
+            number(c.best_distance, 4),
+            c.second,
+            number(c.second_distance, 4)
+        );
+        s.push_str(if i + 1 < r.frames.len() { ",\n" } else { "\n" });
+    }
+    s.push_str("  ],\n  \"phonemes\": [\n");
+    for (i, p) in r.phonemes.iter().enumerate() {
+        let _ = write!(
+            s,
+            "    {{\"start\": {}, \"end\": {}, \"phoneme\": \"{}\"}}",
+            number(p.start_s, 6),
+            number(p.end_s, 6),
+            p.value
+        );
+        s.push_str(if i + 1 < r.phonemes.len() {
+            ",\n"
+        } else {
+            "\n"
+        });
+    }
+    s.push_str("  ],\n  \"mouthCues\": [\n");
+    for (i, c) in r.mouth_cues.iter().enumerate() {
+        let _ = write!(
+            s,
+            "    {{\"start\": {}, \"end\": {}, \"value\": \"{}\"}}",
+            number(c.start_s, 6),
+            number(c.end_s, 6),
+            c.value
+        );
+        s.push_str(if i + 1 < r.mouth_cues.len() {
+            ",\n"
+        } else {
+            "\n"
+        });
+    }
+    s.push_str("  ],\n  \"tracks\": {\n");
+    let _ = writeln!(s, "    \"fps\": {},", number(r.fps, 6));
+    let t = &r.tracks;
+    array(&mut s, "jawOpen", &t.jaw_open, false);
+    array(&mut s, "lipWidth", &t.lip_width, false);
+    array(&mut s, "lipRounding", &t.lip_rounding, false);
+    array(&mut s, "lowerLipTuck", &t.lower_lip_tuck, false);
+    array(&mut s, "lipClosure", &t.lip_closure, true);
+    s.push_str("  }\n}\n");
+    s
+}
+
+/// Six significant digits (gains span many decades).
+fn number_sig(x: f64) -> String {
+    if x == 0.0 || !x.is_finite() {
+        return "0".into();
+    }
+    let decimals = (5 - x.abs().log10().floor() as i32).clamp(0, 15) as usize;
+    number(x, decimals)
+}

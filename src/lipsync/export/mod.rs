@@ -1,0 +1,156 @@
+//! Writers for the lip-sync result: lpvox JSON, the paper's Fig. 5 script, the layouts
+//! Rhubarb Lip Sync 1.14 writes (TSV, JSON, XML, Moho switch files), Praat TextGrid, and CSV
+//! face tracks.
+
+pub mod csv;
+pub mod json;
+pub mod moho;
+pub mod rhubarb;
+pub mod script;
+pub mod textgrid;
+
+use super::LipSyncResult;
+
+/// Output formats.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Format {
+    /// lpvox JSON: metadata, frames, phonemes, mouth cues, tracks.
+    Json,
+    /// The paper's Fig. 5 script, one line per analysis frame.
+    Script,
+    /// Rhubarb TSV: `start<TAB>shape` per cue, then the end with the rest shape.
+    RhubarbTsv,
+    /// Rhubarb JSON.
+    RhubarbJson,
+    /// Rhubarb XML.
+    RhubarbXml,
+    /// Moho switch file with shape letters (Rhubarb `-f dat`).
+    RhubarbDat,
+    /// Moho switch file with Preston Blair names (Rhubarb `-f dat --datUsePrestonBlair`).
+    Moho,
+    /// Praat TextGrid with a phoneme tier and a mouth-shape tier.
+    TextGrid,
+    /// The face tracks, one row per animation frame.
+    Csv,
+}
+
+impl Format {
+    /// Every format with its command-line name.
+    pub const ALL: [(Format, &'static str); 9] = [
+        (Format::Json, "json"),
+        (Format::Script, "script"),
+        (Format::RhubarbTsv, "rhubarb-tsv"),
+        (Format::RhubarbJson, "rhubarb-json"),
+        (Format::RhubarbXml, "rhubarb-xml"),
+        (Format::RhubarbDat, "rhubarb-dat"),
+        (Format::Moho, "moho"),
+        (Format::TextGrid, "textgrid"),
+        (Format::Csv, "csv"),
+    ];
+
+    /// The command-line name.
+    pub fn name(self) -> &'static str {
+        Format::ALL
+            .iter()
+            .find(|(f, _)| *f == self)
+            .map(|(_, n)| *n)
+            .unwrap_or("json")
+    }
+
+    /// The format an output file's extension suggests, if any.
+    pub fn from_extension(ext: &str) -> Option<Format> {
+        Some(match ext {
+            "json" => Format::Json,
+            "tsv" => Format::RhubarbTsv,
+            "xml" => Format::RhubarbXml,
+            "dat" => Format::RhubarbDat,
+            "textgrid" => Format::TextGrid,
+            "csv" => Format::Csv,
+            "txt" | "script" => Format::Script,
+            _ => return None,
+        })
+    }
+}
+
+/// Facts about the input written beside the result.
+#[derive(Clone, Debug, PartialEq)]
+pub struct OutputInfo {
+    /// The input file as the user named it (lpvox JSON).
+    pub sound_file: String,
+    /// The input's absolute path (Rhubarb layouts write it).
+    pub absolute_sound_file: String,
+}
+
+/// Renders `result` in `format`.
+pub fn render(result: &LipSyncResult, info: &OutputInfo, format: Format) -> String {
+    match format {
+        Format::Json => json::write(result, info),
+        Format::Script => script::write(&result.frames),
+        Format::RhubarbTsv => {
+            rhubarb::tsv(&result.mouth_cues, result.duration_s, shape_set(result))
+        }
+        Format::RhubarbJson => rhubarb::json(
+            &result.mouth_cues,
+            result.duration_s,
+            &info.absolute_sound_file,
+            shape_set(result),
+        ),
+        Format::RhubarbXml => rhubarb::xml(
+            &result.mouth_cues,
+            result.duration_s,
+            &info.absolute_sound_file,
+            shape_set(result),
+        ),
+        Format::RhubarbDat => moho::switch_file(
+            &result.mouth_cues,
+            result.duration_s,
+            result.fps,
+            moho::Names::Letters,
+            shape_set(result),
+        ),
+        Format::Moho => moho::switch_file(
+            &result.mouth_cues,
+            result.duration_s,
+            result.fps,
+            moho::Names::PrestonBlair,
+            shape_set(result),
+        ),
+        Format::TextGrid => textgrid::write(result),
+        Format::Csv => csv::write(&result.tracks, &result.mouth_cues),
+    }
+}
+
+fn shape_set(result: &LipSyncResult) -> super::ShapeSet {
+    result.shapes
+}
+
+/// `x` with at most `decimals` decimals, trailing zeros dropped (`0.25`, `3`, never `-0`).
+pub fn number(x: f64, decimals: usize) -> String {
+    let mut s = format!("{x:.decimals$}");
+    if s.contains('.') {
+        while s.ends_with('0') {
+            s.pop();
+        }
+        if s.ends_with('.') {
+            s.pop();
+        }
+    }
+    if s == "-0" {
+        s = "0".into();
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn numbers_are_short_and_exact_to_their_decimals() {
+        assert_eq!(number(0.25, 6), "0.25");
+        assert_eq!(number(1.0 / 3.0, 6), "0.333333");
+        assert_eq!(number(3.0, 3), "3");
+        assert_eq!(number(-0.0001, 3), "0");
+        assert_eq!(number(-1.5, 2), "-1.5");
+    }
+}

@@ -1,0 +1,388 @@
+//! Per-frame features for the classifiers, all computed from the analysis frames' LPC.
+//!
+//! * The paper's template feature: the 32-point gain-normalised log LPC spectrum
+//!   ln 1/|A(e^jω)| ([`LpcSpectrum::log_shape`], Lewis eq. 4).
+//! * The mixture models' feature: LPC cepstra c_1..c_N by the standard recursion from the
+//!   predictor coefficients (Markel & Gray; Rabiner & Juang eq. 3.83), the frame's log level,
+//!   optionally its voicing error, with per-utterance cepstral mean normalisation and
+//!   regression deltas.
+
+use serde::{Deserialize, Serialize};
+
+use crate::analysis::{Frame, LpcSpectrum};
+use crate::error::{Error, Result};
+
+/// Points of the template spectrum (the paper's 32).
+pub const SPECTRUM_POINTS: usize = 32;
+
+/// LPC cepstrum of H(z) = 1 / A(z), A(z) = 1 − Σ a_k z^−k, for n = 1..=out.len():
+/// c_n = a_n + Σ_{k=1}^{n−1} (k/n) c_k a_{n−k}, with a_n = 0 for n > P.
+/// (c_0 = ln gain is left to the caller.)
+pub fn lpc_cepstrum(a: &[f64], out: &mut [f64]) {
+    let p = a.len();
+    for n in 1..=out.len() {
+        let mut c = if n <= p { a[n - 1] } else { 0.0 };
+        let lo = n.saturating_sub(p).max(1);
+        for k in lo..n {
+            c += (k as f64 / n as f64) * out[k - 1] * a[n - k - 1];
+        }
+        out[n - 1] = c;
+    }
+}
+
+/// What the mixture models see per frame.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "camelCase", default)]
+pub struct FeatureConfig {
+    /// Number of LPC cepstra c_1..c_N.
+    pub cepstra: usize,
+    /// Add the frame's log level (ln RMS relative to the file's loud level).
+    pub energy: bool,
+    /// Add the frame's voicing error (the residual's pitch-prediction error, 0–1).
+    pub voicing: bool,
+    /// Add the frame's level above the file's noise floor (its 5th-percentile frame level).
+    #[serde(default)]
+    pub floor_energy: bool,
+    /// Subtract the utterance's mean cepstrum over its speech frames (CMN).
+    pub mean_normalisation: bool,
+    /// Add regression deltas of every static feature.
+    pub deltas: bool,
+    /// Add second-order deltas (accelerations; only with `deltas`).
+    pub accelerations: bool,
+    /// Half-width of the delta regression, seconds (rounded to whole frames, at least one).
+    pub delta_half_width_s: f64,
+    /// Frames this far below the file's loud level are left out of the cepstral mean, dB.
+    pub speech_floor_db: f64,
+}
+
+impl Default for FeatureConfig {
+    fn default() -> Self {
+        FeatureConfig {
+            cepstra: 16,
+            energy: true,
+            voicing: true,
+            floor_energy: crate::lipsync::train::exp("FLOOR", 1.0).unwrap() > 0.0,
+            mean_normalisation: true,
+            deltas: true,
+            accelerations: false,
+            delta_half_width_s: 2.0 / 60.0,
+            speech_floor_db: 30.0,
+        }
+    }
+}
+
+impl FeatureConfig {
+    /// Static features per frame.
+    pub fn static_dims(&self) -> usize {
+        self.cepstra
+            + usize::from(self.energy)
+            + usize::from(self.voicing)
+            + usize::from(self.floor_energy)
+    }
+
+    /// Total features per frame.
+    pub fn dims(&self) -> usize {
+        self.static_dims()
+            * (1 + usize::from(self.deltas) + usize::from(self.deltas && self.accelerations))
+    }
+
+    /// Checks the ranges.
+    pub fn validate(&self) -> Result<()> {
+        if !(1..=64).contains(&self.cepstra) {
+            return Err(Error::invalid("cepstra", self.cepstra, "expected 1-64"));
+        }
+        if !(self.delta_half_width_s.is_finite() && self.delta_half_width_s > 0.0) {
+            return Err(Error::invalid(
+                "delta half-width",
+                self.delta_half_width_s,
+                "expected > 0 s",
+            ));
+        }
+        if !(self.speech_floor_db.is_finite() && self.speech_floor_db > 0.0) {
+            return Err(Error::invalid(
+                "speech floor",
+                self.speech_floor_db,
+                "expected > 0 dB",
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Features of every frame of an utterance, row-major (`frames × dims`).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct FeatureMatrix {
+    /// Values per frame.
+    pub dims: usize,
+    /// `frames × dims` values.
+    pub data: Vec<f64>,
+}
+
+impl FeatureMatrix {
+    /// Number of frames.
+    pub fn frames(&self) -> usize {
+        self.data.len().checked_div(self.dims).unwrap_or(0)
+    }
+
+    /// The features of frame `t`.
+    pub fn row(&self, t: usize) -> &[f64] {
+        &self.data[t * self.dims..(t + 1) * self.dims]
+    }
+}
+
+/// The file's loud level: the 99th-percentile frame RMS (as the analysis core's silence gate).
+pub fn loud_level(frames: &[Frame]) -> f64 {
+    if frames.is_empty() {
+        return 0.0;
+    }
+    let mut rms: Vec<f64> = frames.iter().map(|f| f.rms).collect();
+    rms.sort_by(f64::total_cmp);
+    rms[((rms.len() - 1) as f64 * 0.99).round() as usize]
+}
+
+/// Frame level in dB relative to the file's loud level, floored at −100 dB.
+pub fn relative_level_db(frames: &[Frame]) -> Vec<f64> {
+    let loud = loud_level(frames).max(1e-12);
+    frames
+        .iter()
+        .map(|f| (20.0 * (f.rms.max(1e-12) / loud).log10()).max(-100.0))
+        .collect()
+}
+
+/// The 32-point log spectra ln 1/|A| of every frame (the template feature), row-major.
+pub fn log_spectra(frames: &[Frame]) -> FeatureMatrix {
+    let mut spectrum = LpcSpectrum::new(SPECTRUM_POINTS);
+    let mut data = vec![0.0; frames.len() * SPECTRUM_POINTS];
+    for (f, out) in frames.iter().zip(data.chunks_exact_mut(SPECTRUM_POINTS)) {
+        spectrum.log_shape(&f.coefficients, out);
+    }
+    FeatureMatrix {
+        dims: SPECTRUM_POINTS,
+        data,
+    }
+}
+
+/// Regression delta d_t = Σ_k k (x_{t+k} − x_{t−k}) / (2 Σ k²) per frame, times the frame
+/// rate (units per second), frames past the ends repeated. `src` and `dst` are column slices
+/// given by `stride` and offsets.
+fn deltas(
+    data: &mut [f64],
+    stride: usize,
+    src: usize,
+    dst: usize,
+    count: usize,
+    half: usize,
+    frame_rate_hz: f64,
+) {
+    let frames = data.len() / stride;
+    let norm: f64 = 2.0 * (1..=half).map(|k| (k * k) as f64).sum::<f64>();
+    let scale = frame_rate_hz / norm;
+    for t in 0..frames {
+        for j in 0..count {
+            let mut acc = 0.0;
+            for k in 1..=half {
+                let next = (t + k).min(frames - 1);
+                let prev = t.saturating_sub(k);
+                acc += k as f64 * (data[next * stride + src + j] - data[prev * stride + src + j]);
+            }
+            data[t * stride + dst + j] = acc * scale;
+        }
+    }
+}
+
+/// Computes the mixture-model features of an utterance's frames analysed at `frame_rate_hz`.
+pub fn cepstral_features(
+    frames: &[Frame],
+    frame_rate_hz: f64,
+    config: &FeatureConfig,
+) -> FeatureMatrix {
+    let n = frames.len();
+    let dims = config.dims();
+    let stat = config.static_dims();
+    let nc = config.cepstra;
+    let mut data = vec![0.0; n * dims];
+    let level = relative_level_db(frames);
+    let floor = if config.floor_energy {
+        let mut sorted = level.clone();
+        sorted.sort_by(f64::total_cmp);
+        sorted
+            .get(sorted.len() / 20)
+            .copied()
+            .unwrap_or(0.0)
+            .max(-80.0)
+    } else {
+        0.0
+    };
+    for (t, f) in frames.iter().enumerate() {
+        let row = &mut data[t * dims..t * dims + stat];
+        lpc_cepstrum(&f.coefficients, &mut row[..nc]);
+        let mut j = nc;
+        if config.energy {
+            // ln RMS relative to the loud level, in nepers/10 so its spread is like the cepstra's.
+            row[j] = level[t].max(-80.0) / 20.0;
+            j += 1;
+        }
+        if config.voicing {
+            row[j] = f.voicing_error;
+            j += 1;
+        }
+        if config.floor_energy {
+            row[j] = (level[t].max(-80.0) - floor) / 20.0;
+        }
+    }
+    if config.mean_normalisation && n > 0 {
+        let speech: Vec<usize> = (0..n)
+            .filter(|&t| level[t] > -config.speech_floor_db)
+            .collect();
+        let members: Vec<usize> = if speech.len() >= 10 {
+            speech
+        } else {
+            (0..n).collect()
+        };
+        let mut mean = vec![0.0; nc];
+        for &t in &members {
+            for (m, v) in mean.iter_mut().zip(&data[t * dims..t * dims + nc]) {
+                *m += v;
+            }
+        }
+        for m in &mut mean {
+            *m /= members.len() as f64;
+        }
+        for t in 0..n {
+            for (v, m) in data[t * dims..t * dims + nc].iter_mut().zip(&mean) {
+                *v -= m;
+            }
+        }
+    }
+    if n > 0 {
+        let half = ((config.delta_half_width_s * frame_rate_hz).round() as usize).max(1);
+        if config.deltas {
+            deltas(&mut data, dims, 0, stat, stat, half, frame_rate_hz);
+            if config.accelerations {
+                deltas(&mut data, dims, stat, 2 * stat, stat, half, frame_rate_hz);
+            }
+        }
+    }
+    FeatureMatrix { dims, data }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::analysis::levinson::reflection_to_lpc;
+    use rand::{RngExt, SeedableRng};
+
+    #[test]
+    fn cepstrum_recursion_matches_the_log_spectrum_cosine_series() {
+        // ln 1/A(z) = Σ_{n≥1} c_n z^−n for a minimum-phase A with a_0 = 1, so
+        // ln|1/A(e^jω)| = Σ c_n cos(nω) and c_n = (2/π) ∫_0^π ln|1/A| cos(nω) dω.
+        let mut rng = rand::rngs::ChaCha8Rng::seed_from_u64(5);
+        for order in [1usize, 4, 12, 24] {
+            let k: Vec<f64> = (0..order).map(|_| rng.random::<f64>() - 0.5).collect();
+            let mut a = vec![0.0; order];
+            reflection_to_lpc(&k, &mut a);
+            let mut c = vec![0.0; 30];
+            lpc_cepstrum(&a, &mut c);
+            // Midpoint rule over (0, π): exponentially accurate for this smooth periodic
+            // integrand once the points resolve the sharpest resonance.
+            let points = 1 << 15;
+            let log_mag: Vec<(f64, f64)> = (0..points)
+                .map(|m| {
+                    let w = std::f64::consts::PI * (m as f64 + 0.5) / points as f64;
+                    let (mut re, mut im) = (1.0, 0.0);
+                    for (k, &ak) in a.iter().enumerate() {
+                        re -= ak * (w * (k + 1) as f64).cos();
+                        im += ak * (w * (k + 1) as f64).sin();
+                    }
+                    (w, -0.5 * (re * re + im * im).ln())
+                })
+                .collect();
+            for (n, &cn) in c.iter().enumerate().map(|(i, v)| (i + 1, v)) {
+                let numeric: f64 = log_mag
+                    .iter()
+                    .map(|(w, l)| l * (w * n as f64).cos())
+                    .sum::<f64>()
+                    * 2.0
+                    / points as f64;
+                assert!(
+                    (cn - numeric).abs() < 1e-6 * (1.0 + cn.abs()),
+                    "P {order} n {n}: recursion {cn} vs integral {numeric}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn single_pole_cepstrum_is_a_power_series() {
+        // 1/(1 − r z^−1): ln = Σ r^n / n z^−n, so c_n = r^n / n.
+        let r = 0.7f64;
+        let mut c = vec![0.0; 8];
+        lpc_cepstrum(&[r], &mut c);
+        for (i, v) in c.iter().enumerate() {
+            let n = (i + 1) as f64;
+            assert!((v - r.powf(n) / n).abs() < 1e-12, "c_{n} = {v}");
+        }
+    }
+
+    fn frame(coefficients: Vec<f64>, rms: f64, voicing_error: f64) -> Frame {
+        Frame {
+            time_s: 0.0,
+            start_sample: 0,
+            end_sample: 0,
+            gain: rms,
+            error: 0.1,
+            voicing_error,
+            rms,
+            voiced: voicing_error < 0.3,
+            f0_hz: None,
+            reflection: vec![0.0; coefficients.len()],
+            coefficients,
+        }
+    }
+
+    #[test]
+    fn mean_normalisation_removes_a_fixed_spectral_tilt_and_deltas_track_slopes() {
+        // Two utterances differing by a fixed channel (an extra pole: a constant cepstral
+        // offset) give the same normalised cepstra.
+        let base: Vec<Vec<f64>> = (0..40)
+            .map(|t| vec![0.5 * (t as f64 * 0.3).sin(), -0.2 + 0.01 * t as f64])
+            .collect();
+        let config = FeatureConfig {
+            cepstra: 6,
+            voicing: false,
+            ..FeatureConfig::default()
+        };
+        let frames_a: Vec<Frame> = base.iter().map(|a| frame(a.clone(), 0.5, 0.1)).collect();
+        let fa = cepstral_features(&frames_a, 60.0, &config);
+        // Cascade with 1/(1 − 0.4 z^−1): cepstra add r^n/n.
+        let frames_b: Vec<Frame> = base
+            .iter()
+            .map(|a| {
+                // (1 − a1 z^−1 − a2 z^−2)(1 − 0.4 z^−1) = 1 − (a1+0.4) z^−1 − (a2 − 0.4 a1) z^−2 + 0.4 a2 z^−3
+                let b = vec![a[0] + 0.4, a[1] - 0.4 * a[0], -0.4 * a[1]];
+                frame(b, 0.5, 0.1)
+            })
+            .collect();
+        let fb = cepstral_features(&frames_b, 60.0, &config);
+        assert_eq!(fa.dims, config.dims());
+        for t in 0..40 {
+            for j in 0..6 {
+                assert!(
+                    (fa.row(t)[j] - fb.row(t)[j]).abs() < 1e-9,
+                    "frame {t} c{j}: {} vs {}",
+                    fa.row(t)[j],
+                    fb.row(t)[j]
+                );
+            }
+        }
+        // The energy delta of a level rising 1 dB per frame at 60 frames/s is 60 dB/s,
+        // in the feature's units (dB / 20) 3 per second, away from the ends.
+        let rising: Vec<Frame> = (0..30)
+            .map(|t| frame(vec![0.1], 10f64.powf((t as f64 - 29.0) / 20.0), 0.1))
+            .collect();
+        let fr = cepstral_features(&rising, 60.0, &config);
+        let stat = config.static_dims();
+        let energy_delta = fr.row(15)[stat + 6];
+        assert!((energy_delta - 3.0).abs() < 1e-9, "{energy_delta}");
+    }
+}

@@ -1,0 +1,331 @@
+//! Training a reference set from labelled speech (`lpvox train`): the paper's templates by
+//! k-means over each class's steady frames, and per-class diagonal Gaussian mixtures over the
+//! cepstral features for the thirteen classes and for the nine mouth shapes.
+//!
+//! Everything is deterministic (seeded k-means++, frames in file order), so the built-in set
+//! is reproducible from the same data with the same command.
+
+use std::collections::BTreeSet;
+
+use super::classes::{PhonemeClass, Shape};
+use super::data::Utterance;
+use super::features::{
+    FeatureConfig, FeatureMatrix, SPECTRUM_POINTS, cepstral_features, log_spectra,
+    relative_level_db,
+};
+use super::gmm::{GmmTraining, kmeans, train_gmm};
+use super::references::{
+    ClassModel, ClassTemplates, DecoderSettings, FORMAT_TAG, FORMAT_VERSION, MixtureModel,
+    ReferenceSet, TemplateSet, TrainingInfo,
+};
+use crate::analysis::{AnalysisConfig, Analyzer, Frame};
+use crate::audio::read_audio;
+use crate::error::{Error, Result};
+
+/// Settings of [`train`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct TrainingConfig {
+    /// Analysis settings the references are made with.
+    pub analysis: AnalysisConfig,
+    /// Features of the mixture models.
+    pub features: FeatureConfig,
+    /// Templates per class (k of the k-means).
+    pub templates_per_class: usize,
+    /// Mixture training.
+    pub gmm: GmmTraining,
+    /// Most frames used per class (evenly subsampled beyond that).
+    pub max_frames_per_class: usize,
+    /// Level rule of the template classifier, dB below the loud level.
+    pub silence_db: f64,
+    /// Level rule of the mixture models (None: none).
+    pub model_silence_db: Option<f64>,
+    /// Decoder settings stored with the phoneme model (analysis-rate frames).
+    pub phoneme_decoder: DecoderSettings,
+    /// Decoder settings stored with the shape model (animation-rate frames).
+    pub shape_decoder: DecoderSettings,
+    /// Free text stored in the set.
+    pub description: String,
+}
+
+impl Default for TrainingConfig {
+    fn default() -> Self {
+        TrainingConfig {
+            analysis: default_analysis(),
+            features: FeatureConfig::default(),
+            templates_per_class: 4,
+            gmm: GmmTraining::default(),
+            max_frames_per_class: 30_000,
+            silence_db: 30.0,
+            model_silence_db: exp("SIL", 35.0).filter(|v| *v > 0.0),
+            phoneme_decoder: DecoderSettings {
+                acoustic_scale: exp("PSCALE", 0.3).unwrap(),
+                switch_cost: exp("PSWITCH", 3.0).unwrap(),
+                min_frames: exp("PMIN", 3.0).unwrap() as usize,
+                prior_weight: exp("PPRIOR", 1.0).unwrap(),
+            },
+            shape_decoder: DecoderSettings {
+                acoustic_scale: exp("SSCALE", 0.3).unwrap(),
+                switch_cost: exp("SSWITCH", 3.0).unwrap(),
+                min_frames: exp("SMIN", 2.0).unwrap() as usize,
+                prior_weight: exp("SPRIOR", 1.0).unwrap(),
+            },
+            description: String::new(),
+        }
+    }
+}
+
+/// EXPERIMENT knob (temporary).
+pub fn exp(name: &str, default: f64) -> Option<f64> {
+    Some(
+        std::env::var(format!("LPVOX_EXP_{name}"))
+            .ok()
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(default),
+    )
+}
+
+/// The analysis settings lip-sync references are made with by default.
+pub fn default_analysis() -> AnalysisConfig {
+    AnalysisConfig::default()
+}
+
+/// One utterance analysed and labelled frame by frame, ready for training or scoring.
+#[derive(Clone, Debug)]
+pub struct PreparedUtterance {
+    /// The labelled recording.
+    pub utterance: Utterance,
+    /// Duration of the recording, seconds.
+    pub duration_s: f64,
+    /// The analysis settings used.
+    pub analysis: AnalysisConfig,
+    /// Analysis frames.
+    pub frames: Vec<Frame>,
+    /// The phone at each frame's centre, normalised (see [`super::classes::normalise_phone`]).
+    pub phones: Vec<String>,
+}
+
+impl PreparedUtterance {
+    /// Reads and analyses `utterance` with `analysis`.
+    pub fn prepare(utterance: &Utterance, analyzer: &mut Analyzer) -> Result<Self> {
+        let audio = read_audio(&utterance.wav)?;
+        let analysis = analyzer.analyze_audio(&audio)?;
+        let phones = analysis
+            .frames
+            .iter()
+            .map(|f| super::classes::normalise_phone(utterance.phone_at(f.time_s)))
+            .collect();
+        Ok(PreparedUtterance {
+            utterance: utterance.clone(),
+            duration_s: audio.duration_s(),
+            analysis: analysis.config,
+            frames: analysis.frames,
+            phones,
+        })
+    }
+}
+
+/// Reads and analyses every utterance.
+pub fn prepare_all(
+    utterances: &[Utterance],
+    analysis: AnalysisConfig,
+) -> Result<Vec<PreparedUtterance>> {
+    let mut analyzer = Analyzer::new(analysis)?;
+    utterances
+        .iter()
+        .map(|u| PreparedUtterance::prepare(u, &mut analyzer))
+        .collect()
+}
+
+/// Evenly keeps at most `cap` of `rows` (each `dims` long).
+fn subsample(data: Vec<f64>, dims: usize, cap: usize) -> Vec<f64> {
+    let n = data.len() / dims;
+    if n <= cap {
+        return data;
+    }
+    let mut out = Vec::with_capacity(cap * dims);
+    for i in 0..cap {
+        let src = i * n / cap;
+        out.extend_from_slice(&data[src * dims..(src + 1) * dims]);
+    }
+    out
+}
+
+/// Trains a complete reference set on `utterances` (already prepared with `config.analysis`).
+pub fn train(
+    utterances: &[&PreparedUtterance],
+    config: &TrainingConfig,
+    data_names: &[String],
+) -> Result<ReferenceSet> {
+    if utterances.is_empty() {
+        return Err(Error::invalid(
+            "training data",
+            0,
+            "expected at least one labelled utterance",
+        ));
+    }
+    config.features.validate()?;
+    let rate = config.analysis.frame_rate_hz;
+    let nclass = PhonemeClass::ALL.len();
+    let nshape = Shape::ALL.len();
+    let dims = config.features.dims();
+    let mut spectra_by_class: Vec<Vec<f64>> = vec![Vec::new(); nclass];
+    let mut feats_by_class: Vec<Vec<f64>> = vec![Vec::new(); nclass];
+    let mut feats_by_shape: Vec<Vec<f64>> = vec![Vec::new(); nshape];
+    let mut class_counts = vec![0usize; nclass];
+    let mut shape_counts = vec![0usize; nshape];
+    let mut frames_total = 0usize;
+    let mut seconds = 0.0;
+    let mut speakers = BTreeSet::new();
+    for u in utterances {
+        if u.analysis != config.analysis {
+            return Err(Error::invalid(
+                "training analysis",
+                u.utterance.id.clone(),
+                "every utterance must be analysed with the training settings",
+            ));
+        }
+        speakers.insert(u.utterance.speaker.clone());
+        seconds += u.duration_s;
+        frames_total += u.frames.len();
+        let spectra: FeatureMatrix = log_spectra(&u.frames);
+        let feats = cepstral_features(&u.frames, rate, &config.features);
+        let level = relative_level_db(&u.frames);
+        for (t, &frame_level) in level.iter().enumerate() {
+            let phone = u.phones[t].as_str();
+            let shape = Shape::from_arpabet(phone);
+            shape_counts[shape.index()] += 1;
+            feats_by_shape[shape.index()].extend_from_slice(feats.row(t));
+            let Some(class) = PhonemeClass::from_arpabet(phone) else {
+                continue;
+            };
+            class_counts[class.index()] += 1;
+            feats_by_class[class.index()].extend_from_slice(feats.row(t));
+            // Templates from steady frames: the same label on both neighbours, and (except
+            // for silence) above the silence level.
+            let steady = t > 0
+                && t + 1 < u.frames.len()
+                && u.phones[t - 1] == phone
+                && u.phones[t + 1] == phone;
+            let audible = class == PhonemeClass::Sil || frame_level > -config.silence_db;
+            if steady && audible {
+                spectra_by_class[class.index()].extend_from_slice(spectra.row(t));
+            }
+        }
+    }
+    let mut templates = Vec::new();
+    for class in PhonemeClass::ALL {
+        let data = subsample(
+            std::mem::take(&mut spectra_by_class[class.index()]),
+            SPECTRUM_POINTS,
+            config.max_frames_per_class,
+        );
+        if data.is_empty() {
+            continue;
+        }
+        let (centroids, _) = kmeans(
+            &data,
+            SPECTRUM_POINTS,
+            config.templates_per_class,
+            25,
+            config.gmm.seed + class.index() as u64,
+        );
+        templates.push(ClassTemplates {
+            class,
+            templates: centroids,
+        });
+    }
+    let class_total: usize = class_counts.iter().sum();
+    let mut phoneme_classes = Vec::new();
+    for class in PhonemeClass::ALL {
+        let data = subsample(
+            std::mem::take(&mut feats_by_class[class.index()]),
+            dims,
+            config.max_frames_per_class,
+        );
+        if data.len() / dims < 2 {
+            continue;
+        }
+        let mixture = train_gmm(
+            &data,
+            dims,
+            &GmmTraining {
+                seed: config.gmm.seed + 100 + class.index() as u64,
+                ..config.gmm
+            },
+        )?;
+        phoneme_classes.push(ClassModel {
+            label: class,
+            prior: class_counts[class.index()] as f64 / class_total as f64,
+            mixture,
+        });
+    }
+    let mut shape_classes = Vec::new();
+    for shape in Shape::ALL {
+        let data = subsample(
+            std::mem::take(&mut feats_by_shape[shape.index()]),
+            dims,
+            config.max_frames_per_class,
+        );
+        if data.len() / dims < 2 {
+            continue;
+        }
+        let mixture = train_gmm(
+            &data,
+            dims,
+            &GmmTraining {
+                seed: config.gmm.seed + 200 + shape.index() as u64,
+                ..config.gmm
+            },
+        )?;
+        shape_classes.push(ClassModel {
+            label: shape,
+            prior: shape_counts[shape.index()] as f64 / frames_total as f64,
+            mixture,
+        });
+    }
+    let set = ReferenceSet {
+        format: FORMAT_TAG.into(),
+        version: FORMAT_VERSION,
+        description: config.description.clone(),
+        analysis: config.analysis,
+        templates: TemplateSet {
+            points: SPECTRUM_POINTS,
+            spectrum: "logShape".into(),
+            silence_db: config.silence_db,
+            classes: templates,
+        },
+        phoneme_model: (phoneme_classes.len() >= 2).then_some(MixtureModel {
+            features: config.features,
+            decoder: config.phoneme_decoder,
+            silence_db: config.model_silence_db,
+            classes: phoneme_classes,
+        }),
+        shape_model: (shape_classes.len() >= 2).then_some(MixtureModel {
+            features: config.features,
+            decoder: config.shape_decoder,
+            silence_db: config.model_silence_db,
+            classes: shape_classes,
+        }),
+        training: Some(TrainingInfo {
+            data: data_names.to_vec(),
+            speakers: speakers.into_iter().collect(),
+            utterances: utterances.len(),
+            frames: frames_total,
+            seconds: (seconds * 1000.0).round() / 1000.0,
+        }),
+    };
+    set.validate().map_err(|reason| Error::Parse {
+        path: "<trained reference set>".into(),
+        reason,
+    })?;
+    Ok(set)
+}
+
+/// The set as compact, rounded JSON (6 significant digits), as `lpvox train` writes it.
+pub fn to_rounded_json(set: &ReferenceSet) -> String {
+    let mut value = serde_json::to_value(set).expect("reference sets serialise");
+    super::references::round_json_numbers(&mut value, 6);
+    let mut s = serde_json::to_string_pretty(&value).expect("values serialise");
+    s.push('\n');
+    s
+}
