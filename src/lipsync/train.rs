@@ -56,7 +56,7 @@ impl Default for TrainingConfig {
             gmm: GmmTraining::default(),
             max_frames_per_class: 30_000,
             silence_db: 30.0,
-            model_silence_db: exp("SIL", 35.0).filter(|v| *v > 0.0),
+            model_silence_db: exp("SIL", 0.0).filter(|v| *v > 0.0),
             phoneme_decoder: DecoderSettings {
                 acoustic_scale: exp("PSCALE", 0.3).unwrap(),
                 switch_cost: exp("PSWITCH", 3.0).unwrap(),
@@ -321,11 +321,69 @@ pub fn train(
     Ok(set)
 }
 
-/// The set as compact, rounded JSON (6 significant digits), as `lpvox train` writes it.
+/// The set as rounded JSON (6 significant digits) with every list of numbers on one line, as
+/// `lpvox train` and `lpvox calibrate` write it: small, readable and diff-able.
 pub fn to_rounded_json(set: &ReferenceSet) -> String {
     let mut value = serde_json::to_value(set).expect("reference sets serialise");
     super::references::round_json_numbers(&mut value, 6);
-    let mut s = serde_json::to_string_pretty(&value).expect("values serialise");
-    s.push('\n');
-    s
+    let rounded: ReferenceSet = serde_json::from_value(value).expect("rounding keeps the layout");
+    compact_number_lists(&rounded.to_json())
+}
+
+/// Puts every JSON array that holds only numbers on one line (`[1.5, -2, 3]`).
+pub fn compact_number_lists(pretty: &str) -> String {
+    let mut out = String::with_capacity(pretty.len() / 2);
+    let lines: Vec<&str> = pretty.lines().collect();
+    let mut i = 0;
+    while i < lines.len() {
+        let line = lines[i];
+        if line.trim_end().ends_with('[') {
+            // Collect the numbers up to the matching `]` if that is all there is.
+            let mut numbers = Vec::new();
+            let mut j = i + 1;
+            let mut ok = false;
+            while j < lines.len() {
+                let t = lines[j].trim();
+                if t == "]" || t == "]," {
+                    ok = !numbers.is_empty();
+                    break;
+                }
+                let v = t.trim_end_matches(',');
+                if v.parse::<f64>().is_err() {
+                    break;
+                }
+                numbers.push(v.to_owned());
+                j += 1;
+            }
+            if ok {
+                out.push_str(line.trim_end());
+                out.push_str(&numbers.join(", "));
+                out.push_str(lines[j].trim());
+                out.push('\n');
+                i = j + 1;
+                continue;
+            }
+        }
+        out.push_str(line);
+        out.push('\n');
+        i += 1;
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn number_lists_go_on_one_line_and_parse_back() {
+        let v =
+            serde_json::json!({"a": [1.5, -2, 3], "b": [[1, 2], [3]], "c": ["x", "y"], "d": []});
+        let pretty = serde_json::to_string_pretty(&v).unwrap();
+        let compact = compact_number_lists(&pretty);
+        assert!(compact.contains("\"a\": [1.5, -2, 3],"), "{compact}");
+        assert!(compact.contains("[1, 2],"), "{compact}");
+        let back: serde_json::Value = serde_json::from_str(&compact).unwrap();
+        assert_eq!(back, v);
+    }
 }
