@@ -130,13 +130,12 @@ impl LipSyncArgs {
         };
         // Decoder overrides start from the settings the chosen model carries.
         let use_models = classifier != ClassifierKind::Template && refs.has_models();
-        let base_phoneme = match (&refs.phoneme_model, use_models) {
-            (Some(m), true) => m.decoder,
-            _ => lpvox::lipsync::TEMPLATE_DECODER,
-        };
-        let base_shape = match (&refs.shape_model, use_models) {
-            (Some(m), true) => m.decoder,
-            _ => lpvox::lipsync::TEMPLATE_DECODER,
+        let (base_phoneme, base_shape) = match (refs.model_decoders(), use_models) {
+            (Some(d), true) => d,
+            _ => (
+                lpvox::lipsync::TEMPLATE_DECODER,
+                lpvox::lipsync::TEMPLATE_DECODER,
+            ),
         };
         if let Some(x) = self.switch_cost.or(self.shape_switch_cost) {
             if !(x.is_finite() && x >= 0.0) {
@@ -247,7 +246,8 @@ pub fn run_lipsync(args: LipsyncArgs) -> Result<()> {
     let config = args.lipsync.config(&refs)?;
     let analysis_config = overlay(&args.analysis, config.analysis_for(&refs))?;
     let audio = lpvox::read_audio(&args.input)?;
-    let analysis = lpvox::Analyzer::new(analysis_config)?.analyze_audio(&audio)?;
+    let at_rate = lpvox::lipsync::decimate::to_rate(&audio, analysis_config.sample_rate_hz)?;
+    let analysis = lpvox::Analyzer::new(analysis_config)?.analyze(&at_rate.samples);
     let result = lipsync_frames(
         &analysis.frames,
         &analysis.config,
@@ -368,7 +368,8 @@ pub fn run_calibrate(args: CalibrateArgs) -> Result<()> {
     let base = ReferenceSet::builtin().analysis;
     let analysis_config = overlay(&args.analysis, base)?;
     let audio = lpvox::read_audio(&args.input)?;
-    let analysis = lpvox::Analyzer::new(analysis_config)?.analyze_audio(&audio)?;
+    let at_rate = lpvox::lipsync::decimate::to_rate(&audio, analysis_config.sample_rate_hz)?;
+    let analysis = lpvox::Analyzer::new(analysis_config)?.analyze(&at_rate.samples);
     let config = CalibrationConfig {
         templates_per_class: args.templates,
         ..CalibrationConfig::default()
@@ -473,7 +474,12 @@ pub fn run_eval(args: EvalArgs) -> Result<()> {
         } else {
             Some(prepare_all(&utterances, train_analysis)?)
         };
-        let extra = prepare_all(&extra_utts, train_analysis)?;
+        let augment = lpvox::lipsync::train::exp("AUG", 0.0).unwrap() as usize;
+        let extra = lpvox::lipsync::train::prepare_augmented(&extra_utts, train_analysis, augment)?;
+        let augmented = (augment > 0)
+            .then(|| lpvox::lipsync::train::prepare_augmented(&utterances, train_analysis, augment))
+            .transpose()?;
+        let train_main = augmented.or(train_main);
         let train_pool: &[PreparedUtterance] = train_main.as_deref().unwrap_or(&prepared);
         let speakers: std::collections::BTreeSet<String> =
             utterances.iter().map(|u| u.speaker.clone()).collect();

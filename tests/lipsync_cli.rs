@@ -89,7 +89,7 @@ fn json_covers_the_file_with_valid_classes_shapes_and_tracks() {
     assert!((duration - 4.291).abs() < 0.01, "{duration}");
     assert_eq!(meta["fps"], 30);
     assert_eq!(meta["frameRate"], 60);
-    assert_eq!(meta["sampleRate"], 20000);
+    assert_eq!(meta["sampleRate"], 8000);
     let frames = v["frames"].as_array().unwrap();
     assert_eq!(frames.len(), (duration * 60.0).ceil() as usize);
     for key in [
@@ -331,7 +331,7 @@ fn bad_flags_and_inputs_give_one_line_errors() {
     one_line_error(&["lipsync", "/nonexistent.wav"], "/nonexistent.wav");
     one_line_error(
         &["lipsync", input, "--rate", "16000"],
-        "the reference set was made at 20000 Hz",
+        "the reference set was made at 8000 Hz",
     );
     let dir = tempfile::tempdir().unwrap();
     let bad = dir.path().join("bad.json");
@@ -375,10 +375,10 @@ fn calibration_round_trip_picks_each_words_class() {
     let phonemes = segments(&v, "phonemes", "phoneme");
     // The words, found the way calibration finds them.
     let audio = lpvox::read_audio(&rec).unwrap();
+    let at_rate = lpvox::lipsync::decimate::to_rate(&audio, set.analysis.sample_rate_hz).unwrap();
     let analysis = lpvox::Analyzer::new(set.analysis)
         .unwrap()
-        .analyze_audio(&audio)
-        .unwrap();
+        .analyze(&at_rate.samples);
     let words = lpvox::lipsync::calibrate::segment_words(
         &analysis.frames,
         60.0,

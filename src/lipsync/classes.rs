@@ -121,6 +121,72 @@ impl PhonemeClass {
     }
 }
 
+/// The 39 ARPAbet phones (no stress) and `sil`: the labels of the shared alignments.
+pub const ARPABET: [&str; 40] = [
+    "AA", "AE", "AH", "AO", "AW", "AY", "B", "CH", "D", "DH", "EH", "ER", "EY", "F", "G", "HH",
+    "IH", "IY", "JH", "K", "L", "M", "N", "NG", "OW", "OY", "P", "R", "S", "SH", "T", "TH", "UH",
+    "UW", "V", "W", "Y", "Z", "ZH", "sil",
+];
+
+/// One of the [`ARPABET`] phones.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct Phone(u8);
+
+impl Phone {
+    /// Every phone.
+    pub fn all() -> impl Iterator<Item = Phone> {
+        (0..ARPABET.len() as u8).map(Phone)
+    }
+
+    /// The phone of a label (stress digits, case and silence spellings as
+    /// [`normalise_phone`]); `spn` and unknown labels are `None`.
+    pub fn from_label(label: &str) -> Option<Phone> {
+        let n = normalise_phone(label);
+        ARPABET.iter().position(|p| *p == n).map(|i| Phone(i as u8))
+    }
+
+    /// Its name.
+    pub fn name(self) -> &'static str {
+        ARPABET[self.0 as usize]
+    }
+
+    /// Position in [`ARPABET`].
+    pub fn index(self) -> usize {
+        self.0 as usize
+    }
+
+    /// Its reference class, if it has one.
+    pub fn class(self) -> Option<PhonemeClass> {
+        PhonemeClass::from_arpabet(self.name())
+    }
+
+    /// Its mouth shape.
+    pub fn shape(self) -> Shape {
+        Shape::from_arpabet(self.name())
+    }
+}
+
+impl Serialize for Phone {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.name())
+    }
+}
+
+impl<'de> Deserialize<'de> for Phone {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let s = String::deserialize(d)?;
+        Phone::from_label(&s)
+            .filter(|p| p.name() == s)
+            .ok_or_else(|| serde::de::Error::custom(format!("unknown phone {s:?}")))
+    }
+}
+
+impl Label for Phone {
+    fn is_silence(self) -> bool {
+        self.name() == "sil"
+    }
+}
+
 /// Labels that have a silence / rest member.
 pub trait Label: Copy + PartialEq + std::fmt::Debug {
     /// Whether this label is silence (the class `sil`, the shape X).

@@ -57,15 +57,16 @@ pub struct FeatureConfig {
 
 impl Default for FeatureConfig {
     fn default() -> Self {
+        let exp = |n, d| crate::lipsync::train::exp(n, d).unwrap();
         FeatureConfig {
-            cepstra: 16,
+            cepstra: exp("CEPS", 16.0) as usize,
             energy: true,
-            voicing: true,
-            floor_energy: crate::lipsync::train::exp("FLOOR", 1.0).unwrap() > 0.0,
+            voicing: exp("VOICING", 1.0) > 0.0,
+            floor_energy: exp("FLOOR", 1.0) > 0.0,
             mean_normalisation: true,
             deltas: true,
-            accelerations: false,
-            delta_half_width_s: 2.0 / 60.0,
+            accelerations: exp("ACC", 0.0) > 0.0,
+            delta_half_width_s: exp("DELTAW", 2.0) / 60.0,
             speech_floor_db: 30.0,
         }
     }
@@ -78,6 +79,17 @@ impl FeatureConfig {
             + usize::from(self.energy)
             + usize::from(self.voicing)
             + usize::from(self.floor_energy)
+    }
+
+    /// Indices of the level-type features (log level, voicing error, level above the floor)
+    /// and their deltas: what the silence gate looks at.
+    pub fn level_dims(&self) -> Vec<usize> {
+        let stat = self.static_dims();
+        let mut out: Vec<usize> = (self.cepstra..stat).collect();
+        if self.deltas {
+            out.extend((self.cepstra..stat).map(|i| i + stat));
+        }
+        out
     }
 
     /// Total features per frame.
@@ -127,6 +139,25 @@ impl FeatureMatrix {
     /// The features of frame `t`.
     pub fn row(&self, t: usize) -> &[f64] {
         &self.data[t * self.dims..(t + 1) * self.dims]
+    }
+}
+
+/// Writes the first `per_frame` features of frames t − context ..= t + context (ends
+/// repeated) into `out`, which holds (2 context + 1) × per_frame values.
+pub fn stack_frames(
+    features: &FeatureMatrix,
+    t: usize,
+    context: usize,
+    per_frame: usize,
+    out: &mut [f64],
+) {
+    let n = features.frames();
+    let k = context as isize;
+    let mut j = 0;
+    for o in -k..=k {
+        let s = (t as isize + o).clamp(0, n as isize - 1) as usize;
+        out[j..j + per_frame].copy_from_slice(&features.row(s)[..per_frame]);
+        j += per_frame;
     }
 }
 

@@ -28,11 +28,14 @@ pub mod classes;
 pub mod classify;
 pub mod cues;
 pub mod data;
+pub mod decimate;
 pub mod decode;
 pub mod eval;
 pub mod export;
 pub mod features;
 pub mod gmm;
+pub mod lda;
+pub mod mlp;
 pub mod references;
 pub mod tracks;
 pub mod train;
@@ -43,7 +46,8 @@ pub use references::ReferenceSet;
 pub use tracks::FaceTracks;
 
 use classify::{
-    Candidates, FrameScores, classify_mixtures, classify_templates, shape_costs_from_classes,
+    Candidates, FrameScores, classify_mixtures, classify_phones, classify_templates,
+    shape_costs_from_classes,
 };
 use cues::{CueTiming, animation_costs, animation_frames, build_cues, frame_segments};
 use decode::{ViterbiSettings, frame_decode, viterbi};
@@ -256,11 +260,27 @@ pub fn lipsync_frames(
         _,
         _,
     ) = match classifier {
+        ClassifierKind::Mixture if refs.phone_network.is_some() => {
+            let n = refs.phone_network.as_ref().expect("checked");
+            let (ps, shapes) = classify::classify_network(frames, rate, n);
+            (ps, shapes, n.decoder, n.shape_decoder)
+        }
+        ClassifierKind::Mixture if refs.phone_model.is_some() => {
+            let m = refs.phone_model.as_ref().expect("checked");
+            let (ps, shapes) = classify_phones(frames, rate, m);
+            (ps, shapes, m.decoder, m.shape_decoder.unwrap_or(m.decoder))
+        }
         ClassifierKind::Mixture => {
             let pm = refs.phoneme_model.as_ref().expect("checked");
             let sm = refs.shape_model.as_ref().expect("checked");
-            let ps = classify_mixtures(frames, rate, pm);
-            let ss = classify_mixtures(frames, rate, sm);
+            let level = features::relative_level_db(frames);
+            let raw = features::cepstral_features(frames, rate, &pm.features);
+            let ps = classify::classify_features(&raw, &level, pm);
+            let ss = if sm.features == pm.features {
+                classify::classify_features(&raw, &level, sm)
+            } else {
+                classify_mixtures(frames, rate, sm)
+            };
             // Shape model columns in Shape order (missing shapes unavailable).
             let mut costs = decode::CostMatrix::zeros(frames.len(), Shape::ALL.len());
             for t in 0..frames.len() {
@@ -380,6 +400,8 @@ pub fn lipsync_audio(
     config: &LipSyncConfig,
 ) -> Result<LipSyncResult> {
     config.validate()?;
-    let analysis = Analyzer::new(config.analysis_for(refs))?.analyze_audio(audio)?;
+    let analysis_config = config.analysis_for(refs);
+    let at_rate = decimate::to_rate(audio, analysis_config.sample_rate_hz)?;
+    let analysis = Analyzer::new(analysis_config)?.analyze(&at_rate.samples);
     lipsync_analysis(&analysis, audio.duration_s(), refs, config)
 }

@@ -9,7 +9,7 @@
 
 use std::fmt::Write as _;
 
-use super::{OutputInfo, number};
+use super::{OutputInfo, number, push_number};
 use crate::lipsync::LipSyncResult;
 
 fn quoted(s: &str) -> String {
@@ -22,7 +22,7 @@ fn array(s: &mut String, name: &str, values: &[f64], last: bool) {
         if i > 0 {
             s.push_str(", ");
         }
-        s.push_str(&number(*v, 4));
+        push_number(s, *v, 4);
     }
     s.push_str(if last { "]\n" } else { "],\n" });
 }
@@ -39,18 +39,25 @@ pub fn write(r: &LipSyncResult, info: &OutputInfo) -> String {
     s.push_str("  },\n  \"frames\": [\n");
     for (i, f) in r.frames.iter().enumerate() {
         let c = &f.candidates;
-        let _ = write!(
-            s,
-            "    {{\"time\": {}, \"gain\": {}, \"error\": {}, \"voiced\": {}, \"best\": \"{}\", \"bestDistance\": {}, \"second\": \"{}\", \"secondDistance\": {}}}",
-            number(f.time_s, 6),
-            number_sig(f.gain),
-            number(f.error, 6),
-            f.voiced,
-            c.best,
-            number(c.best_distance, 4),
-            c.second,
-            number(c.second_distance, 4)
-        );
+        s.push_str("    {\"time\": ");
+        push_number(&mut s, f.time_s, 6);
+        s.push_str(", \"gain\": ");
+        s.push_str(&number_sig(f.gain));
+        s.push_str(", \"error\": ");
+        push_number(&mut s, f.error, 6);
+        s.push_str(if f.voiced {
+            ", \"voiced\": true, \"best\": \""
+        } else {
+            ", \"voiced\": false, \"best\": \""
+        });
+        s.push_str(c.best.name());
+        s.push_str("\", \"bestDistance\": ");
+        push_number(&mut s, c.best_distance, 4);
+        s.push_str(", \"second\": \"");
+        s.push_str(c.second.name());
+        s.push_str("\", \"secondDistance\": ");
+        push_number(&mut s, c.second_distance, 4);
+        s.push('}');
         s.push_str(if i + 1 < r.frames.len() { ",\n" } else { "\n" });
     }
     s.push_str("  ],\n  \"phonemes\": [\n");

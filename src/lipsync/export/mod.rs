@@ -125,20 +125,54 @@ fn shape_set(result: &LipSyncResult) -> super::ShapeSet {
 }
 
 /// `x` with at most `decimals` decimals, trailing zeros dropped (`0.25`, `3`, never `-0`).
+/// Integer arithmetic (the writers print tens of thousands of numbers per minute of audio).
 pub fn number(x: f64, decimals: usize) -> String {
-    let mut s = format!("{x:.decimals$}");
-    if s.contains('.') {
-        while s.ends_with('0') {
-            s.pop();
-        }
-        if s.ends_with('.') {
-            s.pop();
-        }
-    }
-    if s == "-0" {
-        s = "0".into();
-    }
+    let mut s = String::with_capacity(12);
+    push_number(&mut s, x, decimals);
     s
+}
+
+/// Appends [`number`]`(x, decimals)` to `out`.
+pub fn push_number(out: &mut String, x: f64, decimals: usize) {
+    use std::fmt::Write as _;
+    let scale = (decimals <= 17).then(|| 10u64.pow(decimals as u32));
+    match scale {
+        Some(scale) if x.is_finite() && x.abs() * (scale as f64) < 9.0e18 => {
+            let scaled = (x.abs() * scale as f64).round() as u64;
+            if scaled == 0 {
+                out.push('0');
+                return;
+            }
+            if x < 0.0 {
+                out.push('-');
+            }
+            let (int, mut frac) = (scaled / scale, scaled % scale);
+            let _ = write!(out, "{int}");
+            if frac > 0 {
+                let mut digits = decimals;
+                while frac % 10 == 0 {
+                    frac /= 10;
+                    digits -= 1;
+                }
+                let _ = write!(out, ".{frac:0digits$}");
+            }
+        }
+        _ => {
+            let mut s = format!("{x:.decimals$}");
+            if s.contains('.') {
+                while s.ends_with('0') {
+                    s.pop();
+                }
+                if s.ends_with('.') {
+                    s.pop();
+                }
+            }
+            if s == "-0" {
+                s = "0".into();
+            }
+            out.push_str(&s);
+        }
+    }
 }
 
 #[cfg(test)]
@@ -152,5 +186,18 @@ mod tests {
         assert_eq!(number(3.0, 3), "3");
         assert_eq!(number(-0.0001, 3), "0");
         assert_eq!(number(-1.5, 2), "-1.5");
+        assert_eq!(number(0.000_001, 6), "0.000001");
+        assert_eq!(number(12.0625, 3), "12.063");
+        assert_eq!(number(2.5e12, 2), "2500000000000");
+        // The integer path agrees with the formatter's rounding of ordinary values.
+        for i in 0..2000 {
+            let x = (i as f64 * 0.731).sin() * 37.0;
+            let reference = format!("{x:.4}");
+            assert_eq!(
+                number(x, 4).parse::<f64>().unwrap(),
+                reference.parse::<f64>().unwrap(),
+                "{x}"
+            );
+        }
     }
 }

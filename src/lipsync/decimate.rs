@@ -1,0 +1,137 @@
+//! Getting audio to the lip-sync analysis rate cheaply.
+//!
+//! The lip-sync path analyses at a low rate (the built-in set: 8 kHz). Most inputs are at an
+//! integer multiple of it (16, 24, 32, 48 kHz), where a windowed-sinc low-pass evaluated only
+//! at the kept samples (a decimating FIR) does the job at a fraction of the cost of a general
+//! resampler; other rates go through the core's rubato resampler. Phase is linear and the
+//! output is aligned with the input (the filter is centred), so frame times do not move.
+
+use crate::audio::{Audio, resample};
+use crate::error::Result;
+
+/// Half-length of the decimation filter, in output samples (taps = 2 · HALF · M + 1).
+const HALF: usize = 16;
+
+/// The low-pass of a decimation by `m`: cutoff at 0.9 × the output Nyquist, Blackman
+/// window, unit gain at DC.
+pub fn decimation_filter(m: usize) -> Vec<f64> {
+    let half = HALF * m;
+    let cutoff = 0.45 / m as f64; // cycles per input sample
+    let mut h: Vec<f64> = (0..=2 * half)
+        .map(|i| {
+            let n = i as f64 - half as f64;
+            let sinc = if n == 0.0 {
+                2.0 * cutoff
+            } else {
+                (2.0 * std::f64::consts::PI * cutoff * n).sin() / (std::f64::consts::PI * n)
+            };
+            let w = 2.0 * std::f64::consts::PI * i as f64 / (2 * half) as f64;
+            sinc * (0.42 - 0.5 * w.cos() + 0.08 * (2.0 * w).cos())
+        })
+        .collect();
+    let sum: f64 = h.iter().sum();
+    h.iter_mut().for_each(|v| *v /= sum);
+    h
+}
+
+/// Decimates `x` by `m` with [`decimation_filter`]: y[n] = Σ_k h[k] x[n m + half − k], zeros
+/// outside the input; ⌈len / m⌉ outputs.
+pub fn decimate(x: &[f64], m: usize) -> Vec<f64> {
+    if m <= 1 {
+        return x.to_vec();
+    }
+    let h = decimation_filter(m);
+    let half = (h.len() - 1) / 2;
+    let count = x.len().div_ceil(m);
+    let mut y = vec![0.0; count];
+    for (n, out) in y.iter_mut().enumerate() {
+        let centre = n * m;
+        // Taps k with 0 <= centre + half - k < len.
+        let k_lo = (centre + half + 1).saturating_sub(x.len());
+        let k_hi = (centre + half).min(h.len() - 1);
+        let mut acc = 0.0;
+        for k in k_lo..=k_hi {
+            acc += h[k] * x[centre + half - k];
+        }
+        *out = acc;
+    }
+    y
+}
+
+/// `audio` at `rate_hz`: unchanged, decimated by an integer factor up to 8, or resampled.
+pub fn to_rate(audio: &Audio, rate_hz: u32) -> Result<Audio> {
+    if audio.sample_rate_hz == rate_hz {
+        return Ok(audio.clone());
+    }
+    if audio.sample_rate_hz % rate_hz == 0 {
+        let m = (audio.sample_rate_hz / rate_hz) as usize;
+        if m <= 8 {
+            return Ok(Audio {
+                samples: decimate(&audio.samples, m),
+                sample_rate_hz: rate_hz,
+                source_channels: audio.source_channels,
+            });
+        }
+    }
+    resample(audio, rate_hz)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::f64::consts::TAU;
+
+    fn sine(freq: f64, rate: f64, n: usize) -> Vec<f64> {
+        (0..n)
+            .map(|i| (TAU * freq * i as f64 / rate).sin())
+            .collect()
+    }
+
+    /// Amplitude and delay (in output samples) of a sine fitted over the middle.
+    fn fit(y: &[f64], freq: f64, rate: f64) -> (f64, f64) {
+        let (mut s, mut c) = (0.0, 0.0);
+        let range = 200..y.len() - 200;
+        let count = range.len() as f64;
+        for i in range {
+            let ph = TAU * freq * i as f64 / rate;
+            s += y[i] * ph.sin();
+            c += y[i] * ph.cos();
+        }
+        let amp = 2.0 * s.hypot(c) / count;
+        (amp, -c.atan2(s) / (TAU * freq / rate))
+    }
+
+    #[test]
+    fn passband_is_kept_in_level_and_time_and_aliases_are_removed() {
+        for m in [2usize, 3, 6] {
+            let rate_in = 8000.0 * m as f64;
+            // Flat to 1% up to 2.5 kHz, within 0.5 dB at 3 kHz (0.75 of the new Nyquist).
+            for (f, tol) in [
+                (300.0, 0.01),
+                (1000.0, 0.01),
+                (2500.0, 0.01),
+                (3000.0, 0.06),
+            ] {
+                let y = decimate(&sine(f, rate_in, 8000 * m), m);
+                assert_eq!(y.len(), 8000);
+                let (amp, delay) = fit(&y, f, 8000.0);
+                assert!((amp - 1.0).abs() < tol, "m {m} {f} Hz: amplitude {amp}");
+                assert!(delay.abs() < 1e-6, "m {m} {f} Hz: delay {delay}");
+            }
+            // 5 kHz would alias to 3 kHz at 8 kHz: it must be 50 dB down.
+            let y = decimate(&sine(5000.0, rate_in, 8000 * m), m);
+            let (amp, _) = fit(&y, 3000.0, 8000.0);
+            assert!(amp < 10f64.powf(-50.0 / 20.0), "m {m}: alias at {amp}");
+        }
+    }
+
+    #[test]
+    fn other_ratios_fall_back_to_the_resampler() {
+        let a = Audio::mono(sine(440.0, 44_100.0, 44_100), 44_100);
+        let b = to_rate(&a, 8000).unwrap();
+        assert_eq!(b.sample_rate_hz, 8000);
+        assert!(b.samples.len().abs_diff(8000) <= 1);
+        let c = to_rate(&Audio::mono(sine(440.0, 16_000.0, 16_000), 16_000), 8000).unwrap();
+        assert_eq!(c.samples.len(), 8000);
+    }
+}
