@@ -474,12 +474,7 @@ pub fn run_eval(args: EvalArgs) -> Result<()> {
         } else {
             Some(prepare_all(&utterances, train_analysis)?)
         };
-        let augment = lpvox::lipsync::train::exp("AUG", 0.0).unwrap() as usize;
-        let extra = lpvox::lipsync::train::prepare_augmented(&extra_utts, train_analysis, augment)?;
-        let augmented = (augment > 0)
-            .then(|| lpvox::lipsync::train::prepare_augmented(&utterances, train_analysis, augment))
-            .transpose()?;
-        let train_main = augmented.or(train_main);
+        let extra = prepare_all(&extra_utts, train_analysis)?;
         let train_pool: &[PreparedUtterance] = train_main.as_deref().unwrap_or(&prepared);
         let speakers: std::collections::BTreeSet<String> =
             utterances.iter().map(|u| u.speaker.clone()).collect();

@@ -197,8 +197,6 @@ pub fn calibrate(
         },
         phoneme_model: None,
         shape_model: None,
-        phone_model: None,
-        phone_network: None,
         training: Some(TrainingInfo {
             data: vec![source.to_owned()],
             speakers: vec![],

@@ -2,14 +2,11 @@
 //! models. Both give, per analysis frame, a cost per label (lower is better, the decoders'
 //! input) and the best and second-best candidates with their distances (the Fig. 5 script).
 
-use super::classes::{Label, Phone, PhonemeClass, Shape};
+use super::classes::{PhonemeClass, Shape};
 use super::decode::CostMatrix;
-use super::features::{
-    FeatureMatrix, cepstral_features, log_spectra, relative_level_db, stack_frames,
-};
+use super::features::{FeatureMatrix, cepstral_features, log_spectra, relative_level_db};
 use super::gmm::{DiagonalGmm, GmmScorer, GmmScratch, fast_exp, fast_ln};
-use super::mlp::MlpScratch;
-use super::references::{MixtureModel, PhoneNetwork, TemplateSet};
+use super::references::{MixtureModel, TemplateSet};
 use crate::analysis::Frame;
 
 /// Cost given to a label a classifier cannot produce (no templates, or a silent frame's
@@ -110,26 +107,24 @@ pub fn classify_templates(frames: &[Frame], templates: &TemplateSet) -> FrameSco
 /// The mixture classifier: per frame, ln p(x | class) + w ln prior for every class, turned
 /// into a posterior; the decoder cost is −scale × that log score (per-frame constants do not
 /// change a decode), the reported distance −ln posterior.
-pub fn classify_mixtures<L: Label>(
+pub fn classify_mixtures<L: Copy>(
     frames: &[Frame],
     frame_rate_hz: f64,
     model: &MixtureModel<L>,
 ) -> FrameScores<L> {
-    let raw = cepstral_features(frames, frame_rate_hz, &model.features);
-    classify_features(&raw, &relative_level_db(frames), model)
+    classify_features(
+        &cepstral_features(frames, frame_rate_hz, &model.features),
+        model,
+    )
 }
 
-/// [`classify_mixtures`] on features already computed with the model's feature settings
-/// (`raw`) and the frames' levels in dB re the loud level (`level`): several models over the
-/// same features share one computation.
-pub fn classify_features<L: Label>(
-    raw: &FeatureMatrix,
-    level: &[f64],
+/// [`classify_mixtures`] on features already computed with the model's feature settings:
+/// several models over the same features share one computation.
+pub fn classify_features<L: Copy>(
+    features: &FeatureMatrix,
     model: &MixtureModel<L>,
 ) -> FrameScores<L> {
-    let n = raw.frames();
-    let projected = model.projection.as_ref().map(|p| p.apply(&raw));
-    let features = projected.as_ref().unwrap_or(raw);
+    let n = features.frames();
     let mixtures: Vec<DiagonalGmm> = model.classes.iter().map(|c| c.mixture.clone()).collect();
     let scorer = GmmScorer::new(&mixtures);
     let log_prior: Vec<f64> = model
@@ -143,59 +138,11 @@ pub fn classify_features<L: Label>(
     let mut costs = CostMatrix::zeros(n, k);
     let mut candidates = Vec::with_capacity(n);
     let mut ll = vec![0.0; k];
-    let silence = labels.iter().position(|l| l.is_silence());
-    let gate = model.silence_gate.as_ref().map(|g| {
-        (
-            g,
-            GmmScorer::new(&[g.silence.clone(), g.speech.clone()]),
-            model.decoder.prior_weight * g.silence_prior.ln(),
-            model.decoder.prior_weight * (1.0 - g.silence_prior).ln(),
-        )
-    });
-    let mut sub = Vec::new();
     let mut scratch = GmmScratch::default();
-    let mut gate_ll = [0.0; 2];
-    for (t, &frame_level) in level.iter().enumerate() {
-        let x = features.row(t);
-        scorer.score_all_with(x, &mut scratch, &mut ll);
+    for t in 0..n {
+        scorer.score_all_with(features.row(t), &mut scratch, &mut ll);
         for (v, p) in ll.iter_mut().zip(&log_prior) {
             *v += p;
-        }
-        if let (Some((g, gs, lp_sil, lp_speech)), Some(sil)) = (&gate, silence) {
-            sub.clear();
-            sub.extend(g.dims.iter().map(|&d| raw.row(t)[d]));
-            gs.score_all_with(&sub, &mut scratch, &mut gate_ll);
-            let g_sil = gate_ll[0] + lp_sil;
-            let g_speech = gate_ll[1] + lp_speech;
-            let beta = g.weight;
-            if beta >= 0.0 {
-                // Product of experts: the gate's log-likelihood ratio as extra evidence.
-                ll[sil] += beta * (g_sil - g_speech);
-            } else {
-                // P(class | x, speech) among the other classes.
-                let others = ll
-                    .iter()
-                    .enumerate()
-                    .filter(|&(i, _)| i != sil)
-                    .fold(f64::NEG_INFINITY, |a, (_, &b)| log_add(a, b));
-                for (i, v) in ll.iter_mut().enumerate() {
-                    *v = if i == sil {
-                        g_sil
-                    } else {
-                        g_speech + *v - others
-                    };
-                }
-            }
-        }
-        if let (Some(db), Some(sil)) = (model.silence_db, silence) {
-            if frame_level < -db {
-                // Silence by level: every other label is ruled out.
-                for (i, v) in ll.iter_mut().enumerate() {
-                    if i != sil {
-                        *v = ll_floor(*v);
-                    }
-                }
-            }
         }
         let best = ll.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         let norm = best
@@ -231,142 +178,6 @@ pub fn classify_features<L: Label>(
         costs,
         candidates,
     }
-}
-
-/// The phone classifier: ln p(x | phone) + w ln prior per phone; a class's (or shape's) score
-/// is the log of the summed posteriors of its phones (ln Σ exp). The thirteen-class result
-/// competes among the classes only (frames of other phones go to the nearest class); the
-/// shape result covers every phone. Returns the class scores and the shape costs.
-pub fn classify_phones(
-    frames: &[Frame],
-    frame_rate_hz: f64,
-    model: &MixtureModel<Phone>,
-) -> (FrameScores<PhonemeClass>, CostMatrix) {
-    let phones = classify_mixtures(frames, frame_rate_hz, model);
-    let scale = model.decoder.acoustic_scale;
-    // The phone costs are scale × (best − score): back to log scores relative to the best.
-    let mut scores = phones.costs.clone();
-    scores.data.iter_mut().for_each(|c| *c = -*c / scale);
-    from_phone_scores(&phones.labels, &scores, scale)
-}
-
-/// The network classifier: per frame, the network's phone log-posteriors minus
-/// `prior_division` × ln prior; classes and shapes as in [`classify_phones`].
-pub fn classify_network(
-    frames: &[Frame],
-    frame_rate_hz: f64,
-    net: &PhoneNetwork,
-) -> (FrameScores<PhonemeClass>, CostMatrix) {
-    let raw = cepstral_features(frames, frame_rate_hz, &net.features);
-    let n = frames.len();
-    let k = net.phones.len();
-    let mut scores = CostMatrix::zeros(n, k);
-    let mut stacked = vec![0.0; net.network.inputs];
-    let mut scratch = MlpScratch::default();
-    let correction: Vec<f64> = net
-        .priors
-        .iter()
-        .map(|p| net.prior_division * p.ln())
-        .collect();
-    for t in 0..n {
-        stack_frames(&raw, t, net.context, net.per_frame, &mut stacked);
-        let row = scores.row_mut(t);
-        net.network.forward(&stacked, &mut scratch, row);
-        for (v, c) in row.iter_mut().zip(&correction) {
-            *v -= c;
-        }
-    }
-    from_phone_scores(&net.phones, &scores, net.decoder.acoustic_scale)
-}
-
-/// Class and shape results from per-frame phone log scores: a group's score is ln Σ exp of its
-/// phones' scores; the thirteen classes compete among themselves only.
-fn from_phone_scores(
-    phones: &[Phone],
-    scores: &CostMatrix,
-    scale: f64,
-) -> (FrameScores<PhonemeClass>, CostMatrix) {
-    let n = scores.frames();
-    let class_of: Vec<Option<usize>> = phones
-        .iter()
-        .map(|p| p.class().map(PhonemeClass::index))
-        .collect();
-    let shape_of: Vec<usize> = phones.iter().map(|p| p.shape().index()).collect();
-    let labels = PhonemeClass::ALL.to_vec();
-    let mut costs = CostMatrix::zeros(n, labels.len());
-    let mut shapes = CostMatrix::zeros(n, Shape::ALL.len());
-    let mut candidates = Vec::with_capacity(n);
-    let mut class_score = [f64::NEG_INFINITY; 13];
-    let mut shape_score = [f64::NEG_INFINITY; 9];
-    for t in 0..n {
-        class_score.fill(f64::NEG_INFINITY);
-        shape_score.fill(f64::NEG_INFINITY);
-        for (i, &s) in scores.row(t).iter().enumerate() {
-            if let Some(k) = class_of[i] {
-                class_score[k] = log_add(class_score[k], s);
-            }
-            shape_score[shape_of[i]] = log_add(shape_score[shape_of[i]], s);
-        }
-        let best = class_score
-            .iter()
-            .copied()
-            .fold(f64::NEG_INFINITY, f64::max);
-        let norm = class_score
-            .iter()
-            .fold(f64::NEG_INFINITY, |a, &b| log_add(a, b));
-        let row = costs.row_mut(t);
-        let mut order: Vec<usize> = (0..13).collect();
-        order.sort_by(|&a, &b| class_score[b].total_cmp(&class_score[a]));
-        for (k, v) in row.iter_mut().enumerate() {
-            *v = if class_score[k].is_finite() {
-                scale * (best - class_score[k])
-            } else {
-                UNAVAILABLE
-            };
-        }
-        candidates.push(Candidates {
-            best: labels[order[0]],
-            best_distance: norm - class_score[order[0]],
-            second: labels[order[1]],
-            second_distance: norm - class_score[order[1]],
-        });
-        let best_shape = shape_score
-            .iter()
-            .copied()
-            .fold(f64::NEG_INFINITY, f64::max);
-        for (k, v) in shapes.row_mut(t).iter_mut().enumerate() {
-            *v = if shape_score[k].is_finite() {
-                scale * (best_shape - shape_score[k])
-            } else {
-                UNAVAILABLE
-            };
-        }
-    }
-    (
-        FrameScores {
-            labels,
-            costs,
-            candidates,
-        },
-        shapes,
-    )
-}
-
-/// ln(e^a + e^b) without overflow.
-fn log_add(a: f64, b: f64) -> f64 {
-    if a == f64::NEG_INFINITY {
-        return b;
-    }
-    if b == f64::NEG_INFINITY {
-        return a;
-    }
-    let (m, d) = if a > b { (a, b - a) } else { (b, a - b) };
-    m + fast_ln(1.0 + fast_exp(d.max(-700.0)))
-}
-
-/// A log score far below any real one (keeps arithmetic finite).
-fn ll_floor(v: f64) -> f64 {
-    v.min(0.0) - UNAVAILABLE
 }
 
 /// Shape costs implied by class costs: each shape costs the least of the classes drawn with it

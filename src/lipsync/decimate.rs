@@ -34,8 +34,8 @@ pub fn decimation_filter(m: usize) -> Vec<f64> {
     h
 }
 
-/// Decimates `x` by `m` with [`decimation_filter`]: y[n] = Σ_k h[k] x[n m + half − k], zeros
-/// outside the input; ⌈len / m⌉ outputs.
+/// Decimates `x` by `m` with [`decimation_filter`]: y[n] = Σ_k h[k] x[n m + half − k] (the
+/// filter centred on input n m), zeros outside the input; ⌈len / m⌉ outputs.
 pub fn decimate(x: &[f64], m: usize) -> Vec<f64> {
     if m <= 1 {
         return x.to_vec();
@@ -46,16 +46,38 @@ pub fn decimate(x: &[f64], m: usize) -> Vec<f64> {
     let mut y = vec![0.0; count];
     for (n, out) in y.iter_mut().enumerate() {
         let centre = n * m;
-        // Taps k with 0 <= centre + half - k < len.
-        let k_lo = (centre + half + 1).saturating_sub(x.len());
-        let k_hi = (centre + half).min(h.len() - 1);
-        let mut acc = 0.0;
-        for k in k_lo..=k_hi {
-            acc += h[k] * x[centre + half - k];
+        // h is symmetric, so y[n] = Σ_k h[k] x[centre − half + k]: a forward dot product,
+        // with zeros outside the input at the ends.
+        if centre >= half && centre + half < x.len() {
+            *out = dot(&h, &x[centre - half..=centre + half]);
+        } else {
+            let mut acc = 0.0;
+            for (k, hk) in h.iter().enumerate() {
+                let i = centre as isize - half as isize + k as isize;
+                if i >= 0 && (i as usize) < x.len() {
+                    acc += hk * x[i as usize];
+                }
+            }
+            *out = acc;
         }
-        *out = acc;
     }
     y
+}
+
+/// Σ a_i b_i with four partial sums (vectorises).
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let mut acc = [0.0f64; 4];
+    let chunks = a.len() / 4;
+    for (ca, cb) in a.chunks_exact(4).zip(b.chunks_exact(4)) {
+        for l in 0..4 {
+            acc[l] += ca[l] * cb[l];
+        }
+    }
+    let mut s = acc[0] + acc[1] + acc[2] + acc[3];
+    for i in chunks * 4..a.len() {
+        s += a[i] * b[i];
+    }
+    s
 }
 
 /// `audio` at `rate_hz`: unchanged, decimated by an integer factor up to 8, or resampled.

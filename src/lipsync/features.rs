@@ -40,9 +40,6 @@ pub struct FeatureConfig {
     pub energy: bool,
     /// Add the frame's voicing error (the residual's pitch-prediction error, 0–1).
     pub voicing: bool,
-    /// Add the frame's level above the file's noise floor (its 5th-percentile frame level).
-    #[serde(default)]
-    pub floor_energy: bool,
     /// Subtract the utterance's mean cepstrum over its speech frames (CMN).
     pub mean_normalisation: bool,
     /// Add regression deltas of every static feature.
@@ -57,16 +54,14 @@ pub struct FeatureConfig {
 
 impl Default for FeatureConfig {
     fn default() -> Self {
-        let exp = |n, d| crate::lipsync::train::exp(n, d).unwrap();
         FeatureConfig {
-            cepstra: exp("CEPS", 16.0) as usize,
+            cepstra: 16,
             energy: true,
-            voicing: exp("VOICING", 1.0) > 0.0,
-            floor_energy: exp("FLOOR", 1.0) > 0.0,
+            voicing: true,
             mean_normalisation: true,
             deltas: true,
-            accelerations: exp("ACC", 0.0) > 0.0,
-            delta_half_width_s: exp("DELTAW", 2.0) / 60.0,
+            accelerations: false,
+            delta_half_width_s: 2.0 / 60.0,
             speech_floor_db: 30.0,
         }
     }
@@ -75,21 +70,7 @@ impl Default for FeatureConfig {
 impl FeatureConfig {
     /// Static features per frame.
     pub fn static_dims(&self) -> usize {
-        self.cepstra
-            + usize::from(self.energy)
-            + usize::from(self.voicing)
-            + usize::from(self.floor_energy)
-    }
-
-    /// Indices of the level-type features (log level, voicing error, level above the floor)
-    /// and their deltas: what the silence gate looks at.
-    pub fn level_dims(&self) -> Vec<usize> {
-        let stat = self.static_dims();
-        let mut out: Vec<usize> = (self.cepstra..stat).collect();
-        if self.deltas {
-            out.extend((self.cepstra..stat).map(|i| i + stat));
-        }
-        out
+        self.cepstra + usize::from(self.energy) + usize::from(self.voicing)
     }
 
     /// Total features per frame.
@@ -139,25 +120,6 @@ impl FeatureMatrix {
     /// The features of frame `t`.
     pub fn row(&self, t: usize) -> &[f64] {
         &self.data[t * self.dims..(t + 1) * self.dims]
-    }
-}
-
-/// Writes the first `per_frame` features of frames t − context ..= t + context (ends
-/// repeated) into `out`, which holds (2 context + 1) × per_frame values.
-pub fn stack_frames(
-    features: &FeatureMatrix,
-    t: usize,
-    context: usize,
-    per_frame: usize,
-    out: &mut [f64],
-) {
-    let n = features.frames();
-    let k = context as isize;
-    let mut j = 0;
-    for o in -k..=k {
-        let s = (t as isize + o).clamp(0, n as isize - 1) as usize;
-        out[j..j + per_frame].copy_from_slice(&features.row(s)[..per_frame]);
-        j += per_frame;
     }
 }
 
@@ -233,32 +195,17 @@ pub fn cepstral_features(
     let nc = config.cepstra;
     let mut data = vec![0.0; n * dims];
     let level = relative_level_db(frames);
-    let floor = if config.floor_energy {
-        let mut sorted = level.clone();
-        sorted.sort_by(f64::total_cmp);
-        sorted
-            .get(sorted.len() / 20)
-            .copied()
-            .unwrap_or(0.0)
-            .max(-80.0)
-    } else {
-        0.0
-    };
     for (t, f) in frames.iter().enumerate() {
         let row = &mut data[t * dims..t * dims + stat];
         lpc_cepstrum(&f.coefficients, &mut row[..nc]);
         let mut j = nc;
         if config.energy {
-            // ln RMS relative to the loud level, in nepers/10 so its spread is like the cepstra's.
+            // Level re the loud level in units of 20 dB, so its spread is like the cepstra's.
             row[j] = level[t].max(-80.0) / 20.0;
             j += 1;
         }
         if config.voicing {
             row[j] = f.voicing_error;
-            j += 1;
-        }
-        if config.floor_energy {
-            row[j] = (level[t].max(-80.0) - floor) / 20.0;
         }
     }
     if config.mean_normalisation && n > 0 {

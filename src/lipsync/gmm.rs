@@ -624,7 +624,19 @@ mod tests {
         }
         assert_eq!(fast_exp(-800.0), 0.0);
         for x in [
-            1e-300, 1e-5, 0.3, 0.70710678, 1.0, 1.41421357, 2.0, 3.7, 64.0, 1e9, 1e300,
+            1e-300,
+            1e-5,
+            0.3,
+            0.7,
+            std::f64::consts::FRAC_1_SQRT_2,
+            1.0,
+            std::f64::consts::SQRT_2,
+            1.5,
+            2.0,
+            3.7,
+            64.0,
+            1e9,
+            1e300,
         ] {
             let (a, b) = (fast_ln(x), f64::ln(x));
             assert!(

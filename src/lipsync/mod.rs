@@ -34,8 +34,6 @@ pub mod eval;
 pub mod export;
 pub mod features;
 pub mod gmm;
-pub mod lda;
-pub mod mlp;
 pub mod references;
 pub mod tracks;
 pub mod train;
@@ -46,8 +44,7 @@ pub use references::ReferenceSet;
 pub use tracks::FaceTracks;
 
 use classify::{
-    Candidates, FrameScores, classify_mixtures, classify_phones, classify_templates,
-    shape_costs_from_classes,
+    Candidates, FrameScores, classify_mixtures, classify_templates, shape_costs_from_classes,
 };
 use cues::{CueTiming, animation_costs, animation_frames, build_cues, frame_segments};
 use decode::{ViterbiSettings, frame_decode, viterbi};
@@ -260,24 +257,13 @@ pub fn lipsync_frames(
         _,
         _,
     ) = match classifier {
-        ClassifierKind::Mixture if refs.phone_network.is_some() => {
-            let n = refs.phone_network.as_ref().expect("checked");
-            let (ps, shapes) = classify::classify_network(frames, rate, n);
-            (ps, shapes, n.decoder, n.shape_decoder)
-        }
-        ClassifierKind::Mixture if refs.phone_model.is_some() => {
-            let m = refs.phone_model.as_ref().expect("checked");
-            let (ps, shapes) = classify_phones(frames, rate, m);
-            (ps, shapes, m.decoder, m.shape_decoder.unwrap_or(m.decoder))
-        }
         ClassifierKind::Mixture => {
             let pm = refs.phoneme_model.as_ref().expect("checked");
             let sm = refs.shape_model.as_ref().expect("checked");
-            let level = features::relative_level_db(frames);
             let raw = features::cepstral_features(frames, rate, &pm.features);
-            let ps = classify::classify_features(&raw, &level, pm);
+            let ps = classify::classify_features(&raw, pm);
             let ss = if sm.features == pm.features {
-                classify::classify_features(&raw, &level, sm)
+                classify::classify_features(&raw, sm)
             } else {
                 classify_mixtures(frames, rate, sm)
             };

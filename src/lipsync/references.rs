@@ -11,11 +11,9 @@ use std::sync::OnceLock;
 
 use serde::{Deserialize, Serialize};
 
-use super::classes::{Phone, PhonemeClass, Shape};
+use super::classes::{PhonemeClass, Shape};
 use super::features::{FeatureConfig, SPECTRUM_POINTS};
 use super::gmm::DiagonalGmm;
-use super::lda::Projection;
-use super::mlp::Mlp;
 use crate::analysis::AnalysisConfig;
 use crate::error::{Error, Result};
 
@@ -87,28 +85,6 @@ impl Default for DecoderSettings {
     }
 }
 
-/// A silence/speech decision on the level-type features only (log level, level above the
-/// noise floor, voicing error and their deltas), used in place of the silence class's own
-/// spectral likelihood: P(sil | x) comes from the gate, and every other class gets
-/// P(speech | x) × P(class | x, speech). Silence is then recognised by how it sits in its own
-/// recording, not by the spectrum of one corpus's room tone.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(rename_all = "camelCase")]
-pub struct SilenceGate {
-    /// The feature indices the gate looks at.
-    pub dims: Vec<usize>,
-    /// Prior probability of silence.
-    pub silence_prior: f64,
-    /// Density of silence frames.
-    pub silence: DiagonalGmm,
-    /// Density of speech frames.
-    pub speech: DiagonalGmm,
-    /// Weight of the gate's log-likelihood ratio added to the silence class's score
-    /// (a product of experts); a negative weight replaces the silence class's own spectral
-    /// likelihood by the gate entirely.
-    pub weight: f64,
-}
-
 /// A set of per-class Gaussian mixtures over one feature configuration.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(
@@ -120,21 +96,6 @@ pub struct MixtureModel<L> {
     pub features: FeatureConfig,
     /// Decoder settings tuned with this model.
     pub decoder: DecoderSettings,
-    /// For a phone model, the settings of the mouth-shape decoder (animation-rate frames);
-    /// `decoder` is then the phoneme decoder's.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub shape_decoder: Option<DecoderSettings>,
-    /// Frames this far below the file's loud level are silence whatever their features, dB
-    /// (silence of another recording's noise floor is what a model trained on clean pauses
-    /// handles worst).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub silence_db: Option<f64>,
-    /// The silence/speech gate, if the model uses one.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub silence_gate: Option<SilenceGate>,
-    /// LDA projection of stacked frames the mixtures are over, if any.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub projection: Option<Projection>,
     /// One mixture per class.
     pub classes: Vec<ClassModel<L>>,
 }
@@ -147,36 +108,11 @@ impl<L> MixtureModel<L> {
         if self.classes.len() < 2 {
             return Err(format!("{what}: needs at least two classes"));
         }
-        let raw_dims = self.features.dims();
-        let dims = match &self.projection {
-            Some(p) => {
-                p.validate(raw_dims).map_err(|e| format!("{what}: {e}"))?;
-                p.output_dims()
-            }
-            None => raw_dims,
-        };
-        if let Some(g) = &self.silence_gate {
-            if g.dims.is_empty() || g.dims.iter().any(|&d| d >= raw_dims) {
-                return Err(format!("{what}: silence gate dims out of range"));
-            }
-            if !g.weight.is_finite() {
-                return Err(format!("{what}: silence gate weight must be finite"));
-            }
-            if !(g.silence_prior > 0.0 && g.silence_prior < 1.0) {
-                return Err(format!("{what}: silence gate prior must be in (0, 1)"));
-            }
-            g.silence.validate(g.dims.len(), what)?;
-            g.speech.validate(g.dims.len(), what)?;
-        }
+        let dims = self.features.dims();
         for c in &self.classes {
             c.mixture.validate(dims, what)?;
             if !(c.prior.is_finite() && c.prior > 0.0) {
                 return Err(format!("{what}: class prior {} is not positive", c.prior));
-            }
-        }
-        if let Some(db) = self.silence_db {
-            if !(db.is_finite() && db > 0.0) {
-                return Err(format!("{what}: silenceDb {db} is not positive"));
             }
         }
         let d = &self.decoder;
@@ -189,64 +125,6 @@ impl<L> MixtureModel<L> {
             && d.min_frames > 0;
         if !valid {
             return Err(format!("{what}: invalid decoder settings"));
-        }
-        Ok(())
-    }
-}
-
-/// A network estimating phone posteriors from stacked frames ([`super::mlp`]); class and
-/// shape scores are sums of their phones' posteriors.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(rename_all = "camelCase")]
-pub struct PhoneNetwork {
-    /// The per-frame features.
-    pub features: FeatureConfig,
-    /// Frames stacked on each side of the frame classified.
-    pub context: usize,
-    /// Features taken from each stacked frame (the first ones of the vector).
-    pub per_frame: usize,
-    /// The output phones.
-    pub phones: Vec<Phone>,
-    /// Their training-frame shares.
-    pub priors: Vec<f64>,
-    /// How far the posteriors are divided by the priors (0: posteriors, 1: scaled likelihoods).
-    pub prior_division: f64,
-    /// Phoneme decoder settings (`acoustic_scale` scales the log scores).
-    pub decoder: DecoderSettings,
-    /// Mouth-shape decoder settings.
-    pub shape_decoder: DecoderSettings,
-    /// The weights.
-    pub network: Mlp,
-}
-
-impl PhoneNetwork {
-    fn validate(&self) -> std::result::Result<(), String> {
-        self.features
-            .validate()
-            .map_err(|e| format!("phoneNetwork: {e}"))?;
-        self.network
-            .validate()
-            .map_err(|e| format!("phoneNetwork: {e}"))?;
-        let per = self.features.dims();
-        if self.per_frame == 0 || self.per_frame > per {
-            return Err(format!(
-                "phoneNetwork: perFrame {} of {per} features",
-                self.per_frame
-            ));
-        }
-        if self.network.inputs != (2 * self.context + 1) * self.per_frame {
-            return Err("phoneNetwork: inputs do not match context and perFrame".into());
-        }
-        if self.phones.len() != self.network.outputs || self.priors.len() != self.phones.len() {
-            return Err("phoneNetwork: phones, priors and outputs differ in number".into());
-        }
-        if self.priors.iter().any(|p| !(p.is_finite() && *p > 0.0)) {
-            return Err("phoneNetwork: priors must be positive".into());
-        }
-        for d in [&self.decoder, &self.shape_decoder] {
-            if !(d.acoustic_scale > 0.0 && d.switch_cost >= 0.0 && d.min_frames > 0) {
-                return Err("phoneNetwork: invalid decoder settings".into());
-            }
         }
         Ok(())
     }
@@ -289,13 +167,6 @@ pub struct ReferenceSet {
     /// Mixtures over the nine mouth shapes, for the mouth cues.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub shape_model: Option<MixtureModel<Shape>>,
-    /// Mixtures over the ARPAbet phones: class and shape scores are sums of their phones'
-    /// posteriors. Used in place of the two models above when present.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub phone_model: Option<MixtureModel<Phone>>,
-    /// A phone-posterior network: used in place of every mixture model when present.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub phone_network: Option<PhoneNetwork>,
     /// Provenance.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub training: Option<TrainingInfo>,
@@ -384,23 +255,11 @@ impl ReferenceSet {
         if let Some(m) = &self.shape_model {
             m.validate("shapeModel")?;
         }
-        if let Some(m) = &self.phone_model {
-            m.validate("phoneModel")?;
-        }
-        if let Some(n) = &self.phone_network {
-            n.validate()?;
-        }
         Ok(())
     }
 
     /// The (phoneme, mouth-shape) decoder settings of the mixture models, if any.
     pub fn model_decoders(&self) -> Option<(DecoderSettings, DecoderSettings)> {
-        if let Some(n) = &self.phone_network {
-            return Some((n.decoder, n.shape_decoder));
-        }
-        if let Some(m) = &self.phone_model {
-            return Some((m.decoder, m.shape_decoder.unwrap_or(m.decoder)));
-        }
         match (&self.phoneme_model, &self.shape_model) {
             (Some(p), Some(s)) => Some((p.decoder, s.decoder)),
             _ => None,
@@ -409,9 +268,7 @@ impl ReferenceSet {
 
     /// Whether the set has the mixture models the default classifier needs.
     pub fn has_models(&self) -> bool {
-        self.phone_network.is_some()
-            || self.phone_model.is_some()
-            || (self.phoneme_model.is_some() && self.shape_model.is_some())
+        self.phoneme_model.is_some() && self.shape_model.is_some()
     }
 }
 
