@@ -307,9 +307,15 @@ fn training_config(
     Ok(config)
 }
 
+/// The data folders' names (not their paths, so the file does not depend on where the
+/// data sits).
 fn data_names(dirs: &[PathBuf]) -> Vec<String> {
     dirs.iter()
-        .map(|d| d.to_string_lossy().into_owned())
+        .map(|d| {
+            d.file_name()
+                .map_or_else(|| d.to_string_lossy(), |n| n.to_string_lossy())
+                .into_owned()
+        })
         .collect()
 }
 

@@ -2,16 +2,20 @@
 # Synthetic training speech with exact phone times, in the shared layout (metadata.tsv, wav/,
 # align/), for `lpvox train --data` and `lpvox eval --loso --train-data`:
 #
-#   scripts/make_festival_speech.sh OUT_DIR [SENTENCES_PER_VOICE]
+#   scripts/make_festival_speech.sh OUT_DIR [SENTENCES_PER_VOICE [VOICE...]]
 #
-# Voices: festival's cmu_us_slt_arctic_hts (female, HTS) and ked_diphone (male, diphone).
-# Festival's kal voice and espeak-ng are deliberately not used: they are kept for evaluation.
+# Voices: by default festival's cmu_us_slt_arctic_hts (female, HTS) and ked_diphone (male,
+# diphone), which may be used for training. kal_diphone (male) is for evaluation only — never
+# train on it (nor on espeak-ng) — e.g. `make_festival_speech.sh /tmp/kal 40 kal_diphone`.
 # Text: sentences of /usr/share/common-licenses/GPL-3 (present on every Debian system), a
 # different run of sentences for each voice. Output is deterministic (sox -R, no dither).
 # Needs festival, festvox-us-slt-hts, festvox-kdlpc16k, sox.
 set -euo pipefail
-out=${1:?usage: make_festival_speech.sh OUT_DIR [SENTENCES_PER_VOICE]}
+out=${1:?usage: make_festival_speech.sh OUT_DIR [SENTENCES_PER_VOICE [VOICE...]]}
 per_voice=${2:-150}
+shift $(( $# >= 2 ? 2 : $# ))
+voices=("$@")
+[ ${#voices[@]} -gt 0 ] || voices=(cmu_us_slt_arctic_hts ked_diphone)
 text=/usr/share/common-licenses/GPL-3
 mkdir -p "$out"
 work=$(mktemp -d)
@@ -26,11 +30,13 @@ voice_dir() { # voice name -> folder
     case $1 in
         cmu_us_slt_arctic_hts) echo festival-slt ;;
         ked_diphone) echo festival-ked ;;
+        kal_diphone) echo festival-kal ;;
+        *) echo "unknown voice $1" >&2; exit 1 ;;
     esac
 }
 
 offset=0
-for voice in cmu_us_slt_arctic_hts ked_diphone; do
+for voice in "${voices[@]}"; do
     dir="$out/$(voice_dir $voice)"
     speaker=$(voice_dir $voice)
     mkdir -p "$dir/wav" "$dir/align" "$work/$speaker"
@@ -72,8 +78,8 @@ for voice in cmu_us_slt_arctic_hts ked_diphone; do
             }
             END { if (start < dur) printf "%.3f\t%.3f\tsil\n", start, dur }' \
             "$work/$speaker/$id.segs" > "$dir/align/$id.tsv"
-        sex=F; [ "$speaker" = festival-ked ] && sex=M
+        sex=M; [ "$speaker" = festival-slt ] && sex=F
         printf '%s\t%s\t%s\tUS (synthetic)\t%.3f\ttrain\t%s\n' "$id" "$speaker" "$sex" "$dur" "$line" >> "$dir/metadata.tsv"
     done < "$work/$speaker.txt"
 done
-echo "wrote $(ls "$out"/*/wav | wc -l) files under $out" >&2
+echo "wrote $(find "$out" -path '*/wav/*.wav' | wc -l) files under $out" >&2

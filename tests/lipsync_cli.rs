@@ -415,3 +415,40 @@ fn calibration_round_trip_picks_each_words_class() {
         "templates only",
     );
 }
+
+#[test]
+fn lpvox_train_reproduces_the_builtin_reference_set_byte_for_byte() {
+    let speech = std::env::var_os("LPVOX_SPEECH_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/speech"));
+    assert!(
+        speech.is_dir(),
+        "the shared speech set is needed at {}",
+        speech.display()
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("refs.json");
+    let run = run(&[
+        "train",
+        "--data",
+        speech.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let built_in = Path::new(env!("CARGO_MANIFEST_DIR")).join("src/lipsync/default_refs.json");
+    assert!(
+        std::fs::read(&out).unwrap() == std::fs::read(&built_in).unwrap(),
+        "`lpvox train --data {}` no longer reproduces src/lipsync/default_refs.json: retrain it",
+        speech.display()
+    );
+    // The file names what it was trained on.
+    let set = lpvox::lipsync::ReferenceSet::load(&out).unwrap();
+    let info = set.training.unwrap();
+    assert_eq!((info.utterances, info.speakers.len()), (79, 7));
+    assert_eq!(info.data, ["speech"]);
+}

@@ -134,7 +134,7 @@ impl<L> MixtureModel<L> {
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "camelCase", default)]
 pub struct TrainingInfo {
-    /// The data folders, as given.
+    /// The data folders' names.
     pub data: Vec<String>,
     /// Speakers trained on.
     pub speakers: Vec<String>,
