@@ -73,6 +73,24 @@ fn main() {
         let text = render(&result, &info, Format::Json);
         lpvox::audio::write_atomic(&out, text.as_bytes()).unwrap();
     };
+    let mut in_memory = || {
+        let audio = read_audio(&wav).unwrap();
+        let at_rate = to_rate(&audio, analysis_config.sample_rate_hz).unwrap();
+        let analysis = Analyzer::new(analysis_config)
+            .unwrap()
+            .analyze(&at_rate.samples);
+        let result = lipsync_frames(
+            &analysis.frames,
+            &analysis.config,
+            audio.duration_s(),
+            refs,
+            &config,
+        )
+        .unwrap();
+        render(&result, &info, Format::Json)
+    };
+    let t = common::median_time(9, &mut in_memory);
+    common::report("end to end: WAV file in, JSON text out", t, seconds);
     let end_to_end = common::median_time(9, &mut run);
     common::report(
         "end to end: WAV file in, JSON file out",
