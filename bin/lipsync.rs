@@ -11,7 +11,7 @@ use lpvox::lipsync::eval::EvalReport;
 use lpvox::lipsync::export::{Format, OutputInfo, render};
 use lpvox::lipsync::references::DecoderSettings;
 use lpvox::lipsync::train::{
-    PreparedUtterance, TrainingConfig, prepare_all, to_rounded_json, train,
+    PreparedUtterance, TrainingConfig, prepare_all, prepare_augmented, to_rounded_json, train,
 };
 use lpvox::lipsync::{
     ClassifierKind, DecoderKind, LipSyncConfig, ReferenceSet, ShapeSet, lipsync_frames,
@@ -285,6 +285,9 @@ pub struct TrainArgs {
     /// Templates per class
     #[arg(long, value_name = "N", default_value_t = 4)]
     pub templates: usize,
+    /// Also train on N copies of every file with noise of random colour, 20-50 dB below the speech
+    #[arg(long, value_name = "N", default_value_t = 1)]
+    pub augment: usize,
     #[command(flatten)]
     pub analysis: AnalysisArgs,
 }
@@ -326,7 +329,13 @@ pub fn run_train(args: TrainArgs) -> Result<()> {
         "lpvox default reference set: trained by `lpvox train` on {} utterances",
         utterances.len()
     );
-    let prepared = prepare_all(&utterances, config.analysis)?;
+    if args.augment > 8 {
+        bail!(
+            "invalid augment {}: expected 0-8 noisy copies",
+            args.augment
+        );
+    }
+    let prepared = prepare_augmented(&utterances, config.analysis, args.augment)?;
     let refs: Vec<&PreparedUtterance> = prepared.iter().collect();
     let set = train(&refs, &config, &data_names(&args.data))?;
     let inputs: Vec<&Path> = utterances.iter().map(|u| u.wav.as_path()).collect();
@@ -406,6 +415,12 @@ pub struct EvalArgs {
     /// Mixture components per class (with --loso)
     #[arg(long, value_name = "N", default_value_t = 8)]
     pub components: usize,
+    /// Noisy training copies per file (with --loso; see `lpvox train --augment`)
+    #[arg(long, value_name = "N", default_value_t = 1)]
+    pub augment: usize,
+    /// Add white noise this many dB below the speech to every file scored (robustness)
+    #[arg(long = "noise-db", value_name = "SNR")]
+    pub noise_db: Option<f64>,
     #[command(flatten)]
     pub lipsync: LipSyncArgs,
     #[command(flatten)]
@@ -439,7 +454,33 @@ pub fn run_eval(args: EvalArgs) -> Result<()> {
     } else {
         overlay(&args.analysis, config.analysis_for(base_refs))?
     };
-    let prepared = prepare_all(&utterances, analysis_config)?;
+    if args.augment > 8 {
+        bail!(
+            "invalid augment {}: expected 0-8 noisy copies",
+            args.augment
+        );
+    }
+    if let Some(db) = args.noise_db {
+        if !(db.is_finite() && (0.0..=100.0).contains(&db)) {
+            bail!("invalid noise level {db} dB: expected 0-100 (dB below the speech)");
+        }
+    }
+    let prepared = match args.noise_db {
+        None => prepare_all(&utterances, analysis_config)?,
+        Some(db) => {
+            let mut analyzer = lpvox::Analyzer::new(analysis_config)?;
+            utterances
+                .iter()
+                .enumerate()
+                .map(|(i, u)| {
+                    let audio = lpvox::read_audio(&u.wav)?;
+                    let noisy =
+                        lpvox::lipsync::noise::add_noise(&audio, db, 0.0, 0xe7a1 + i as u64);
+                    PreparedUtterance::from_audio(u, &noisy, &mut analyzer)
+                })
+                .collect::<lpvox::Result<Vec<_>>>()?
+        }
+    };
     let mut report = EvalReport::new();
     let mut score = |refs: &ReferenceSet, test: &[&PreparedUtterance]| -> Result<()> {
         for u in test {
@@ -474,13 +515,20 @@ pub fn run_eval(args: EvalArgs) -> Result<()> {
             frame_rate_hz: train_config.analysis.frame_rate_hz,
             ..analysis_config
         };
-        // Training frames at the training rate; scoring frames at 2 × fps.
-        let train_main = if train_analysis == analysis_config {
+        // Training frames: clean (or augmented) at the training rate; scoring frames at
+        // 2 × fps, with --noise-db noise.
+        let train_main = if args.augment > 0 {
+            Some(prepare_augmented(
+                &utterances,
+                train_analysis,
+                args.augment,
+            )?)
+        } else if train_analysis == analysis_config && args.noise_db.is_none() {
             None
         } else {
             Some(prepare_all(&utterances, train_analysis)?)
         };
-        let extra = prepare_all(&extra_utts, train_analysis)?;
+        let extra = prepare_augmented(&extra_utts, train_analysis, args.augment)?;
         let train_pool: &[PreparedUtterance] = train_main.as_deref().unwrap_or(&prepared);
         let speakers: std::collections::BTreeSet<String> =
             utterances.iter().map(|u| u.speaker.clone()).collect();

@@ -3,14 +3,16 @@
 //! six files) they never heard, on the evaluator's 10 ms grid. Measured with
 //! `lpvox train --data ../shared/data/speech/vctk-4spk -o vctk.json` and
 //! `lpvox eval --data ../shared/data/speech/cmu-arctic-samples --refs vctk.json`:
-//! shapes 0.542 pooled, strict 0.542, the paper's template matcher 0.358 on shapes. The
+//! shapes 0.553 pooled, strict 0.576, the paper's template matcher 0.363 on shapes. The
 //! floors leave room for small changes, not for a broken classifier.
 
 use std::path::PathBuf;
 
 use lpvox::lipsync::data::read_labelled;
 use lpvox::lipsync::eval::EvalReport;
-use lpvox::lipsync::train::{PreparedUtterance, TrainingConfig, prepare_all, train};
+use lpvox::lipsync::train::{
+    PreparedUtterance, TrainingConfig, prepare_all, prepare_augmented, train,
+};
 use lpvox::lipsync::{ClassifierKind, LipSyncConfig, lipsync_frames};
 
 fn speech_dir() -> PathBuf {
@@ -37,7 +39,7 @@ fn references_trained_on_other_speakers_beat_the_floor_and_the_templates() {
     let train_utts = read_labelled(&[dir.join("vctk-4spk")]).unwrap();
     let test_utts = read_labelled(&[dir.join("cmu-arctic-samples")]).unwrap();
     assert_eq!((train_utts.len(), test_utts.len()), (40, 6));
-    let train_set = prepare_all(&train_utts, config.analysis).unwrap();
+    let train_set = prepare_augmented(&train_utts, config.analysis, config.augment).unwrap();
     let refs: Vec<&PreparedUtterance> = train_set.iter().collect();
     let set = train(&refs, &config, &["vctk-4spk".into()]).unwrap();
     let test_set = prepare_all(&test_utts, config.analysis).unwrap();

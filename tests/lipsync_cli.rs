@@ -283,6 +283,34 @@ fn every_format_writes_its_layout() {
 }
 
 #[test]
+fn digital_silence_is_rest_and_silence_with_either_classifier() {
+    let dir = tempfile::tempdir().unwrap();
+    let wav = dir.path().join("silence.wav");
+    lpvox::audio::write_wav(
+        &wav,
+        &vec![0.0; 16_000],
+        16_000,
+        lpvox::audio::WavFormat::Pcm16,
+    )
+    .unwrap();
+    for classifier in ["gmm", "template"] {
+        let v = lipsync_json(&[wav.to_str().unwrap(), "--classifier", classifier]);
+        assert_eq!(
+            segments(&v, "mouthCues", "value"),
+            [(0.0, 1.0, "X".to_owned())],
+            "{classifier}"
+        );
+        assert_eq!(
+            segments(&v, "phonemes", "phoneme"),
+            [(0.0, 1.0, "sil".to_owned())],
+            "{classifier}"
+        );
+        let jaw = v["tracks"]["jawOpen"].as_array().unwrap();
+        assert!(jaw.iter().all(|x| x.as_f64() == Some(0.0)));
+    }
+}
+
+#[test]
 fn output_files_are_written_and_inputs_never_overwritten() {
     let dir = tempfile::tempdir().unwrap();
     let input = dir.path().join("in.wav");

@@ -180,6 +180,46 @@ pub fn classify_features<L: Copy>(
     }
 }
 
+/// Frames this far below the file's loud level are silence whatever a model says: no speech
+/// sound is that quiet next to the speech around it, and digital silence (whose features no
+/// model was trained on) lands here.
+pub const SILENCE_BY_LEVEL_DB: f64 = 60.0;
+
+/// Sets frames at least `below_db` under the loud level to silence (class `sil`, shape X):
+/// their other labels become unavailable and the script shows `sil` at distance 0.
+pub fn silence_by_level(
+    classes: &mut FrameScores<PhonemeClass>,
+    shapes: &mut CostMatrix,
+    level_db: &[f64],
+    below_db: f64,
+) {
+    let sil = classes.labels.iter().position(|c| *c == PhonemeClass::Sil);
+    for (t, &l) in level_db.iter().enumerate() {
+        if l > -below_db {
+            continue;
+        }
+        if let Some(sil) = sil {
+            for (i, v) in classes.costs.row_mut(t).iter_mut().enumerate() {
+                *v = if i == sil { 0.0 } else { UNAVAILABLE };
+            }
+            let c = &mut classes.candidates[t];
+            if c.best != PhonemeClass::Sil {
+                c.second = c.best;
+                c.second_distance = c.best_distance;
+            }
+            c.best = PhonemeClass::Sil;
+            c.best_distance = 0.0;
+        }
+        for (i, v) in shapes.row_mut(t).iter_mut().enumerate() {
+            *v = if i == Shape::X.index() {
+                0.0
+            } else {
+                UNAVAILABLE
+            };
+        }
+    }
+}
+
 /// Shape costs implied by class costs: each shape costs the least of the classes drawn with it
 /// ([`PhonemeClass::shape`]); shapes no class maps to (H) are unavailable.
 pub fn shape_costs_from_classes(scores: &FrameScores<PhonemeClass>) -> CostMatrix {

@@ -133,12 +133,20 @@ pub fn loud_level(frames: &[Frame]) -> f64 {
     rms[((rms.len() - 1) as f64 * 0.99).round() as usize]
 }
 
-/// Frame level in dB relative to the file's loud level, floored at −100 dB.
+/// Frame level in dB relative to the file's loud level, floored at −100 dB (and −100 dB for
+/// frames of digital silence). The loud level is taken as at least 1e−9 (−180 dBFS), so a file
+/// of digital silence is silence throughout rather than "as loud as itself".
 pub fn relative_level_db(frames: &[Frame]) -> Vec<f64> {
-    let loud = loud_level(frames).max(1e-12);
+    let loud = loud_level(frames).max(1e-9);
     frames
         .iter()
-        .map(|f| (20.0 * (f.rms.max(1e-12) / loud).log10()).max(-100.0))
+        .map(|f| {
+            if f.rms <= 1e-12 {
+                -100.0 // digital silence
+            } else {
+                (20.0 * (f.rms / loud).log10()).max(-100.0)
+            }
+        })
         .collect()
 }
 

@@ -34,6 +34,7 @@ pub mod eval;
 pub mod export;
 pub mod features;
 pub mod gmm;
+pub mod noise;
 pub mod references;
 pub mod tracks;
 pub mod train;
@@ -88,7 +89,8 @@ pub enum DecoderKind {
 }
 
 /// Decoder settings of the template classifier, in units of spectral distance (the
-/// templates carry none of their own): measured on the shared speech, see docs/lipsync.md.
+/// templates carry none of their own). Leave-one-speaker-out on the shared speech, switch costs
+/// 0.5–2 with minimum lengths 2–3 all score within a point of these.
 pub const TEMPLATE_DECODER: DecoderSettings = DecoderSettings {
     acoustic_scale: 1.0,
     switch_cost: 1.0,
@@ -276,6 +278,13 @@ pub fn lipsync_frames(
                     row[s.index()] = ss.costs.row(t)[i];
                 }
             }
+            let mut ps = ps;
+            classify::silence_by_level(
+                &mut ps,
+                &mut costs,
+                &features::relative_level_db(frames),
+                classify::SILENCE_BY_LEVEL_DB,
+            );
             (ps, costs, pm.decoder, sm.decoder)
         }
         _ => {

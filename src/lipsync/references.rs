@@ -138,11 +138,11 @@ pub struct TrainingInfo {
     pub data: Vec<String>,
     /// Speakers trained on.
     pub speakers: Vec<String>,
-    /// Utterances trained on.
+    /// Recordings trained on.
     pub utterances: usize,
-    /// Analysis frames trained on.
+    /// Analysis frames trained on (noisy copies included).
     pub frames: usize,
-    /// Seconds of speech trained on.
+    /// Seconds of speech trained on (each recording once).
     pub seconds: f64,
 }
 

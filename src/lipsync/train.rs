@@ -42,6 +42,8 @@ pub struct TrainingConfig {
     pub phoneme_decoder: DecoderSettings,
     /// Decoder settings stored with the shape model (animation-rate frames).
     pub shape_decoder: DecoderSettings,
+    /// Noisy copies of every training file ([`prepare_augmented`]); the built-in set uses one.
+    pub augment: usize,
     /// Free text stored in the set.
     pub description: String,
 }
@@ -68,6 +70,7 @@ impl Default for TrainingConfig {
                 min_frames: 2,
                 prior_weight: 0.5,
             },
+            augment: 1,
             description: String::new(),
         }
     }
@@ -126,6 +129,25 @@ impl PreparedUtterance {
     }
 }
 
+/// Reads every utterance and analyses it plus `copies` noisy copies of it
+/// ([`super::noise::noisy_copies`], seeded by the utterance's position).
+pub fn prepare_augmented(
+    utterances: &[Utterance],
+    analysis: AnalysisConfig,
+    copies: usize,
+) -> Result<Vec<PreparedUtterance>> {
+    let mut analyzer = Analyzer::new(analysis)?;
+    let mut out = Vec::new();
+    for (i, u) in utterances.iter().enumerate() {
+        let audio = read_audio(&u.wav)?;
+        out.push(PreparedUtterance::from_audio(u, &audio, &mut analyzer)?);
+        for noisy in super::noise::noisy_copies(&audio, copies, 0x5eed + i as u64) {
+            out.push(PreparedUtterance::from_audio(u, &noisy, &mut analyzer)?);
+        }
+    }
+    Ok(out)
+}
+
 /// Reads and analyses every utterance.
 pub fn prepare_all(
     utterances: &[Utterance],
@@ -178,6 +200,8 @@ pub fn train(
     let mut frames_total = 0usize;
     let mut seconds = 0.0;
     let mut speakers = BTreeSet::new();
+    // Noisy copies share their utterance's id: count each recording once.
+    let mut recordings = BTreeSet::new();
     for u in utterances {
         if u.analysis != config.analysis {
             return Err(Error::invalid(
@@ -187,7 +211,9 @@ pub fn train(
             ));
         }
         speakers.insert(u.utterance.speaker.clone());
-        seconds += u.duration_s;
+        if recordings.insert((u.utterance.set.clone(), u.utterance.id.clone())) {
+            seconds += u.duration_s;
+        }
         frames_total += u.frames.len();
         let spectra: FeatureMatrix = log_spectra(&u.frames);
         let feats = cepstral_features(&u.frames, rate, &config.features);
@@ -291,7 +317,7 @@ pub fn train(
         training: Some(TrainingInfo {
             data: data_names.to_vec(),
             speakers: speakers.into_iter().collect(),
-            utterances: utterances.len(),
+            utterances: recordings.len(),
             frames: frames_total,
             seconds: (seconds * 1000.0).round() / 1000.0,
         }),
