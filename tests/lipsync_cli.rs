@@ -89,7 +89,7 @@ fn json_covers_the_file_with_valid_classes_shapes_and_tracks() {
     assert!((duration - 4.291).abs() < 0.01, "{duration}");
     assert_eq!(meta["fps"], 30);
     assert_eq!(meta["frameRate"], 60);
-    assert_eq!(meta["sampleRate"], 20000);
+    assert_eq!(meta["sampleRate"], 8000);
     let frames = v["frames"].as_array().unwrap();
     assert_eq!(frames.len(), (duration * 60.0).ceil() as usize);
     for key in [
@@ -283,6 +283,34 @@ fn every_format_writes_its_layout() {
 }
 
 #[test]
+fn digital_silence_is_rest_and_silence_with_either_classifier() {
+    let dir = tempfile::tempdir().unwrap();
+    let wav = dir.path().join("silence.wav");
+    lpvox::audio::write_wav(
+        &wav,
+        &vec![0.0; 16_000],
+        16_000,
+        lpvox::audio::WavFormat::Pcm16,
+    )
+    .unwrap();
+    for classifier in ["gmm", "template"] {
+        let v = lipsync_json(&[wav.to_str().unwrap(), "--classifier", classifier]);
+        assert_eq!(
+            segments(&v, "mouthCues", "value"),
+            [(0.0, 1.0, "X".to_owned())],
+            "{classifier}"
+        );
+        assert_eq!(
+            segments(&v, "phonemes", "phoneme"),
+            [(0.0, 1.0, "sil".to_owned())],
+            "{classifier}"
+        );
+        let jaw = v["tracks"]["jawOpen"].as_array().unwrap();
+        assert!(jaw.iter().all(|x| x.as_f64() == Some(0.0)));
+    }
+}
+
+#[test]
 fn output_files_are_written_and_inputs_never_overwritten() {
     let dir = tempfile::tempdir().unwrap();
     let input = dir.path().join("in.wav");
@@ -331,7 +359,7 @@ fn bad_flags_and_inputs_give_one_line_errors() {
     one_line_error(&["lipsync", "/nonexistent.wav"], "/nonexistent.wav");
     one_line_error(
         &["lipsync", input, "--rate", "16000"],
-        "the reference set was made at 20000 Hz",
+        "the reference set was made at 8000 Hz",
     );
     let dir = tempfile::tempdir().unwrap();
     let bad = dir.path().join("bad.json");
@@ -375,10 +403,10 @@ fn calibration_round_trip_picks_each_words_class() {
     let phonemes = segments(&v, "phonemes", "phoneme");
     // The words, found the way calibration finds them.
     let audio = lpvox::read_audio(&rec).unwrap();
+    let at_rate = lpvox::lipsync::decimate::to_rate(&audio, set.analysis.sample_rate_hz).unwrap();
     let analysis = lpvox::Analyzer::new(set.analysis)
         .unwrap()
-        .analyze_audio(&audio)
-        .unwrap();
+        .analyze(&at_rate.samples);
     let words = lpvox::lipsync::calibrate::segment_words(
         &analysis.frames,
         60.0,
@@ -414,4 +442,41 @@ fn calibration_round_trip_picks_each_words_class() {
         ],
         "templates only",
     );
+}
+
+#[test]
+fn lpvox_train_reproduces_the_builtin_reference_set_byte_for_byte() {
+    let speech = std::env::var_os("LPVOX_SPEECH_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/speech"));
+    assert!(
+        speech.is_dir(),
+        "the shared speech set is needed at {}",
+        speech.display()
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("refs.json");
+    let run = run(&[
+        "train",
+        "--data",
+        speech.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let built_in = Path::new(env!("CARGO_MANIFEST_DIR")).join("src/lipsync/default_refs.json");
+    assert!(
+        std::fs::read(&out).unwrap() == std::fs::read(&built_in).unwrap(),
+        "`lpvox train --data {}` no longer reproduces src/lipsync/default_refs.json: retrain it",
+        speech.display()
+    );
+    // The file names what it was trained on.
+    let set = lpvox::lipsync::ReferenceSet::load(&out).unwrap();
+    let info = set.training.unwrap();
+    assert_eq!((info.utterances, info.speakers.len()), (79, 7));
+    assert_eq!(info.data, ["speech"]);
 }

@@ -121,24 +121,6 @@ impl PhonemeClass {
     }
 }
 
-/// Labels that have a silence / rest member.
-pub trait Label: Copy + PartialEq + std::fmt::Debug {
-    /// Whether this label is silence (the class `sil`, the shape X).
-    fn is_silence(self) -> bool;
-}
-
-impl Label for PhonemeClass {
-    fn is_silence(self) -> bool {
-        self == PhonemeClass::Sil
-    }
-}
-
-impl Label for Shape {
-    fn is_silence(self) -> bool {
-        self == Shape::X
-    }
-}
-
 /// A phone label as the shared alignments and the evaluator read it: stress digits dropped,
 /// upper case, every spelling of silence (`sil sp pau h# <sil> silence` or empty) as `sil`.
 pub fn normalise_phone(phone: &str) -> String {

@@ -2,10 +2,10 @@
 //! models. Both give, per analysis frame, a cost per label (lower is better, the decoders'
 //! input) and the best and second-best candidates with their distances (the Fig. 5 script).
 
-use super::classes::{Label, PhonemeClass, Shape};
+use super::classes::{PhonemeClass, Shape};
 use super::decode::CostMatrix;
-use super::features::{cepstral_features, log_spectra, relative_level_db};
-use super::gmm::{DiagonalGmm, GmmScorer};
+use super::features::{FeatureMatrix, cepstral_features, log_spectra, relative_level_db};
+use super::gmm::{DiagonalGmm, GmmScorer, GmmScratch, fast_exp, fast_ln};
 use super::references::{MixtureModel, TemplateSet};
 use crate::analysis::Frame;
 
@@ -107,12 +107,24 @@ pub fn classify_templates(frames: &[Frame], templates: &TemplateSet) -> FrameSco
 /// The mixture classifier: per frame, ln p(x | class) + w ln prior for every class, turned
 /// into a posterior; the decoder cost is −scale × that log score (per-frame constants do not
 /// change a decode), the reported distance −ln posterior.
-pub fn classify_mixtures<L: Label>(
+pub fn classify_mixtures<L: Copy>(
     frames: &[Frame],
     frame_rate_hz: f64,
     model: &MixtureModel<L>,
 ) -> FrameScores<L> {
-    let features = cepstral_features(frames, frame_rate_hz, &model.features);
+    classify_features(
+        &cepstral_features(frames, frame_rate_hz, &model.features),
+        model,
+    )
+}
+
+/// [`classify_mixtures`] on features already computed with the model's feature settings:
+/// several models over the same features share one computation.
+pub fn classify_features<L: Copy>(
+    features: &FeatureMatrix,
+    model: &MixtureModel<L>,
+) -> FrameScores<L> {
+    let n = features.frames();
     let mixtures: Vec<DiagonalGmm> = model.classes.iter().map(|c| c.mixture.clone()).collect();
     let scorer = GmmScorer::new(&mixtures);
     let log_prior: Vec<f64> = model
@@ -123,28 +135,22 @@ pub fn classify_mixtures<L: Label>(
     let labels: Vec<L> = model.classes.iter().map(|c| c.label).collect();
     let k = labels.len();
     let scale = model.decoder.acoustic_scale;
-    let mut costs = CostMatrix::zeros(frames.len(), k);
-    let mut candidates = Vec::with_capacity(frames.len());
+    let mut costs = CostMatrix::zeros(n, k);
+    let mut candidates = Vec::with_capacity(n);
     let mut ll = vec![0.0; k];
-    let level = relative_level_db(frames);
-    let silence = labels.iter().position(|l| l.is_silence());
-    for (t, &frame_level) in level.iter().enumerate() {
-        scorer.score_all(features.row(t), &mut ll);
+    let mut scratch = GmmScratch::default();
+    for t in 0..n {
+        scorer.score_all_with(features.row(t), &mut scratch, &mut ll);
         for (v, p) in ll.iter_mut().zip(&log_prior) {
             *v += p;
         }
-        if let (Some(db), Some(sil)) = (model.silence_db, silence) {
-            if frame_level < -db {
-                // Silence by level: every other label is ruled out.
-                for (i, v) in ll.iter_mut().enumerate() {
-                    if i != sil {
-                        *v = ll_floor(*v);
-                    }
-                }
-            }
-        }
         let best = ll.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        let norm = best + ll.iter().map(|v| (v - best).exp()).sum::<f64>().ln();
+        let norm = best
+            + fast_ln(
+                ll.iter()
+                    .map(|v| fast_exp((v - best).max(-700.0)))
+                    .sum::<f64>(),
+            );
         let row = costs.row_mut(t);
         let (mut i1, mut i2) = (0usize, usize::MAX);
         for (i, v) in ll.iter().enumerate() {
@@ -174,9 +180,44 @@ pub fn classify_mixtures<L: Label>(
     }
 }
 
-/// A log score far below any real one (keeps arithmetic finite).
-fn ll_floor(v: f64) -> f64 {
-    v.min(0.0) - UNAVAILABLE
+/// Frames this far below the file's loud level are silence whatever a model says: no speech
+/// sound is that quiet next to the speech around it, and digital silence (whose features no
+/// model was trained on) lands here.
+pub const SILENCE_BY_LEVEL_DB: f64 = 60.0;
+
+/// Sets frames at least `below_db` under the loud level to silence (class `sil`, shape X):
+/// their other labels become unavailable and the script shows `sil` at distance 0.
+pub fn silence_by_level(
+    classes: &mut FrameScores<PhonemeClass>,
+    shapes: &mut CostMatrix,
+    level_db: &[f64],
+    below_db: f64,
+) {
+    let sil = classes.labels.iter().position(|c| *c == PhonemeClass::Sil);
+    for (t, &l) in level_db.iter().enumerate() {
+        if l > -below_db {
+            continue;
+        }
+        if let Some(sil) = sil {
+            for (i, v) in classes.costs.row_mut(t).iter_mut().enumerate() {
+                *v = if i == sil { 0.0 } else { UNAVAILABLE };
+            }
+            let c = &mut classes.candidates[t];
+            if c.best != PhonemeClass::Sil {
+                c.second = c.best;
+                c.second_distance = c.best_distance;
+            }
+            c.best = PhonemeClass::Sil;
+            c.best_distance = 0.0;
+        }
+        for (i, v) in shapes.row_mut(t).iter_mut().enumerate() {
+            *v = if i == Shape::X.index() {
+                0.0
+            } else {
+                UNAVAILABLE
+            };
+        }
+    }
 }
 
 /// Shape costs implied by class costs: each shape costs the least of the classes drawn with it

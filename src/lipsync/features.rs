@@ -40,9 +40,6 @@ pub struct FeatureConfig {
     pub energy: bool,
     /// Add the frame's voicing error (the residual's pitch-prediction error, 0–1).
     pub voicing: bool,
-    /// Add the frame's level above the file's noise floor (its 5th-percentile frame level).
-    #[serde(default)]
-    pub floor_energy: bool,
     /// Subtract the utterance's mean cepstrum over its speech frames (CMN).
     pub mean_normalisation: bool,
     /// Add regression deltas of every static feature.
@@ -61,7 +58,6 @@ impl Default for FeatureConfig {
             cepstra: 16,
             energy: true,
             voicing: true,
-            floor_energy: crate::lipsync::train::exp("FLOOR", 1.0).unwrap() > 0.0,
             mean_normalisation: true,
             deltas: true,
             accelerations: false,
@@ -74,10 +70,7 @@ impl Default for FeatureConfig {
 impl FeatureConfig {
     /// Static features per frame.
     pub fn static_dims(&self) -> usize {
-        self.cepstra
-            + usize::from(self.energy)
-            + usize::from(self.voicing)
-            + usize::from(self.floor_energy)
+        self.cepstra + usize::from(self.energy) + usize::from(self.voicing)
     }
 
     /// Total features per frame.
@@ -140,12 +133,20 @@ pub fn loud_level(frames: &[Frame]) -> f64 {
     rms[((rms.len() - 1) as f64 * 0.99).round() as usize]
 }
 
-/// Frame level in dB relative to the file's loud level, floored at −100 dB.
+/// Frame level in dB relative to the file's loud level, floored at −100 dB (and −100 dB for
+/// frames of digital silence). The loud level is taken as at least 1e−9 (−180 dBFS), so a file
+/// of digital silence is silence throughout rather than "as loud as itself".
 pub fn relative_level_db(frames: &[Frame]) -> Vec<f64> {
-    let loud = loud_level(frames).max(1e-12);
+    let loud = loud_level(frames).max(1e-9);
     frames
         .iter()
-        .map(|f| (20.0 * (f.rms.max(1e-12) / loud).log10()).max(-100.0))
+        .map(|f| {
+            if f.rms <= 1e-12 {
+                -100.0 // digital silence
+            } else {
+                (20.0 * (f.rms / loud).log10()).max(-100.0)
+            }
+        })
         .collect()
 }
 
@@ -202,32 +203,17 @@ pub fn cepstral_features(
     let nc = config.cepstra;
     let mut data = vec![0.0; n * dims];
     let level = relative_level_db(frames);
-    let floor = if config.floor_energy {
-        let mut sorted = level.clone();
-        sorted.sort_by(f64::total_cmp);
-        sorted
-            .get(sorted.len() / 20)
-            .copied()
-            .unwrap_or(0.0)
-            .max(-80.0)
-    } else {
-        0.0
-    };
     for (t, f) in frames.iter().enumerate() {
         let row = &mut data[t * dims..t * dims + stat];
         lpc_cepstrum(&f.coefficients, &mut row[..nc]);
         let mut j = nc;
         if config.energy {
-            // ln RMS relative to the loud level, in nepers/10 so its spread is like the cepstra's.
+            // Level re the loud level in units of 20 dB, so its spread is like the cepstra's.
             row[j] = level[t].max(-80.0) / 20.0;
             j += 1;
         }
         if config.voicing {
             row[j] = f.voicing_error;
-            j += 1;
-        }
-        if config.floor_energy {
-            row[j] = (level[t].max(-80.0) - floor) / 20.0;
         }
     }
     if config.mean_normalisation && n > 0 {

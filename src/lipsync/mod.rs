@@ -28,11 +28,13 @@ pub mod classes;
 pub mod classify;
 pub mod cues;
 pub mod data;
+pub mod decimate;
 pub mod decode;
 pub mod eval;
 pub mod export;
 pub mod features;
 pub mod gmm;
+pub mod noise;
 pub mod references;
 pub mod tracks;
 pub mod train;
@@ -87,7 +89,8 @@ pub enum DecoderKind {
 }
 
 /// Decoder settings of the template classifier, in units of spectral distance (the
-/// templates carry none of their own): measured on the shared speech, see docs/lipsync.md.
+/// templates carry none of their own). Leave-one-speaker-out on the shared speech, switch costs
+/// 0.5–2 with minimum lengths 2–3 all score within a point of these.
 pub const TEMPLATE_DECODER: DecoderSettings = DecoderSettings {
     acoustic_scale: 1.0,
     switch_cost: 1.0,
@@ -259,8 +262,13 @@ pub fn lipsync_frames(
         ClassifierKind::Mixture => {
             let pm = refs.phoneme_model.as_ref().expect("checked");
             let sm = refs.shape_model.as_ref().expect("checked");
-            let ps = classify_mixtures(frames, rate, pm);
-            let ss = classify_mixtures(frames, rate, sm);
+            let raw = features::cepstral_features(frames, rate, &pm.features);
+            let ps = classify::classify_features(&raw, pm);
+            let ss = if sm.features == pm.features {
+                classify::classify_features(&raw, sm)
+            } else {
+                classify_mixtures(frames, rate, sm)
+            };
             // Shape model columns in Shape order (missing shapes unavailable).
             let mut costs = decode::CostMatrix::zeros(frames.len(), Shape::ALL.len());
             for t in 0..frames.len() {
@@ -270,6 +278,13 @@ pub fn lipsync_frames(
                     row[s.index()] = ss.costs.row(t)[i];
                 }
             }
+            let mut ps = ps;
+            classify::silence_by_level(
+                &mut ps,
+                &mut costs,
+                &features::relative_level_db(frames),
+                classify::SILENCE_BY_LEVEL_DB,
+            );
             (ps, costs, pm.decoder, sm.decoder)
         }
         _ => {
@@ -380,6 +395,8 @@ pub fn lipsync_audio(
     config: &LipSyncConfig,
 ) -> Result<LipSyncResult> {
     config.validate()?;
-    let analysis = Analyzer::new(config.analysis_for(refs))?.analyze_audio(audio)?;
+    let analysis_config = config.analysis_for(refs);
+    let at_rate = decimate::to_rate(audio, analysis_config.sample_rate_hz)?;
+    let analysis = Analyzer::new(analysis_config)?.analyze(&at_rate.samples);
     lipsync_analysis(&analysis, audio.duration_s(), refs, config)
 }

@@ -96,11 +96,6 @@ pub struct MixtureModel<L> {
     pub features: FeatureConfig,
     /// Decoder settings tuned with this model.
     pub decoder: DecoderSettings,
-    /// Frames this far below the file's loud level are silence whatever their features, dB
-    /// (silence of another recording's noise floor is what a model trained on clean pauses
-    /// handles worst).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub silence_db: Option<f64>,
     /// One mixture per class.
     pub classes: Vec<ClassModel<L>>,
 }
@@ -118,11 +113,6 @@ impl<L> MixtureModel<L> {
             c.mixture.validate(dims, what)?;
             if !(c.prior.is_finite() && c.prior > 0.0) {
                 return Err(format!("{what}: class prior {} is not positive", c.prior));
-            }
-        }
-        if let Some(db) = self.silence_db {
-            if !(db.is_finite() && db > 0.0) {
-                return Err(format!("{what}: silenceDb {db} is not positive"));
             }
         }
         let d = &self.decoder;
@@ -144,15 +134,15 @@ impl<L> MixtureModel<L> {
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "camelCase", default)]
 pub struct TrainingInfo {
-    /// The data folders, as given.
+    /// The data folders' names.
     pub data: Vec<String>,
     /// Speakers trained on.
     pub speakers: Vec<String>,
-    /// Utterances trained on.
+    /// Recordings trained on.
     pub utterances: usize,
-    /// Analysis frames trained on.
+    /// Analysis frames trained on (noisy copies included).
     pub frames: usize,
-    /// Seconds of speech trained on.
+    /// Seconds of speech trained on (each recording once).
     pub seconds: f64,
 }
 
@@ -266,6 +256,14 @@ impl ReferenceSet {
             m.validate("shapeModel")?;
         }
         Ok(())
+    }
+
+    /// The (phoneme, mouth-shape) decoder settings of the mixture models, if any.
+    pub fn model_decoders(&self) -> Option<(DecoderSettings, DecoderSettings)> {
+        match (&self.phoneme_model, &self.shape_model) {
+            (Some(p), Some(s)) => Some((p.decoder, s.decoder)),
+            _ => None,
+        }
     }
 
     /// Whether the set has the mixture models the default classifier needs.

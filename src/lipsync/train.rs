@@ -19,10 +19,11 @@ use super::references::{
     ReferenceSet, TemplateSet, TrainingInfo,
 };
 use crate::analysis::{AnalysisConfig, Analyzer, Frame};
-use crate::audio::read_audio;
+use crate::audio::{Audio, read_audio};
 use crate::error::{Error, Result};
 
-/// Settings of [`train`].
+/// Settings of [`train`]. The defaults are the built-in set's (measured leave-one-speaker-out
+/// on the shared speech; see docs/lipsync.md).
 #[derive(Clone, Debug, PartialEq)]
 pub struct TrainingConfig {
     /// Analysis settings the references are made with.
@@ -37,12 +38,12 @@ pub struct TrainingConfig {
     pub max_frames_per_class: usize,
     /// Level rule of the template classifier, dB below the loud level.
     pub silence_db: f64,
-    /// Level rule of the mixture models (None: none).
-    pub model_silence_db: Option<f64>,
     /// Decoder settings stored with the phoneme model (analysis-rate frames).
     pub phoneme_decoder: DecoderSettings,
     /// Decoder settings stored with the shape model (animation-rate frames).
     pub shape_decoder: DecoderSettings,
+    /// Noisy copies of every training file ([`prepare_augmented`]); the built-in set uses one.
+    pub augment: usize,
     /// Free text stored in the set.
     pub description: String,
 }
@@ -56,37 +57,31 @@ impl Default for TrainingConfig {
             gmm: GmmTraining::default(),
             max_frames_per_class: 30_000,
             silence_db: 30.0,
-            model_silence_db: exp("SIL", 0.0).filter(|v| *v > 0.0),
             phoneme_decoder: DecoderSettings {
-                acoustic_scale: exp("PSCALE", 0.3).unwrap(),
-                switch_cost: exp("PSWITCH", 3.0).unwrap(),
-                min_frames: exp("PMIN", 3.0).unwrap() as usize,
-                prior_weight: exp("PPRIOR", 1.0).unwrap(),
+                acoustic_scale: 0.3,
+                switch_cost: 3.0,
+                min_frames: 3,
+                prior_weight: 1.0,
             },
+            // Half-weight priors: the majority shape B (38% of frames) wins less by default.
             shape_decoder: DecoderSettings {
-                acoustic_scale: exp("SSCALE", 0.3).unwrap(),
-                switch_cost: exp("SSWITCH", 3.0).unwrap(),
-                min_frames: exp("SMIN", 2.0).unwrap() as usize,
-                prior_weight: exp("SPRIOR", 1.0).unwrap(),
+                acoustic_scale: 0.3,
+                switch_cost: 3.0,
+                min_frames: 2,
+                prior_weight: 0.5,
             },
+            augment: 1,
             description: String::new(),
         }
     }
 }
 
-/// EXPERIMENT knob (temporary).
-pub fn exp(name: &str, default: f64) -> Option<f64> {
-    Some(
-        std::env::var(format!("LPVOX_EXP_{name}"))
-            .ok()
-            .and_then(|v| v.parse().ok())
-            .unwrap_or(default),
-    )
-}
-
-/// The analysis settings lip-sync references are made with by default.
+/// The analysis settings lip-sync references are made with by default: 8 kHz, order 12
+/// (P = fs / 1000 + 4), 60 frames/s. Leave-one-speaker-out accuracy on the shared speech is
+/// the same from 8 to 20 kHz (docs/lipsync.md), and 8 kHz is what keeps the whole path above
+/// 1000× real time.
 pub fn default_analysis() -> AnalysisConfig {
-    AnalysisConfig::default()
+    AnalysisConfig::for_rate(8_000)
 }
 
 /// One utterance analysed and labelled frame by frame, ready for training or scoring.
@@ -108,7 +103,17 @@ impl PreparedUtterance {
     /// Reads and analyses `utterance` with `analysis`.
     pub fn prepare(utterance: &Utterance, analyzer: &mut Analyzer) -> Result<Self> {
         let audio = read_audio(&utterance.wav)?;
-        let analysis = analyzer.analyze_audio(&audio)?;
+        Self::from_audio(utterance, &audio, analyzer)
+    }
+
+    /// Analyses `audio` as the recording of `utterance`.
+    pub fn from_audio(
+        utterance: &Utterance,
+        audio: &Audio,
+        analyzer: &mut Analyzer,
+    ) -> Result<Self> {
+        let at_rate = super::decimate::to_rate(audio, analyzer.config().sample_rate_hz)?;
+        let analysis = analyzer.analyze(&at_rate.samples);
         let phones = analysis
             .frames
             .iter()
@@ -122,6 +127,25 @@ impl PreparedUtterance {
             phones,
         })
     }
+}
+
+/// Reads every utterance and analyses it plus `copies` noisy copies of it
+/// ([`super::noise::noisy_copies`], seeded by the utterance's position).
+pub fn prepare_augmented(
+    utterances: &[Utterance],
+    analysis: AnalysisConfig,
+    copies: usize,
+) -> Result<Vec<PreparedUtterance>> {
+    let mut analyzer = Analyzer::new(analysis)?;
+    let mut out = Vec::new();
+    for (i, u) in utterances.iter().enumerate() {
+        let audio = read_audio(&u.wav)?;
+        out.push(PreparedUtterance::from_audio(u, &audio, &mut analyzer)?);
+        for noisy in super::noise::noisy_copies(&audio, copies, 0x5eed + i as u64) {
+            out.push(PreparedUtterance::from_audio(u, &noisy, &mut analyzer)?);
+        }
+    }
+    Ok(out)
 }
 
 /// Reads and analyses every utterance.
@@ -176,6 +200,8 @@ pub fn train(
     let mut frames_total = 0usize;
     let mut seconds = 0.0;
     let mut speakers = BTreeSet::new();
+    // Noisy copies share their utterance's id: count each recording once.
+    let mut recordings = BTreeSet::new();
     for u in utterances {
         if u.analysis != config.analysis {
             return Err(Error::invalid(
@@ -185,7 +211,9 @@ pub fn train(
             ));
         }
         speakers.insert(u.utterance.speaker.clone());
-        seconds += u.duration_s;
+        if recordings.insert((u.utterance.set.clone(), u.utterance.id.clone())) {
+            seconds += u.duration_s;
+        }
         frames_total += u.frames.len();
         let spectra: FeatureMatrix = log_spectra(&u.frames);
         let feats = cepstral_features(&u.frames, rate, &config.features);
@@ -235,53 +263,35 @@ pub fn train(
         });
     }
     let class_total: usize = class_counts.iter().sum();
+    let mixture = |data: Vec<f64>, seed: u64| -> Result<Option<super::gmm::DiagonalGmm>> {
+        let data = subsample(data, dims, config.max_frames_per_class);
+        if data.len() / dims < 2 {
+            return Ok(None);
+        }
+        let settings = GmmTraining { seed, ..config.gmm };
+        train_gmm(&data, dims, &settings).map(Some)
+    };
     let mut phoneme_classes = Vec::new();
     for class in PhonemeClass::ALL {
-        let data = subsample(
-            std::mem::take(&mut feats_by_class[class.index()]),
-            dims,
-            config.max_frames_per_class,
-        );
-        if data.len() / dims < 2 {
-            continue;
+        let data = std::mem::take(&mut feats_by_class[class.index()]);
+        if let Some(m) = mixture(data, config.gmm.seed + 100 + class.index() as u64)? {
+            phoneme_classes.push(ClassModel {
+                label: class,
+                prior: class_counts[class.index()] as f64 / class_total as f64,
+                mixture: m,
+            });
         }
-        let mixture = train_gmm(
-            &data,
-            dims,
-            &GmmTraining {
-                seed: config.gmm.seed + 100 + class.index() as u64,
-                ..config.gmm
-            },
-        )?;
-        phoneme_classes.push(ClassModel {
-            label: class,
-            prior: class_counts[class.index()] as f64 / class_total as f64,
-            mixture,
-        });
     }
     let mut shape_classes = Vec::new();
     for shape in Shape::ALL {
-        let data = subsample(
-            std::mem::take(&mut feats_by_shape[shape.index()]),
-            dims,
-            config.max_frames_per_class,
-        );
-        if data.len() / dims < 2 {
-            continue;
+        let data = std::mem::take(&mut feats_by_shape[shape.index()]);
+        if let Some(m) = mixture(data, config.gmm.seed + 200 + shape.index() as u64)? {
+            shape_classes.push(ClassModel {
+                label: shape,
+                prior: shape_counts[shape.index()] as f64 / frames_total as f64,
+                mixture: m,
+            });
         }
-        let mixture = train_gmm(
-            &data,
-            dims,
-            &GmmTraining {
-                seed: config.gmm.seed + 200 + shape.index() as u64,
-                ..config.gmm
-            },
-        )?;
-        shape_classes.push(ClassModel {
-            label: shape,
-            prior: shape_counts[shape.index()] as f64 / frames_total as f64,
-            mixture,
-        });
     }
     let set = ReferenceSet {
         format: FORMAT_TAG.into(),
@@ -297,19 +307,17 @@ pub fn train(
         phoneme_model: (phoneme_classes.len() >= 2).then_some(MixtureModel {
             features: config.features,
             decoder: config.phoneme_decoder,
-            silence_db: config.model_silence_db,
             classes: phoneme_classes,
         }),
         shape_model: (shape_classes.len() >= 2).then_some(MixtureModel {
             features: config.features,
             decoder: config.shape_decoder,
-            silence_db: config.model_silence_db,
             classes: shape_classes,
         }),
         training: Some(TrainingInfo {
             data: data_names.to_vec(),
             speakers: speakers.into_iter().collect(),
-            utterances: utterances.len(),
+            utterances: recordings.len(),
             frames: frames_total,
             seconds: (seconds * 1000.0).round() / 1000.0,
         }),
