@@ -54,7 +54,7 @@ pub(crate) fn dot_kernel<const FUSED: bool>(a: &[f64], b: &[f64]) -> f64 {
     ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7])) + tail
 }
 
-/// Two 4-lane FMA chains over the common prefix of `a` and `b` (LLVM will not pick 256-bit
+/// Four 4-lane FMA chains over the common prefix of `a` and `b` (LLVM will not pick 256-bit
 /// lanes for the portable loop by itself).
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2,fma")]
@@ -65,22 +65,32 @@ unsafe fn dot_avx2(a: &[f64], b: &[f64]) -> f64 {
     };
     let n = a.len().min(b.len());
     let (pa, pb) = (a.as_ptr(), b.as_ptr());
-    let mut acc0 = _mm256_setzero_pd();
-    let mut acc1 = _mm256_setzero_pd();
+    // Four chains of four lanes: enough independent FMAs to cover their latency.
+    let mut acc = [_mm256_setzero_pd(); 4];
     let mut i = 0;
-    while i + 8 <= n {
-        // SAFETY: i + 8 <= n, the length of both slices' common prefix.
+    while i + 16 <= n {
+        for (k, a_k) in acc.iter_mut().enumerate() {
+            // SAFETY: i + 16 <= n, the length of both slices' common prefix.
+            unsafe {
+                let j = i + 4 * k;
+                *a_k =
+                    _mm256_fmadd_pd(_mm256_loadu_pd(pa.add(j)), _mm256_loadu_pd(pb.add(j)), *a_k);
+            }
+        }
+        i += 16;
+    }
+    while i + 4 <= n {
+        // SAFETY: i + 4 <= n.
         unsafe {
-            acc0 = _mm256_fmadd_pd(_mm256_loadu_pd(pa.add(i)), _mm256_loadu_pd(pb.add(i)), acc0);
-            acc1 = _mm256_fmadd_pd(
-                _mm256_loadu_pd(pa.add(i + 4)),
-                _mm256_loadu_pd(pb.add(i + 4)),
-                acc1,
+            acc[0] = _mm256_fmadd_pd(
+                _mm256_loadu_pd(pa.add(i)),
+                _mm256_loadu_pd(pb.add(i)),
+                acc[0],
             );
         }
-        i += 8;
+        i += 4;
     }
-    let acc = _mm256_add_pd(acc0, acc1);
+    let acc = _mm256_add_pd(_mm256_add_pd(acc[0], acc[1]), _mm256_add_pd(acc[2], acc[3]));
     let pair = _mm_add_pd(_mm256_castpd256_pd128(acc), _mm256_extractf128_pd(acc, 1));
     let mut sum = _mm_cvtsd_f64(_mm_add_pd(pair, _mm_unpackhi_pd(pair, pair)));
     for j in i..n {

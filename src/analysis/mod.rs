@@ -383,12 +383,18 @@ impl Analyzer {
                     0.0
                 }
             };
-            let mut prev = sample(first - 1);
+            // The pre-emphasised signal is zero outside the file too (as if it had been
+            // pre-emphasised as a whole and then zero-extended).
             for (i, (slot, w)) in self.frame.iter_mut().zip(&self.window).enumerate() {
-                let x = sample(first + i as isize);
+                let idx = first + i as isize;
+                let x = sample(idx);
                 raw_energy += (x * w) * (x * w);
-                *slot = (x - mu * prev) * w;
-                prev = x;
+                let inside = idx >= 0 && (idx as usize) < raw.len();
+                *slot = if inside {
+                    (x - mu * sample(idx - 1)) * w
+                } else {
+                    0.0
+                };
             }
         }
         autocorrelation_padded(&self.frame, len, 0, &mut self.r);

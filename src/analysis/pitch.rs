@@ -18,6 +18,8 @@ use super::kernels::{dot, dot_kernel, has_avx2_fma};
 /// The low-pass corner applied to the residual before the pitch search (part of the
 /// voicing measure's definition: the best threshold moves with it).
 pub const VOICING_LOWPASS_HZ: f64 = 500.0;
+/// Half the length of the zero-phase low-pass (±6 ms: flat to about 280 Hz, 60 dB down by 800 Hz).
+const VOICING_LOWPASS_HALF_LENGTH_S: f64 = 0.006;
 /// The rate the low-passed residual is decimated to (at least), to make the lag search cheap.
 const DECIMATED_RATE_HZ: f64 = 4000.0;
 /// Most peaks kept per frame for the F0 path.
@@ -163,7 +165,7 @@ impl PitchTracker {
             lowpass: lowpass_taps(
                 VOICING_LOWPASS_HZ,
                 sample_rate_hz,
-                (0.002 * sample_rate_hz).round() as usize,
+                (VOICING_LOWPASS_HALF_LENGTH_S * sample_rate_hz).round() as usize,
             ),
         }
     }
@@ -171,9 +173,10 @@ impl PitchTracker {
     /// Low-passes the residual at [`VOICING_LOWPASS_HZ`] and decimates it to about 4 kHz.
     ///
     /// The filter is a zero-phase windowed sinc (Blackman, ±2 ms), evaluated only at the kept
-    /// samples. Against Praat on the shared speech it agrees on 93.4% of frames where a
-    /// 4th-order Butterworth (same corner, but ~1 ms group delay) agreed on 92.7%, at a
-    /// quarter of the cost.
+    /// samples. Measured on the shared speech (voicing agreement with Praat; lip-sync shapes
+    /// leave-one-speaker-out, pooled / per-speaker mean): ±2 ms 93.4%, 0.632 / 0.615;
+    /// ±6 ms (the choice) 92.9%, 0.649 / 0.631; a 4th-order Butterworth at the same corner
+    /// (causal, ~1 ms group delay) 92.7%, 0.660 / 0.620.
     pub fn prepare(&self, residual: &[f64]) -> Vec<f64> {
         fir_decimate(residual, &self.lowpass, self.decimation)
     }
@@ -439,7 +442,11 @@ mod tests {
     #[test]
     fn the_lowpass_passes_pitch_and_stops_formants() {
         let rate = 20_000.0;
-        let taps = lowpass_taps(VOICING_LOWPASS_HZ, rate, 40);
+        let taps = lowpass_taps(
+            VOICING_LOWPASS_HZ,
+            rate,
+            (VOICING_LOWPASS_HALF_LENGTH_S * rate) as usize,
+        );
         let gain = |f: f64| {
             let (re, im) = taps
                 .iter()
@@ -451,17 +458,17 @@ mod tests {
             (re * re + im * im).sqrt()
         };
         assert!((gain(0.0) - 1.0).abs() < 1e-12);
-        assert!(gain(100.0) > 0.97, "100 Hz: {}", gain(100.0));
-        assert!(gain(200.0) > 0.9, "200 Hz: {}", gain(200.0));
+        assert!(gain(100.0) > 0.999, "100 Hz: {}", gain(100.0));
+        assert!(gain(250.0) > 0.98, "250 Hz: {}", gain(250.0));
         assert!((gain(500.0) - 0.5).abs() < 0.1, "corner: {}", gain(500.0));
         // Everything that would alias into the 0-2 kHz band after decimation to 4 kHz is gone.
-        for f in [1500.0, 2000.0, 3000.0, 6000.0] {
+        for f in [800.0, 1500.0, 2000.0, 3000.0, 6000.0] {
             assert!(gain(f) < 1e-3, "{f} Hz: {}", gain(f));
         }
         // Decimating a constant gives the constant (edges aside).
         let out = fir_decimate(&[1.0; 1000], &taps, 5);
         assert_eq!(out.len(), 200);
-        assert!(out[10..190].iter().all(|v| (v - 1.0).abs() < 1e-12));
+        assert!(out[30..170].iter().all(|v| (v - 1.0).abs() < 1e-12));
     }
 
     #[test]
