@@ -3,6 +3,7 @@
 mod analyze;
 mod common;
 mod lipsync;
+mod synth;
 
 use std::process::ExitCode;
 
@@ -25,6 +26,13 @@ enum Command {
     Train(lipsync::TrainArgs),
     Calibrate(lipsync::CalibrateArgs),
     Eval(lipsync::EvalArgs),
+    Resynth(synth::SynthArgs),
+    /// Change the tempo without changing the pitch (residual excitation: the voice's own)
+    Stretch(synth::SynthArgs),
+    /// Robot voice: the `robot` preset (or --preset NAME) with every resynth flag
+    Robot(synth::SynthArgs),
+    /// List the voice presets, or print one as JSON
+    Presets(synth::PresetsArgs),
 }
 
 fn run(cli: Cli) -> Result<ExitCode> {
@@ -34,6 +42,10 @@ fn run(cli: Cli) -> Result<ExitCode> {
         Command::Train(args) => lipsync::run_train(args)?,
         Command::Calibrate(args) => lipsync::run_calibrate(args)?,
         Command::Eval(args) => lipsync::run_eval(args)?,
+        Command::Resynth(args) => synth::run(args, synth::Mode::Resynth)?,
+        Command::Stretch(args) => synth::run(args, synth::Mode::Stretch)?,
+        Command::Robot(args) => synth::run(args, synth::Mode::Robot)?,
+        Command::Presets(args) => synth::presets(args)?,
     }
     Ok(ExitCode::SUCCESS)
 }
@@ -44,10 +56,14 @@ fn main() -> ExitCode {
         Err(err) if !err.use_stderr() => err.exit(), // --help, --version
         Err(err) => {
             // One line, like every other lpvox error; `--help` has the rest.
+            // Clap's first paragraph (message plus any listed arguments), joined into one line.
             let text = err.to_string();
-            let first = text.lines().next().unwrap_or("invalid arguments");
-            let message = first.trim_start_matches("error: ");
-            eprintln!("lpvox: error: {message} (see lpvox --help)");
+            let message: Vec<&str> = text
+                .lines()
+                .take_while(|l| !l.trim().is_empty())
+                .map(|l| l.trim().trim_start_matches("error: "))
+                .collect();
+            eprintln!("lpvox: error: {} (see lpvox --help)", message.join(" "));
             return ExitCode::from(2);
         }
     };

@@ -5,7 +5,9 @@ pub mod analysis;
 pub mod audio;
 pub mod error;
 pub mod lipsync;
+pub mod synth;
 
 pub use analysis::{Analysis, AnalysisConfig, Analyzer, Frame, WindowKind};
 pub use audio::{Audio, read_audio};
 pub use error::{Error, Result};
+pub use synth::{SynthConfig, Synthesizer};

@@ -13,6 +13,7 @@ struct Agreement {
     agree: usize,
     both_voiced: usize,
     f0_within_20pct: usize,
+    f0_within_2pct: usize,
 }
 
 fn speech_dir() -> Option<PathBuf> {
@@ -58,6 +59,7 @@ fn voicing_and_f0_agree_with_praat_on_every_speaker() {
             agree: 0,
             both_voiced: 0,
             f0_within_20pct: 0,
+            f0_within_2pct: 0,
         });
         for frame in &analysis.frames {
             let i = ((frame.time_s - t0) / step).round();
@@ -70,13 +72,14 @@ fn voicing_and_f0_agree_with_praat_on_every_speaker() {
             if let (Some(f0), true) = (frame.f0_hz, p > 0.0) {
                 entry.both_voiced += 1;
                 entry.f0_within_20pct += usize::from((f0 / p - 1.0).abs() < 0.2);
+                entry.f0_within_2pct += usize::from((f0 / p - 1.0).abs() < 0.02);
             }
         }
     }
     let (mut frames, mut agree) = (0, 0);
     let mut worst = 1.0f64;
     let mut worst_f0 = 1.0f64;
-    let (mut both, mut within) = (0, 0);
+    let (mut both, mut within, mut fine) = (0, 0, 0);
     for (speaker, a) in &per_speaker {
         let rate = a.agree as f64 / a.frames as f64;
         eprintln!(
@@ -92,9 +95,13 @@ fn voicing_and_f0_agree_with_praat_on_every_speaker() {
         worst_f0 = worst_f0.min(a.f0_within_20pct as f64 / a.both_voiced as f64);
         both += a.both_voiced;
         within += a.f0_within_20pct;
+        fine += a.f0_within_2pct;
     }
     let pooled_f0 = within as f64 / both as f64;
-    eprintln!("F0 within 20% of Praat's: pooled {pooled_f0:.4}, worst speaker {worst_f0:.3}");
+    eprintln!(
+        "F0 within 20% of Praat's: pooled {pooled_f0:.4}, worst speaker {worst_f0:.3}; within 2%: {:.4}",
+        fine as f64 / both as f64
+    );
     let pooled = agree as f64 / frames as f64;
     eprintln!(
         "pooled voicing agreement {pooled:.4} over {frames} frames; worst speaker {worst:.3}"

@@ -13,13 +13,11 @@
 
 use std::f64::consts::PI;
 
-use super::kernels::{dot, dot_kernel, has_avx2_fma};
+use super::kernels::dot;
 
 /// The low-pass corner applied to the residual before the pitch search (part of the
 /// voicing measure's definition: the best threshold moves with it).
 pub const VOICING_LOWPASS_HZ: f64 = 500.0;
-/// Half the length of the zero-phase low-pass (±6 ms: flat to about 280 Hz, 60 dB down by 800 Hz).
-const VOICING_LOWPASS_HALF_LENGTH_S: f64 = 0.006;
 /// The rate the low-passed residual is decimated to (at least), to make the lag search cheap.
 const DECIMATED_RATE_HZ: f64 = 4000.0;
 /// Most peaks kept per frame for the F0 path.
@@ -53,59 +51,47 @@ pub struct FramePitch {
     pub candidates: Vec<PitchCandidate>,
 }
 
-/// Taps of a zero-phase windowed-sinc low-pass (Blackman window), normalised to unit DC gain.
-fn lowpass_taps(cutoff_hz: f64, sample_rate_hz: f64, half_len: usize) -> Vec<f64> {
-    let fc = cutoff_hz / sample_rate_hz;
-    let len = 2 * half_len + 1;
-    let window = super::WindowKind::Blackman.build(len);
-    let mut taps: Vec<f64> = (0..len)
-        .map(|j| {
-            let m = j as f64 - half_len as f64;
-            let sinc = if m == 0.0 {
-                2.0 * fc
-            } else {
-                (2.0 * PI * fc * m).sin() / (PI * m)
-            };
-            sinc * window[j]
-        })
-        .collect();
-    let sum: f64 = taps.iter().sum();
-    for t in &mut taps {
-        *t /= sum;
-    }
-    taps
+/// A second-order section (RBJ cookbook low-pass), direct form II transposed.
+#[derive(Clone, Copy, Debug)]
+struct Biquad {
+    b: [f64; 3],
+    a: [f64; 2],
 }
 
-/// out[m] = Σ_j taps[j] · x[m·step + j − half] (zeros beyond the ends): filter and decimate in
-/// one pass, computing only the kept outputs.
-#[inline(always)]
-fn fir_decimate_kernel<const FUSED: bool>(x: &[f64], taps: &[f64], step: usize) -> Vec<f64> {
-    let half = taps.len() / 2;
-    let count = x.len().div_ceil(step);
-    let mut out = Vec::with_capacity(count);
-    for m in 0..count {
-        let centre = m * step;
-        let lo = centre.saturating_sub(half);
-        let hi = (centre + half + 1).min(x.len());
-        let first_tap = lo + half - centre;
-        out.push(dot_kernel::<FUSED>(&taps[first_tap..], &x[lo..hi]));
+impl Biquad {
+    fn lowpass(cutoff_hz: f64, sample_rate_hz: f64, q: f64) -> Self {
+        let w0 = 2.0 * PI * cutoff_hz / sample_rate_hz;
+        let (sin, cos) = w0.sin_cos();
+        let alpha = sin / (2.0 * q);
+        let a0 = 1.0 + alpha;
+        let b1 = (1.0 - cos) / a0;
+        Biquad {
+            b: [b1 / 2.0, b1, b1 / 2.0],
+            a: [-2.0 * cos / a0, (1.0 - alpha) / a0],
+        }
     }
-    out
-}
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn fir_decimate_avx2(x: &[f64], taps: &[f64], step: usize) -> Vec<f64> {
-    fir_decimate_kernel::<true>(x, taps, step)
-}
-
-fn fir_decimate(x: &[f64], taps: &[f64], step: usize) -> Vec<f64> {
-    #[cfg(target_arch = "x86_64")]
-    if has_avx2_fma() {
-        // SAFETY: the CPU has the features the function is compiled for (checked just above).
-        return unsafe { fir_decimate_avx2(x, taps, step) };
+    /// Runs two sections in cascade in one pass (the two recursions overlap in the CPU) and
+    /// keeps every `step`-th output.
+    fn cascade_decimate(first: &Biquad, second: &Biquad, x: &[f64], step: usize) -> Vec<f64> {
+        let mut out = Vec::with_capacity(x.len() / step + 1);
+        let (mut z1, mut z2, mut w1, mut w2) = (0.0, 0.0, 0.0, 0.0);
+        let mut countdown = 0;
+        for &s in x {
+            let y = first.b[0] * s + z1;
+            z1 = first.b[1] * s - first.a[0] * y + z2;
+            z2 = first.b[2] * s - first.a[1] * y;
+            let v = second.b[0] * y + w1;
+            w1 = second.b[1] * y - second.a[0] * v + w2;
+            w2 = second.b[2] * y - second.a[1] * v;
+            if countdown == 0 {
+                out.push(v);
+                countdown = step;
+            }
+            countdown -= 1;
+        }
+        out
     }
-    fir_decimate_kernel::<false>(x, taps, step)
 }
 
 /// Reusable pitch analyser: owns the window, its autocorrelation and the scratch buffers.
@@ -122,7 +108,6 @@ pub struct PitchTracker {
     lag_max: usize,
     frame: Vec<f64>,
     r: Vec<f64>,
-    lowpass: Vec<f64>,
 }
 
 impl PitchTracker {
@@ -162,23 +147,26 @@ impl PitchTracker {
                 super::autocorrelation::padded_len(len, lag_min - 1, lag_max - lag_min + 3)
             ],
             r: vec![0.0; lag_max + 2],
-            lowpass: lowpass_taps(
-                VOICING_LOWPASS_HZ,
-                sample_rate_hz,
-                (VOICING_LOWPASS_HALF_LENGTH_S * sample_rate_hz).round() as usize,
-            ),
         }
     }
 
-    /// Low-passes the residual at [`VOICING_LOWPASS_HZ`] and decimates it to about 4 kHz.
+    /// Low-passes the residual at [`VOICING_LOWPASS_HZ`] (4th-order Butterworth) and decimates
+    /// it to about 4 kHz, keeping only the decimated samples.
     ///
-    /// The filter is a zero-phase windowed sinc (Blackman, ±2 ms), evaluated only at the kept
-    /// samples. Measured on the shared speech (voicing agreement with Praat; lip-sync shapes
-    /// leave-one-speaker-out, pooled / per-speaker mean): ±2 ms 93.4%, 0.632 / 0.615;
-    /// ±6 ms (the choice) 92.9%, 0.649 / 0.631; a 4th-order Butterworth at the same corner
-    /// (causal, ~1 ms group delay) 92.7%, 0.660 / 0.620.
+    /// Measured on the shared speech against zero-phase windowed-sinc low-passes at the same
+    /// corner (voicing agreement with Praat; lip-sync shapes leave-one-speaker-out, pooled /
+    /// per-speaker mean): Butterworth 92.7%, 0.660 / 0.620; sinc ±2 ms 93.4%, 0.632 / 0.615;
+    /// sinc ±6 ms 92.9%, 0.649 / 0.631. The sincs also read F0 less precisely on vocoded
+    /// speech (their smoother output flattens the autocorrelation peak), so Butterworth it is.
     pub fn prepare(&self, residual: &[f64]) -> Vec<f64> {
-        fir_decimate(residual, &self.lowpass, self.decimation)
+        // Butterworth 4th order = two sections with Q = 1 / (2 cos(π/8)), 1 / (2 cos(3π/8)).
+        let section = |q: f64| Biquad::lowpass(VOICING_LOWPASS_HZ, self.sample_rate_hz, q);
+        Biquad::cascade_decimate(
+            &section(1.0 / (2.0 * (PI / 8.0).cos())),
+            &section(1.0 / (2.0 * (3.0 * PI / 8.0).cos())),
+            residual,
+            self.decimation,
+        )
     }
 
     /// The voicing error and F0 candidates of the frame centred at `centre` (a sample index at
@@ -442,33 +430,26 @@ mod tests {
     #[test]
     fn the_lowpass_passes_pitch_and_stops_formants() {
         let rate = 20_000.0;
-        let taps = lowpass_taps(
-            VOICING_LOWPASS_HZ,
-            rate,
-            (VOICING_LOWPASS_HALF_LENGTH_S * rate) as usize,
-        );
+        let tracker = PitchTracker::new(rate, 1.0 / 30.0, 1000.0 / 13.0, 400.0);
+        // Steady-state gain of a sine through prepare(), from the decimated output's RMS.
         let gain = |f: f64| {
-            let (re, im) = taps
-                .iter()
-                .enumerate()
-                .fold((0.0, 0.0), |(re, im), (j, &h)| {
-                    let ph = 2.0 * PI * f / rate * j as f64;
-                    (re + h * ph.cos(), im - h * ph.sin())
-                });
-            (re * re + im * im).sqrt()
+            let x: Vec<f64> = (0..40_000)
+                .map(|i| (2.0 * PI * f * i as f64 / rate).sin())
+                .collect();
+            let y = tracker.prepare(&x);
+            let tail = &y[y.len() / 2..];
+            (2.0 * tail.iter().map(|v| v * v).sum::<f64>() / tail.len() as f64).sqrt()
         };
-        assert!((gain(0.0) - 1.0).abs() < 1e-12);
-        assert!(gain(100.0) > 0.999, "100 Hz: {}", gain(100.0));
+        assert!(gain(100.0) > 0.99, "100 Hz: {}", gain(100.0));
         assert!(gain(250.0) > 0.98, "250 Hz: {}", gain(250.0));
-        assert!((gain(500.0) - 0.5).abs() < 0.1, "corner: {}", gain(500.0));
-        // Everything that would alias into the 0-2 kHz band after decimation to 4 kHz is gone.
-        for f in [800.0, 1500.0, 2000.0, 3000.0, 6000.0] {
-            assert!(gain(f) < 1e-3, "{f} Hz: {}", gain(f));
-        }
-        // Decimating a constant gives the constant (edges aside).
-        let out = fir_decimate(&[1.0; 1000], &taps, 5);
-        assert_eq!(out.len(), 200);
-        assert!(out[30..170].iter().all(|v| (v - 1.0).abs() < 1e-12));
+        assert!(
+            (gain(500.0) - std::f64::consts::FRAC_1_SQRT_2).abs() < 0.02,
+            "corner: {}",
+            gain(500.0)
+        );
+        // 24 dB per octave: formants and what would alias after decimation to 4 kHz are gone.
+        assert!(gain(2000.0) < 0.005, "2 kHz: {}", gain(2000.0));
+        assert!(gain(1000.0) < 0.07, "1 kHz: {}", gain(1000.0));
     }
 
     #[test]

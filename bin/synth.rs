@@ -1,0 +1,247 @@
+//! `lpvox resynth`, `lpvox stretch`, `lpvox robot`: analysis frames back to audio.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use lpvox::audio::{Audio, WavFormat, ensure_not_input, resample, write_wav};
+use lpvox::synth::{
+    Excitation, Mix, Preset, PulseShape, ReverbKind, SynthConfig, SynthPatch, Synthesizer,
+};
+
+use crate::common::AnalysisArgs;
+
+/// Analysis frames per second of the synthesis commands when `--analysis-fps` is absent: finer
+/// than the lip-sync's 60 (the vocoder's PESQ on the shared speech: 1.94 at 60, 2.16 at 100;
+/// scripts/synth_quality.py), and no slower, the window (two hops) being shorter.
+pub const SYNTH_ANALYSIS_FPS: f64 = 100.0;
+
+/// The rate of the written file.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum OutputRate {
+    /// The input file's own rate.
+    Input,
+    /// A rate in Hz.
+    Hz(u32),
+}
+
+impl std::str::FromStr for OutputRate {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        if s.eq_ignore_ascii_case("input") {
+            return Ok(OutputRate::Input);
+        }
+        match s.parse::<u32>() {
+            Ok(hz) if (4_000..=192_000).contains(&hz) => Ok(OutputRate::Hz(hz)),
+            _ => Err(format!(
+                "expected a rate in Hz (4000-192000) or `input`, got `{s}`"
+            )),
+        }
+    }
+}
+
+/// Resynthesize speech from its LPC frames: residual or pulse/noise excitation
+#[derive(Args, Debug)]
+#[command(
+    after_help = "The synthesis commands analyse at 100 frames/s (window 20 ms) unless --analysis-fps says otherwise."
+)]
+pub struct SynthArgs {
+    /// Input audio (WAV, FLAC, Ogg Vorbis, MP3)
+    pub input: PathBuf,
+    /// Output WAV file
+    #[arg(short, long, value_name = "OUT.wav")]
+    pub output: PathBuf,
+    /// A built-in voice preset (see `lpvox presets`); other flags override its settings
+    #[arg(long, value_name = "NAME", conflicts_with = "preset_file")]
+    pub preset: Option<String>,
+    /// A preset file of your own (JSON; `lpvox presets NAME` prints one to start from)
+    #[arg(long = "preset-file", value_name = "FILE")]
+    pub preset_file: Option<PathBuf>,
+    /// Excitation: residual (the voice's own), vocoder (pulse/noise by voicing), noise (whisper), pulse (drone) [default: residual]
+    #[arg(long, value_name = "KIND")]
+    pub excitation: Option<Excitation>,
+    /// Pulse shape of the synthetic excitation: impulse (flat, as the LPC residual) or glottal (Rosenberg: darker, softer) [default: impulse]
+    #[arg(long, value_name = "SHAPE")]
+    pub pulse: Option<PulseShape>,
+    /// Vocoder mixing of pulses and noise: bands (per frequency band, by periodicity) or none (whole frames by the voicing decision) [default: bands]
+    #[arg(long, value_name = "MODE")]
+    pub mix: Option<Mix>,
+    /// Speed, 0.25-4: above 1 is faster, below 1 slower; pitch is kept [default: 1]
+    #[arg(long, value_name = "T", conflicts_with = "duration_scale")]
+    pub tempo: Option<f64>,
+    /// Output duration / input duration, 0.25-4 (the inverse of --tempo)
+    #[arg(long = "duration-scale", value_name = "D")]
+    pub duration_scale: Option<f64>,
+    /// Multiply the F0 by S, 0.25-4 [default: 1, intonation untouched]
+    #[arg(long = "pitch-scale", value_name = "S")]
+    pub pitch_scale: Option<f64>,
+    /// A fixed F0 in Hz (monotone: the classic robot)
+    #[arg(long = "pitch-hz", value_name = "F", conflicts_with_all = ["pitch_scale", "pitch_median_hz"])]
+    pub pitch_hz: Option<f64>,
+    /// Move the median F0 to F Hz, keeping the intonation (the same register for every speaker)
+    #[arg(long = "pitch-median-hz", value_name = "F")]
+    pub pitch_median_hz: Option<f64>,
+    /// Intonation range around the median, 0-3: 0 flat, 1 as spoken, 2 exaggerated [default: 1]
+    #[arg(long, value_name = "X")]
+    pub intonation: Option<f64>,
+    /// Scale the formant frequencies by F, 0.6-1.6, pitch unchanged (0.85: bigger, deeper; 1.2: smaller, younger) [default: 1]
+    #[arg(long = "formant-shift", value_name = "F")]
+    pub formant_shift: Option<f64>,
+    /// Reverb: none, room, hall, plate, tin (a tin can / metal hull, for robots) [default: none]
+    #[arg(long, value_name = "NAME|none")]
+    pub reverb: Option<ReverbKind>,
+    /// Wet share of the reverb, 0-1 [default: the reverb's own]
+    #[arg(long = "reverb-mix", value_name = "X")]
+    pub reverb_mix: Option<f64>,
+    /// Room size, 0-1: longer decay [default: the reverb's own]
+    #[arg(long = "room-size", value_name = "X")]
+    pub room_size: Option<f64>,
+    /// High-frequency damping of the reverb, 0-1 [default: the reverb's own]
+    #[arg(long, value_name = "X")]
+    pub damping: Option<f64>,
+    /// Seed of the noise generator (same inputs and seed, same output bytes) [default: 0]
+    #[arg(long, value_name = "N")]
+    pub seed: Option<u64>,
+    /// Output sample rate in Hz, or `input` for the input file's rate [default: the analysis rate]
+    #[arg(long = "output-rate", value_name = "HZ|input")]
+    pub output_rate: Option<OutputRate>,
+    /// Write 32-bit float samples (levels above full scale are kept, not scaled down)
+    #[arg(long)]
+    pub float: bool,
+    #[command(flatten)]
+    pub analysis: AnalysisArgs,
+}
+
+/// Which subcommand the arguments came from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Mode {
+    /// `lpvox resynth`
+    Resynth,
+    /// `lpvox stretch`: a tempo or duration scale is required.
+    Stretch,
+    /// `lpvox robot`: the `robot` preset unless another is given.
+    Robot,
+}
+
+impl SynthArgs {
+    /// The settings the flags give (unset flags leave the preset's or the default).
+    fn patch(&self) -> Result<SynthPatch> {
+        let tempo = match self.duration_scale {
+            Some(d) if !(d.is_finite() && (0.25..=4.0).contains(&d)) => {
+                bail!("invalid duration scale {d}: expected 0.25-4")
+            }
+            Some(d) => Some(1.0 / d),
+            None => self.tempo,
+        };
+        Ok(SynthPatch {
+            excitation: self.excitation,
+            pulse: self.pulse,
+            mix: self.mix,
+            tempo,
+            pitch_scale: self.pitch_scale,
+            pitch_hz: self.pitch_hz,
+            pitch_median_hz: self.pitch_median_hz,
+            intonation: self.intonation,
+            formant_shift: self.formant_shift,
+            reverb: self.reverb,
+            reverb_mix: self.reverb_mix,
+            room_size: self.room_size,
+            damping: self.damping,
+            seed: self.seed,
+        })
+    }
+
+    fn config(&self, mode: Mode) -> Result<SynthConfig> {
+        if mode == Mode::Stretch && self.tempo.is_none() && self.duration_scale.is_none() {
+            bail!("stretch needs --tempo T or --duration-scale D");
+        }
+        let mut config = SynthConfig::default();
+        let preset = match (&self.preset, &self.preset_file) {
+            (Some(name), _) => Some(Preset::named(name)?),
+            (None, Some(path)) => Some(Preset::from_file(path)?),
+            (None, None) if mode == Mode::Robot => Some(Preset::named("robot")?),
+            (None, None) => None,
+        };
+        // Defaults, then the preset, then the flags: a flag always wins.
+        if let Some(preset) = preset {
+            preset.settings.apply(&mut config);
+        }
+        self.patch()?.apply(&mut config);
+        config.validate()?;
+        Ok(config)
+    }
+}
+
+pub fn run(args: SynthArgs, mode: Mode) -> Result<()> {
+    let analysis_config = args.analysis.config(Some(SYNTH_ANALYSIS_FPS))?;
+    let config = args.config(mode)?;
+    ensure_not_input(&args.output, &[&args.input])?;
+    let audio = lpvox::read_audio(&args.input)?;
+    let analysis = lpvox::Analyzer::new(analysis_config)?.analyze_audio(&audio)?;
+    let samples = Synthesizer::new(config)?.synthesize(&analysis);
+    let out = Audio::mono(samples, analysis_config.sample_rate_hz);
+    let out = match args.output_rate {
+        None => out,
+        Some(OutputRate::Input) => resample(&out, audio.sample_rate_hz)?,
+        Some(OutputRate::Hz(hz)) => resample(&out, hz)?,
+    };
+    write_output(&args.output, &out, args.float)
+}
+
+/// Writes the WAV atomically; a 16-bit file that would clip is scaled down, with a note.
+fn write_output(path: &Path, audio: &Audio, float: bool) -> Result<()> {
+    if !audio.samples.iter().all(|s| s.is_finite()) {
+        bail!("internal error: the synthesized signal is not finite");
+    }
+    let format = if float {
+        WavFormat::Float32
+    } else {
+        WavFormat::Pcm16
+    };
+    let report = write_wav(path, &audio.samples, audio.sample_rate_hz, format)
+        .with_context(|| format!("writing {}", path.display()))?;
+    if report.scaled_by < 1.0 {
+        eprintln!(
+            "lpvox: note: {}: the output peaked at {:.3} ({:+.1} dBFS) and was scaled by {:.3} ({:.1} dB) to fit 16-bit PCM; use --float to keep the level",
+            path.display(),
+            report.peak,
+            20.0 * report.peak.log10(),
+            report.scaled_by,
+            20.0 * report.scaled_by.log10()
+        );
+    }
+    Ok(())
+}
+
+/// List the built-in voice presets, or print one as JSON (a template for --preset-file)
+#[derive(Args, Debug)]
+pub struct PresetsArgs {
+    /// Print this preset's JSON instead of the list
+    pub name: Option<String>,
+}
+
+pub fn presets(args: PresetsArgs) -> Result<()> {
+    let text = match args.name {
+        Some(name) => {
+            let preset = Preset::named(&name)?;
+            serde_json::to_string_pretty(&preset)? + "\n"
+        }
+        None => {
+            let mut text = String::new();
+            for p in Preset::builtin() {
+                text += &format!(
+                    "{:<10} {}\n{:<10} {}\n",
+                    p.name,
+                    p.description,
+                    "",
+                    p.settings.summary()
+                );
+            }
+            text +=
+                "\nUse: lpvox resynth IN -o OUT --preset NAME (flags override preset settings);\n";
+            text += "     lpvox presets NAME > mine.json, edit, then --preset-file mine.json\n";
+            text
+        }
+    };
+    crate::common::emit(None, &[], text.as_bytes())
+}

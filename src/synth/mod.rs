@@ -1,0 +1,448 @@
+//! The synthesizer path: analysis frames → audio (Lewis, "Linear prediction speech
+//! resynthesis").
+//!
+//! An excitation drives the all-pole vocal-tract filter 1/A(z) of each frame, then de-emphasis
+//! undoes the analysis pre-emphasis. The filter is a lattice whose reflection coefficients are
+//! interpolated sample by sample between frame centres ([`lattice`]), so frame edges do not click
+//! and the filter stays stable (every |k| < 1).
+//!
+//! * **Residual** excitation: the prediction residual of the same time-varying lattice. With no
+//!   other change the output is the input again (to rounding error); for a new tempo or pitch
+//!   the residual is re-timed pitch-synchronously ([`psola`]).
+//! * **Vocoder** (pulse/noise): a phase-continuous pulse train at the analysed F0 (carried
+//!   through unvoiced gaps) and seeded white noise, mixed per frequency band by the residual's
+//!   periodicity in that band (MELP-style, [`Mix::Bands`]) or per whole frame by the voicing
+//!   decision ([`Mix::None`]), times the frame's level.
+//! * **Noise** only (a whisper) and **pulse** only (a drone).
+
+mod bands;
+pub mod excitation;
+pub mod formant;
+pub mod lattice;
+pub mod preset;
+pub mod psola;
+pub mod reverb;
+mod track;
+mod vocoder;
+
+use serde::{Deserialize, Serialize};
+
+use crate::analysis::Analysis;
+use crate::analysis::filter::{de_emphasis, pre_emphasis};
+use crate::error::{Error, Result};
+pub use excitation::PulseShape;
+use lattice::{LatticeInverse, LatticeSynthesis, StageCoefficients};
+pub use preset::{Preset, SynthPatch};
+pub use reverb::ReverbKind;
+use track::Grid;
+
+/// Which excitation drives the vocal-tract filter.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Excitation {
+    /// The analysis residual: the input's own excitation (natural voice).
+    #[default]
+    Residual,
+    /// Pulse/noise by the voicing decision: pulses at F0 in voiced frames, noise elsewhere.
+    Vocoder,
+    /// Noise only: a whisper.
+    Noise,
+    /// Pulses only, at F0 carried through the unvoiced stretches: a buzzing drone.
+    Pulse,
+}
+
+impl Excitation {
+    /// Every excitation, in the order `--help` lists them.
+    pub const ALL: [Excitation; 4] = [
+        Excitation::Residual,
+        Excitation::Vocoder,
+        Excitation::Noise,
+        Excitation::Pulse,
+    ];
+
+    /// The name used on the command line and in preset files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Excitation::Residual => "residual",
+            Excitation::Vocoder => "vocoder",
+            Excitation::Noise => "noise",
+            Excitation::Pulse => "pulse",
+        }
+    }
+}
+
+impl std::str::FromStr for Excitation {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Self> {
+        Excitation::ALL
+            .into_iter()
+            .find(|e| e.name().eq_ignore_ascii_case(s))
+            .ok_or_else(|| {
+                Error::invalid(
+                    "excitation",
+                    s,
+                    format!(
+                        "expected one of {}",
+                        Excitation::ALL.map(Excitation::name).join(", ")
+                    ),
+                )
+            })
+    }
+}
+
+/// How the vocoder mixes pulses and noise.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Mix {
+    /// Per frequency band, by the periodicity of the residual in that band (MELP-style); frames
+    /// the analysis calls unvoiced can still be partly voiced.
+    #[default]
+    Bands,
+    /// Whole frames: pulses where the analysis says voiced, noise elsewhere (the paper's vocoder).
+    None,
+}
+
+impl Mix {
+    /// The name used on the command line and in preset files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Mix::Bands => "bands",
+            Mix::None => "none",
+        }
+    }
+}
+
+impl std::str::FromStr for Mix {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Self> {
+        [Mix::Bands, Mix::None]
+            .into_iter()
+            .find(|m| m.name().eq_ignore_ascii_case(s))
+            .ok_or_else(|| Error::invalid("mix", s, "expected bands or none"))
+    }
+}
+
+/// Everything the synthesizer does to the frames, as plain data (presets are patches of it).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "camelCase", default, deny_unknown_fields)]
+pub struct SynthConfig {
+    /// The excitation.
+    pub excitation: Excitation,
+    /// Pulse shape of the synthetic excitations.
+    pub pulse: PulseShape,
+    /// How the vocoder mixes pulses and noise.
+    pub mix: Mix,
+    /// Speed: output duration = input duration / tempo (0.25–4; above 1 is faster).
+    pub tempo: f64,
+    /// Multiplies the F0 of the pulse train (0.25–4).
+    pub pitch_scale: f64,
+    /// A fixed F0 in Hz for the pulse train (a monotone: the classic robot), times `pitch_scale`.
+    pub pitch_hz: Option<f64>,
+    /// Moves the median F0 to this many Hz (times `pitch_scale`), keeping the intonation: two
+    /// speakers given the same value end up in the same register.
+    pub pitch_median_hz: Option<f64>,
+    /// Scales the intonation around the median, in octaves: 1 keeps it, 0 flattens it to a
+    /// monotone at the median, 2 exaggerates it (0–3).
+    pub intonation: f64,
+    /// Scales the formant frequencies, independently of pitch (0.6–1.6; ~0.85 bigger and
+    /// deeper, ~1.2 smaller and younger).
+    pub formant_shift: f64,
+    /// Reverb character.
+    pub reverb: ReverbKind,
+    /// Wet share of the reverb, 0–1 (default: the character's).
+    pub reverb_mix: Option<f64>,
+    /// Room size, 0–1: longer decay (default: the character's).
+    pub room_size: Option<f64>,
+    /// High-frequency damping of the reverb, 0–1 (default: the character's).
+    pub damping: Option<f64>,
+    /// Seed of the noise generator: the same inputs and seed give the same samples.
+    pub seed: u64,
+}
+
+impl Default for SynthConfig {
+    fn default() -> Self {
+        SynthConfig {
+            excitation: Excitation::Residual,
+            pulse: PulseShape::Impulse,
+            mix: Mix::Bands,
+            tempo: 1.0,
+            pitch_scale: 1.0,
+            pitch_hz: None,
+            pitch_median_hz: None,
+            intonation: 1.0,
+            formant_shift: 1.0,
+            reverb: ReverbKind::None,
+            reverb_mix: None,
+            room_size: None,
+            damping: None,
+            seed: 0,
+        }
+    }
+}
+
+fn check(name: &'static str, value: f64, lo: f64, hi: f64) -> Result<()> {
+    if value.is_finite() && (lo..=hi).contains(&value) {
+        Ok(())
+    } else {
+        Err(Error::invalid(name, value, format!("expected {lo}-{hi}")))
+    }
+}
+
+impl SynthConfig {
+    /// Checks every field; the error names the first bad one and its accepted range.
+    pub fn validate(&self) -> Result<()> {
+        check("tempo", self.tempo, 0.25, 4.0)?;
+        check("pitch scale", self.pitch_scale, 0.25, 4.0)?;
+        if let Some(hz) = self.pitch_hz {
+            check("pitch", hz, 20.0, 1000.0)?;
+        }
+        if let Some(hz) = self.pitch_median_hz {
+            check("median pitch", hz, 20.0, 1000.0)?;
+        }
+        if self.pitch_hz.is_some() && self.pitch_median_hz.is_some() {
+            return Err(Error::invalid(
+                "pitch",
+                "both a fixed pitch and a median pitch",
+                "give one of them",
+            ));
+        }
+        check("intonation", self.intonation, 0.0, 3.0)?;
+        check("formant shift", self.formant_shift, 0.6, 1.6)?;
+        for (name, value) in [
+            ("reverb mix", self.reverb_mix),
+            ("room size", self.room_size),
+            ("damping", self.damping),
+        ] {
+            if let Some(v) = value {
+                check(name, v, 0.0, 1.0)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Whether the pitch contour is left exactly as analysed.
+    pub fn keeps_pitch(&self) -> bool {
+        self.pitch_scale == 1.0
+            && self.pitch_hz.is_none()
+            && self.pitch_median_hz.is_none()
+            && self.intonation == 1.0
+    }
+
+    /// The output F0 for an analysed F0, given the input's median F0 (both Hz).
+    pub fn map_f0(&self, f0_hz: f64, median_hz: f64) -> f64 {
+        if let Some(hz) = self.pitch_hz {
+            return hz * self.pitch_scale;
+        }
+        let centre = self.pitch_median_hz.unwrap_or(median_hz) * self.pitch_scale;
+        if self.intonation == 1.0 && self.pitch_median_hz.is_none() {
+            return f0_hz * self.pitch_scale;
+        }
+        centre * (f0_hz / median_hz).powf(self.intonation)
+    }
+
+    /// Number of output samples for `input_len` input samples: round(len / tempo).
+    pub fn output_len(&self, input_len: usize) -> usize {
+        (input_len as f64 / self.tempo).round() as usize
+    }
+}
+
+/// The lattice residual of an analysis (for tests of the parts that read it).
+#[cfg(test)]
+pub(crate) fn debug_lattice_residual(analysis: &Analysis) -> Vec<f64> {
+    FrameTable::new(analysis).residual(
+        &analysis.signal,
+        Grid::of(analysis),
+        analysis.pre_emphasis_coefficient(),
+    )
+}
+
+/// A reusable synthesizer.
+#[derive(Clone, Debug)]
+pub struct Synthesizer {
+    config: SynthConfig,
+}
+
+impl Synthesizer {
+    /// Builds a synthesizer after validating the configuration.
+    pub fn new(config: SynthConfig) -> Result<Self> {
+        config.validate()?;
+        Ok(Synthesizer { config })
+    }
+
+    /// The configuration this synthesizer was built with.
+    pub fn config(&self) -> &SynthConfig {
+        &self.config
+    }
+
+    /// Synthesizes audio at the analysis rate from `analysis`: `config.output_len` samples, plus
+    /// the reverb's tail when there is one.
+    pub fn synthesize(&mut self, analysis: &Analysis) -> Vec<f64> {
+        let cfg = &self.config;
+        let grid = Grid::of(analysis);
+        if grid.count == 0 {
+            return Vec::new();
+        }
+        let table = FrameTable::new(analysis);
+        let mu = analysis.pre_emphasis_coefficient();
+        let excitation = match cfg.excitation {
+            Excitation::Residual => {
+                // Always the analysis filters' residual; a formant shift changes only synthesis.
+                let residual = table.residual(&analysis.signal, grid, mu);
+                if cfg.tempo == 1.0 && cfg.keeps_pitch() {
+                    residual
+                } else {
+                    self.stretched_residual(analysis, &residual)
+                }
+            }
+            // The band voicing reads the analysis's own (frame-switched) residual.
+            _ => vocoder::excitation(analysis, cfg, &analysis.residual),
+        };
+        let table = if cfg.formant_shift == 1.0 {
+            table
+        } else {
+            FrameTable::shifted(analysis, cfg.formant_shift)
+        };
+        let mut out = table.synthesize(&excitation, grid, cfg.tempo);
+        de_emphasis(&mut out, mu);
+        let rate = f64::from(analysis.config.sample_rate_hz);
+        if cfg.excitation != Excitation::Residual {
+            bands::high_pass(&mut out, SYNTHETIC_HIGH_PASS_HZ, rate);
+        }
+        if cfg.reverb != ReverbKind::None {
+            out = reverb::Reverb::new(cfg.reverb, rate, cfg.room_size, cfg.damping, cfg.reverb_mix)
+                .process(&out);
+        }
+        out
+    }
+
+    /// The residual re-timed pitch-synchronously (LP-PSOLA) for the tempo and pitch controls.
+    fn stretched_residual(&self, analysis: &Analysis, residual: &[f64]) -> Vec<f64> {
+        let cfg = &self.config;
+        let rate = f64::from(analysis.config.sample_rate_hz);
+        let marks = psola::pitch_marks(analysis, residual);
+        let grid = Grid::of(analysis);
+        let median = vocoder::median_f0(analysis);
+        let f0 =
+            vocoder::fill_f0_gaps(&analysis.frames.iter().map(|f| f.f0_hz).collect::<Vec<_>>());
+        // Per frame, output F0 / input F0.
+        let ratio: Vec<f64> = f0
+            .iter()
+            .map(|f| match (f, median) {
+                (Some(f), Some(m)) => cfg.map_f0(*f, m) / f,
+                _ => 1.0,
+            })
+            .collect();
+        psola::overlap_add(
+            residual,
+            &marks,
+            rate,
+            cfg.tempo,
+            cfg.output_len(residual.len()),
+            |pos| {
+                let at = grid.locate(pos);
+                ratio[at.m0] + at.w * (ratio[at.m1] - ratio[at.m0])
+            },
+        )
+    }
+}
+
+/// Corner of the 4th-order Butterworth high-pass on synthetic excitations' output, Hz. The
+/// all-pole envelope cannot follow the pre-emphasis notch at DC, so below the pre-emphasis
+/// corner it overestimates the (pre-emphasised) spectrum and de-emphasis then boosts that
+/// error by up to 1/(1 − μ)² (+36 dB at 50 Hz and 20 kHz): pulse trains and noise would come out
+/// with a rumble and about 2 dB too loud. Speech has next to nothing below the lowest F0.
+pub const SYNTHETIC_HIGH_PASS_HZ: f64 = 60.0;
+
+/// Coefficients are re-interpolated every this many output samples (0.4 ms at 20 kHz: about 40
+/// steps per 60 Hz frame, far too fine to hear; the normalized lattice is stable under any
+/// steps).
+const COEFFICIENT_BLOCK: usize = 8;
+
+/// Every frame's stage coefficients, frame after frame (count × order).
+#[derive(Clone, Debug)]
+struct FrameTable {
+    order: usize,
+    k: Vec<f64>,
+    c: Vec<f64>,
+}
+
+impl FrameTable {
+    fn new(analysis: &Analysis) -> Self {
+        let order = analysis.config.order;
+        let mut k = Vec::with_capacity(analysis.frames.len() * order);
+        for f in &analysis.frames {
+            debug_assert_eq!(f.reflection.len(), order);
+            k.extend_from_slice(&f.reflection);
+        }
+        let c = k.iter().map(|&k| lattice::cosine(k)).collect();
+        FrameTable { order, k, c }
+    }
+
+    /// The frames' filters with their formants scaled by `factor` ([`formant`]).
+    fn shifted(analysis: &Analysis, factor: f64) -> Self {
+        let order = analysis.config.order;
+        let mut shifter = formant::FormantShifter::new();
+        let mut k = vec![0.0; analysis.frames.len() * order];
+        for (f, out) in analysis.frames.iter().zip(k.chunks_mut(order.max(1))) {
+            shifter.shift(&f.coefficients, factor, out);
+        }
+        let c = k.iter().map(|&k| lattice::cosine(k)).collect();
+        FrameTable { order, k, c }
+    }
+
+    #[inline]
+    fn frame(&self, m: usize) -> (&[f64], &[f64]) {
+        let span = m * self.order..(m + 1) * self.order;
+        (&self.k[span.clone()], &self.c[span])
+    }
+
+    /// The stages at source position `pos` (samples at the analysis rate).
+    #[inline]
+    fn stages_at(&self, grid: Grid, pos: f64, out: &mut StageCoefficients) {
+        let at = grid.locate(pos);
+        let (k0, c0) = self.frame(at.m0);
+        let (k1, c1) = self.frame(at.m1);
+        out.interpolate(k0, c0, k1, c1, at.w);
+    }
+
+    /// The source position whose coefficients serve output block `b` at `tempo`.
+    #[inline]
+    fn block_position(b: usize, tempo: f64) -> f64 {
+        ((b * COEFFICIENT_BLOCK) as f64 + 0.5 * (COEFFICIENT_BLOCK - 1) as f64) * tempo
+    }
+
+    /// The residual of the pre-emphasised `signal` through the inverse lattice with the frames'
+    /// coefficients interpolated between frame centres: the excitation [`Self::synthesize`]
+    /// (tempo 1) turns back into the pre-emphasised signal.
+    fn residual(&self, signal: &[f64], grid: Grid, mu: f64) -> Vec<f64> {
+        let mut out = vec![0.0; signal.len()];
+        pre_emphasis(signal, mu, &mut out);
+        let mut stages = StageCoefficients::identity(self.order);
+        let mut filter = LatticeInverse::new(self.order);
+        for (b, block) in out.chunks_mut(COEFFICIENT_BLOCK).enumerate() {
+            self.stages_at(grid, Self::block_position(b, 1.0), &mut stages);
+            for s in block {
+                *s = filter.tick(&stages, *s);
+            }
+        }
+        out
+    }
+
+    /// `excitation` through the synthesis lattice, output sample n reading the coefficients at
+    /// source position n · `tempo`.
+    fn synthesize(&self, excitation: &[f64], grid: Grid, tempo: f64) -> Vec<f64> {
+        let mut out = excitation.to_vec();
+        let mut stages = StageCoefficients::identity(self.order);
+        let mut filter = LatticeSynthesis::new(self.order);
+        for (b, block) in out.chunks_mut(COEFFICIENT_BLOCK).enumerate() {
+            self.stages_at(grid, Self::block_position(b, tempo), &mut stages);
+            for s in block {
+                *s = filter.tick(&stages, *s);
+            }
+        }
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests;

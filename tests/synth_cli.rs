@@ -1,0 +1,341 @@
+//! End-to-end tests of `lpvox resynth`, `stretch`, `robot` and `presets`.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn lpvox(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_lpvox"))
+        .args(args)
+        .output()
+        .expect("run lpvox")
+}
+
+fn sample(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("samples")
+        .join(name)
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn read_wav(path: &Path) -> (Vec<f64>, u32) {
+    let audio = lpvox::read_audio(path).unwrap();
+    (audio.samples, audio.sample_rate_hz)
+}
+
+#[test]
+fn resynth_writes_the_input_back_at_the_analysis_rate() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out.wav");
+    let input = sample("ked-hello-16k-s16.wav");
+    let o = lpvox(&[
+        "resynth",
+        input.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--rate",
+        "16000",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let (x, _) = read_wav(&input);
+    let (y, rate) = read_wav(&out);
+    assert_eq!(rate, 16_000);
+    assert_eq!(x.len(), y.len());
+    // 16-bit in, 16-bit out: the difference is within a couple of quantisation steps.
+    let worst = x
+        .iter()
+        .zip(&y)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    assert!(worst < 3.0 / 32768.0, "worst sample difference {worst}");
+}
+
+#[test]
+fn output_rate_flag_resamples_and_float_writes_float() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out.wav");
+    let input = sample("slt-fox-16k-s16.wav");
+    let o = lpvox(&[
+        "resynth",
+        input.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--output-rate",
+        "input",
+        "--float",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let reader = hound::WavReader::open(&out).unwrap();
+    let spec = reader.spec();
+    assert_eq!(spec.sample_rate, 16_000);
+    assert_eq!(spec.sample_format, hound::SampleFormat::Float);
+    let (x, _) = read_wav(&input);
+    assert!(reader.len() as usize >= x.len() && reader.len() as usize <= x.len() + 2);
+}
+
+#[test]
+fn refuses_to_write_over_the_input_and_leaves_it_untouched() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("in.wav");
+    std::fs::copy(sample("ked-hello-16k-s16.wav"), &input).unwrap();
+    let before = std::fs::read(&input).unwrap();
+    let o = lpvox(&[
+        "resynth",
+        input.to_str().unwrap(),
+        "-o",
+        input.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("refusing to overwrite"),
+        "{}",
+        stderr(&o)
+    );
+    assert_eq!(std::fs::read(&input).unwrap(), before);
+}
+
+#[test]
+fn bad_flags_and_files_give_one_line_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out.wav");
+    let input = sample("ked-hello-16k-s16.wav");
+    let i = input.to_str().unwrap();
+    let o_path = out.to_str().unwrap();
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        (
+            vec!["resynth", i, "-o", o_path, "--excitation", "banana"],
+            "excitation",
+        ),
+        (
+            vec!["resynth", i, "-o", o_path, "--output-rate", "12"],
+            "output-rate",
+        ),
+        (
+            vec!["resynth", i, "-o", o_path, "--threshold", "2"],
+            "voicing threshold",
+        ),
+        (
+            vec!["resynth", "/no/such/file.wav", "-o", o_path],
+            "/no/such/file.wav",
+        ),
+        (vec!["resynth", i], "--output"),
+    ];
+    for (args, needle) in cases {
+        let o = lpvox(&args);
+        assert!(!o.status.success(), "{args:?} succeeded");
+        let err = stderr(&o);
+        assert!(err.contains(needle), "{args:?}: {err}");
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+    }
+    assert!(!out.exists());
+}
+
+#[test]
+fn stretch_gives_the_stated_length_and_needs_a_tempo() {
+    let dir = tempfile::tempdir().unwrap();
+    let input = sample("ked-hello-16k-s16.wav");
+    let (x, rate) = read_wav(&input);
+    for (flag, value, factor) in [
+        ("--tempo", "2", 0.5),
+        ("--tempo", "0.5", 2.0),
+        ("--duration-scale", "1.5", 1.5),
+    ] {
+        let out = dir.path().join(format!("s{value}.wav"));
+        let o = lpvox(&[
+            "stretch",
+            input.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            flag,
+            value,
+            "--output-rate",
+            "input",
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let (y, out_rate) = read_wav(&out);
+        assert_eq!(out_rate, rate);
+        let want = x.len() as f64 * factor;
+        // Within one analysis frame (100 frames/s).
+        assert!(
+            (y.len() as f64 - want).abs() <= f64::from(rate) / 100.0,
+            "{flag} {value}: {} samples for {want}",
+            y.len()
+        );
+        assert!(y.iter().all(|v| v.is_finite() && v.abs() <= 1.0));
+    }
+    let out = dir.path().join("x.wav");
+    let o_path = out.to_str().unwrap();
+    let i = input.to_str().unwrap();
+    for (args, needle) in [
+        (vec!["stretch", i, "-o", o_path], "--tempo"),
+        (vec!["stretch", i, "-o", o_path, "--tempo", "5"], "tempo"),
+        (vec!["stretch", i, "-o", o_path, "--tempo", "nan"], "tempo"),
+        (
+            vec!["stretch", i, "-o", o_path, "--duration-scale", "0.1"],
+            "duration scale",
+        ),
+        (
+            vec![
+                "stretch",
+                i,
+                "-o",
+                o_path,
+                "--tempo",
+                "2",
+                "--duration-scale",
+                "2",
+            ],
+            "cannot be used",
+        ),
+    ] {
+        let o = lpvox(&args);
+        assert!(!o.status.success(), "{args:?}");
+        assert!(stderr(&o).contains(needle), "{args:?}: {}", stderr(&o));
+    }
+}
+
+/// The F0 median of a WAV's voiced frames, by the lpvox analyzer.
+fn f0_median(path: &Path) -> f64 {
+    let audio = lpvox::read_audio(path).unwrap();
+    let analysis = lpvox::Analyzer::new(lpvox::AnalysisConfig::default())
+        .unwrap()
+        .analyze_audio(&audio)
+        .unwrap();
+    let mut f0: Vec<f64> = analysis.frames.iter().filter_map(|f| f.f0_hz).collect();
+    f0.sort_by(f64::total_cmp);
+    f0[f0.len() / 2]
+}
+
+#[test]
+fn presets_list_print_and_load_and_flags_override_them() {
+    let o = lpvox(&["presets"]);
+    assert!(o.status.success());
+    let list = String::from_utf8(o.stdout).unwrap();
+    for name in ["robot", "monotone", "whisper", "giant", "child", "android"] {
+        assert!(
+            list.lines().any(|l| l.starts_with(name)),
+            "{name} missing:\n{list}"
+        );
+    }
+    // `presets NAME` prints a file that --preset-file accepts.
+    let dir = tempfile::tempdir().unwrap();
+    let o = lpvox(&["presets", "robot"]);
+    assert!(o.status.success());
+    let file = dir.path().join("mine.json");
+    std::fs::write(&file, &o.stdout).unwrap();
+    let input = sample("slt-fox-16k-s16.wav");
+    let i = input.to_str().unwrap();
+    let run = |args: &[&str], out: &Path| {
+        let mut all = vec!["resynth", i, "-o", out.to_str().unwrap()];
+        all.extend_from_slice(args);
+        let o = lpvox(&all);
+        assert!(o.status.success(), "{args:?}: {}", stderr(&o));
+    };
+    let (a, b, c, d) = (
+        dir.path().join("a.wav"),
+        dir.path().join("b.wav"),
+        dir.path().join("c.wav"),
+        dir.path().join("d.wav"),
+    );
+    run(&["--preset", "robot"], &a);
+    run(&["--preset-file", file.to_str().unwrap()], &b);
+    assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
+    // `lpvox robot` is the robot preset; a flag overrides the preset's pitch.
+    let o = lpvox(&["robot", i, "-o", c.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&c).unwrap());
+    let f0 = f0_median(&a);
+    assert!((f0 / 100.0 - 1.0).abs() < 0.02, "robot F0 {f0}");
+    let o = lpvox(&["robot", i, "-o", d.to_str().unwrap(), "--pitch-hz", "150"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let f0 = f0_median(&d);
+    assert!(
+        (f0 / 150.0 - 1.0).abs() < 0.02,
+        "robot --pitch-hz 150: F0 {f0}"
+    );
+    // Errors name the problem.
+    let bad = dir.path().join("bad.json");
+    std::fs::write(
+        &bad,
+        r#"{"name":"x","description":"y","settings":{"formantShift":3}}"#,
+    )
+    .unwrap();
+    let out = dir.path().join("e.wav");
+    let e = out.to_str().unwrap();
+    for (args, needle) in [
+        (vec!["resynth", i, "-o", e, "--preset", "pirate"], "pirate"),
+        (
+            vec![
+                "resynth",
+                i,
+                "-o",
+                e,
+                "--preset-file",
+                bad.to_str().unwrap(),
+            ],
+            "formant shift",
+        ),
+        (
+            vec!["resynth", i, "-o", e, "--preset-file", "/no/such.json"],
+            "/no/such.json",
+        ),
+        (
+            vec![
+                "resynth",
+                i,
+                "-o",
+                e,
+                "--preset",
+                "robot",
+                "--preset-file",
+                "x.json",
+            ],
+            "cannot be used",
+        ),
+        (vec!["presets", "pirate"], "pirate"),
+    ] {
+        let o = lpvox(&args);
+        assert!(!o.status.success(), "{args:?}");
+        assert!(stderr(&o).contains(needle), "{args:?}: {}", stderr(&o));
+    }
+    assert!(!out.exists());
+}
+
+#[test]
+fn a_hot_output_is_scaled_with_a_note_or_kept_in_float() {
+    let dir = tempfile::tempdir().unwrap();
+    // A float input peaking at 1.5: residual resynthesis gives it back at 1.5.
+    let (x, rate) = read_wav(&sample("ked-hello-16k-s16.wav"));
+    let peak = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let hot: Vec<f64> = x.iter().map(|v| v * 1.5 / peak).collect();
+    let input = dir.path().join("hot.wav");
+    lpvox::audio::write_wav(&input, &hot, rate, lpvox::audio::WavFormat::Float32).unwrap();
+    let (pcm, float) = (dir.path().join("pcm.wav"), dir.path().join("float.wav"));
+    let i = input.to_str().unwrap();
+    let o = lpvox(&["resynth", i, "-o", pcm.to_str().unwrap(), "--rate", "16000"]);
+    assert!(o.status.success());
+    let note = stderr(&o);
+    assert!(
+        note.contains("scaled") && note.contains("--float"),
+        "{note}"
+    );
+    let (y, _) = read_wav(&pcm);
+    let out_peak = y.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    assert!(out_peak <= 1.0 && out_peak > 0.99, "{out_peak}");
+    let o = lpvox(&[
+        "resynth",
+        i,
+        "-o",
+        float.to_str().unwrap(),
+        "--rate",
+        "16000",
+        "--float",
+    ]);
+    assert!(o.status.success());
+    assert!(stderr(&o).is_empty(), "{}", stderr(&o));
+    let (z, _) = read_wav(&float);
+    let float_peak = z.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    assert!((float_peak - 1.5).abs() < 1e-3, "{float_peak}");
+}
