@@ -71,8 +71,9 @@ impl Biquad {
         }
     }
 
-    /// Runs two sections in cascade in one pass (the two recursions overlap in the CPU) and
-    /// keeps every `step`-th output.
+    /// Runs two sections in cascade in one pass and keeps every `step`-th output: the
+    /// sample-by-sample reference for [`BlockIir`].
+    #[cfg(test)]
     fn cascade_decimate(first: &Biquad, second: &Biquad, x: &[f64], step: usize) -> Vec<f64> {
         let mut out = Vec::with_capacity(x.len() / step + 1);
         let (mut z1, mut z2, mut w1, mut w2) = (0.0, 0.0, 0.0, 0.0);
@@ -89,6 +90,96 @@ impl Biquad {
                 countdown = step;
             }
             countdown -= 1;
+        }
+        out
+    }
+}
+
+/// Two biquads in cascade, as one 4-state system advanced `step` samples at a time and read
+/// only at every `step`-th sample (block state-space, "look-ahead" IIR):
+/// X[n+K] = A^K X[n] + Σ_j A^(K−1−j) B s[n+j], y[n] = C X[n] + D s[n].
+///
+/// The same filter as running the sections sample by sample, but the recursion that limits
+/// speed is one 4×4 product per kept output instead of K biquad steps per output.
+#[derive(Clone, Debug)]
+struct BlockIir {
+    step: usize,
+    /// A^K.
+    a_k: [[f64; 4]; 4],
+    /// A^(K−1−j) B for j = 0..K.
+    inputs: Vec<[f64; 4]>,
+    c: [f64; 4],
+    d: f64,
+}
+
+impl BlockIir {
+    fn new(first: &Biquad, second: &Biquad, step: usize) -> Self {
+        // One transposed direct-form II section: state (z1, z2), y = b0 s + z1,
+        // z1' = −a1 z1 + z2 + (b1 − a1 b0) s, z2' = −a2 z1 + (b2 − a2 b0) s.
+        let section = |q: &Biquad| {
+            let (b0, b1, b2, a1, a2) = (q.b[0], q.b[1], q.b[2], q.a[0], q.a[1]);
+            ([[-a1, 1.0], [-a2, 0.0]], [b1 - a1 * b0, b2 - a2 * b0], b0)
+        };
+        let (a1, b1, d1) = section(first);
+        let (a2, b2, d2) = section(second);
+        // Cascade: x1' = A1 x1 + B1 s; y1 = x1[0] + D1 s; x2' = A2 x2 + B2 y1; y = x2[0] + D2 y1.
+        let mut a = [[0.0; 4]; 4];
+        for r in 0..2 {
+            for c in 0..2 {
+                a[r][c] = a1[r][c];
+                a[r + 2][c + 2] = a2[r][c];
+            }
+            a[r + 2][0] = b2[r]; // B2 · C1, with C1 = (1, 0)
+        }
+        let b = [b1[0], b1[1], b2[0] * d1, b2[1] * d1];
+        let c = [d2, 0.0, 1.0, 0.0]; // D2 · C1 and C2
+        let mul = |m: &[[f64; 4]; 4], v: &[f64; 4]| -> [f64; 4] {
+            std::array::from_fn(|r| (0..4).map(|k| m[r][k] * v[k]).sum())
+        };
+        // inputs[K−1] = B, inputs[j] = A · inputs[j+1]; then A^K column by column.
+        let mut inputs = vec![[0.0; 4]; step];
+        inputs[step - 1] = b;
+        for j in (0..step - 1).rev() {
+            inputs[j] = mul(&a, &inputs[j + 1]);
+        }
+        let mut a_k = [[0.0; 4]; 4];
+        for col in 0..4 {
+            let mut v = [0.0; 4];
+            v[col] = 1.0;
+            for _ in 0..step {
+                v = mul(&a, &v);
+            }
+            for r in 0..4 {
+                a_k[r][col] = v[r];
+            }
+        }
+        BlockIir {
+            step,
+            a_k,
+            inputs,
+            c,
+            d: d2 * d1,
+        }
+    }
+
+    /// y[0], y[K], y[2K], … of `x` filtered from a zero state.
+    fn run(&self, x: &[f64]) -> Vec<f64> {
+        let k = self.step;
+        let mut out = Vec::with_capacity(x.len().div_ceil(k));
+        let mut state = [0.0f64; 4];
+        for block in x.chunks(k) {
+            out.push(
+                self.c.iter().zip(&state).map(|(c, s)| c * s).sum::<f64>() + self.d * block[0],
+            );
+            let mut next: [f64; 4] =
+                std::array::from_fn(|r| (0..4).map(|col| self.a_k[r][col] * state[col]).sum());
+            // A short last block is the input followed by zeros: its later outputs are not read.
+            for (g, &s) in self.inputs.iter().zip(block) {
+                for r in 0..4 {
+                    next[r] += g[r] * s;
+                }
+            }
+            state = next;
         }
         out
     }
@@ -161,12 +252,12 @@ impl PitchTracker {
     pub fn prepare(&self, residual: &[f64]) -> Vec<f64> {
         // Butterworth 4th order = two sections with Q = 1 / (2 cos(π/8)), 1 / (2 cos(3π/8)).
         let section = |q: f64| Biquad::lowpass(VOICING_LOWPASS_HZ, self.sample_rate_hz, q);
-        Biquad::cascade_decimate(
+        BlockIir::new(
             &section(1.0 / (2.0 * (PI / 8.0).cos())),
             &section(1.0 / (2.0 * (3.0 * PI / 8.0).cos())),
-            residual,
             self.decimation,
         )
+        .run(residual)
     }
 
     /// The voicing error and F0 candidates of the frame centred at `centre` (a sample index at
@@ -425,6 +516,31 @@ mod tests {
         let silent = tracker.frame(&vec![0.0; 4000], 2000.0);
         assert_eq!(silent.voicing_error, 1.0);
         assert!(silent.candidates.is_empty());
+    }
+
+    #[test]
+    fn the_block_iir_equals_the_sections_run_sample_by_sample() {
+        let mut rng = rand::rngs::ChaCha8Rng::seed_from_u64(21);
+        let x: Vec<f64> = (0..5003).map(|_| rng.random::<f64>() - 0.5).collect();
+        for (rate, step) in [
+            (20_000.0, 5usize),
+            (16_000.0, 4),
+            (8_000.0, 2),
+            (4_000.0, 1),
+            (44_100.0, 11),
+        ] {
+            let section = |q: f64| Biquad::lowpass(VOICING_LOWPASS_HZ, rate, q);
+            let (s1, s2) = (
+                section(1.0 / (2.0 * (PI / 8.0).cos())),
+                section(1.0 / (2.0 * (3.0 * PI / 8.0).cos())),
+            );
+            let want = Biquad::cascade_decimate(&s1, &s2, &x, step);
+            let got = BlockIir::new(&s1, &s2, step).run(&x);
+            assert_eq!(got.len(), want.len(), "{rate} Hz");
+            for (g, w) in got.iter().zip(&want) {
+                assert!((g - w).abs() < 1e-12, "{rate} Hz / {step}: {g} vs {w}");
+            }
+        }
     }
 
     #[test]
