@@ -28,7 +28,7 @@ ffmpeg -loglevel error -y -i slt-fox-16k-s16.wav -c:a libvorbis -q:a 4 -fflags +
 ffmpeg -loglevel error -y -i slt-fox-16k-s16.wav -c:a libmp3lame -b:a 64k -fflags +bitexact -map_metadata -1 slt-fox-16k.mp3
 ls -l  # (all of the above)
 
-# The calibration recording (docs/lipsync.md): hate hat hot heed head hit hoe hug hoot, then a
+# The calibration recording (the README, "Lip-sync"): hate hat hot heed head hit hoe hug hoot, then a
 # held mmm, sss, fff, each followed by a pause — for `lpvox calibrate` and its tests.
 calibration() { # voice out
     local voice=$1 out=$2 dir parts=()

@@ -22,7 +22,7 @@ pub const FORMAT_TAG: &str = "lpvox-references";
 /// The current file version.
 pub const FORMAT_VERSION: u32 = 1;
 
-/// The built-in set's JSON (made by `lpvox train`, see docs/lipsync.md).
+/// The built-in set's JSON (made by `lpvox train`, see the README, "Lip-sync").
 const BUILTIN_JSON: &str = include_str!("default_refs.json");
 
 /// Several templates of one class.

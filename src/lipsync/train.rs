@@ -23,7 +23,7 @@ use crate::audio::{Audio, read_audio};
 use crate::error::{Error, Result};
 
 /// Settings of [`train`]. The defaults are the built-in set's (measured leave-one-speaker-out
-/// on the shared speech; see docs/lipsync.md).
+/// on the shared speech; see the README, "Lip-sync").
 #[derive(Clone, Debug, PartialEq)]
 pub struct TrainingConfig {
     /// Analysis settings the references are made with.
@@ -78,8 +78,7 @@ impl Default for TrainingConfig {
 
 /// The analysis settings lip-sync references are made with by default: 8 kHz, order 12
 /// (P = fs / 1000 + 4), 60 frames/s. Leave-one-speaker-out accuracy on the shared speech is
-/// the same from 8 to 20 kHz (docs/lipsync.md), and 8 kHz is what keeps the whole path above
-/// 1000× real time.
+/// the same from 8 to 20 kHz (the README, "Lip-sync"), and 8 kHz costs a third of 20 kHz.
 pub fn default_analysis() -> AnalysisConfig {
     AnalysisConfig::for_rate(8_000)
 }
