@@ -36,8 +36,21 @@ fn decode(bytes: &[u8], name: &str) {
     }
 }
 
+/// 256 cases from a fixed seed, so CI and every run see the same cases (a failure reproduces);
+/// `PROPTEST_RNG_SEED=<n> PROPTEST_CASES=<n>` searches further.
+fn config() -> ProptestConfig {
+    let mut config = ProptestConfig::default();
+    if std::env::var_os("PROPTEST_CASES").is_none() {
+        config.cases = 256;
+    }
+    if std::env::var_os("PROPTEST_RNG_SEED").is_none() {
+        config.rng_seed = proptest::test_runner::RngSeed::Fixed(0x6c70_766f_78);
+    }
+    config
+}
+
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(256))]
+    #![proptest_config(config())]
 
     #[test]
     fn corrupted_files_decode_or_fail_cleanly(

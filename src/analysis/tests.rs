@@ -321,7 +321,7 @@ fn invalid_configs_are_refused_with_the_field_named() {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(48))]
+    #![proptest_config(crate::test_support::proptest_config(48))]
 
     /// For any input, including huge, tiny and discontinuous values: finite output, |k| < 1,
     /// E_P ≤ R(0), and every frame's residual energy at most its signal energy under the window.

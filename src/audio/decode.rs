@@ -125,7 +125,9 @@ fn decode_wav(bytes: &[u8], path: &Path) -> std::result::Result<(Vec<f64>, usize
             "truncated WAV data: {got} of {declared} samples readable ({e})"
         ))
     };
-    let mut out = Vec::with_capacity(declared);
+    // The header's sample count is only a claim: a damaged one can ask for gigabytes. Every
+    // sample takes at least one byte of the file, so the file's size bounds what can be read.
+    let mut out = Vec::with_capacity(declared.min(bytes.len()));
     match (spec.sample_format, spec.bits_per_sample) {
         (hound::SampleFormat::Float, 32) => {
             for s in reader.into_samples::<f32>() {
@@ -359,6 +361,23 @@ mod tests {
         for n in 0..good.len() {
             let _ = read_audio_bytes(&good[..n], p);
         }
+    }
+
+    #[test]
+    fn a_data_chunk_claiming_gigabytes_is_read_as_truncated() {
+        // Found by tests/decode_fuzz.rs: a damaged data-chunk size made the decoder reserve
+        // what the header claimed (25 GB) and abort. The claim must not size the buffer.
+        // 8-bit, so the claim is 4 G samples = 34 GB of f64, beyond this machine and CI's.
+        let mut bytes = wav_bytes(spec(1, 16000, 8, hound::SampleFormat::Int), |w| {
+            for i in 0..100 {
+                w.write_sample(i as i8).unwrap();
+            }
+        });
+        // The data chunk's size sits at byte 40 of a canonical 44-byte header.
+        assert_eq!(&bytes[36..40], b"data");
+        bytes[40..44].copy_from_slice(&0xFFFF_FFF0u32.to_le_bytes());
+        let err = read_audio_bytes(&bytes, Path::new("huge.wav")).unwrap_err();
+        assert!(err.to_string().contains("truncated"), "{err}");
     }
 
     #[test]

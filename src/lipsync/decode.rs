@@ -264,6 +264,7 @@ mod tests {
     }
 
     proptest! {
+        #![proptest_config(crate::test_support::proptest_config(256))]
         #[test]
         fn viterbi_is_optimal_and_respects_the_minimum(
             n in 1usize..7,

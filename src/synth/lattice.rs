@@ -219,6 +219,7 @@ mod tests {
     }
 
     proptest! {
+        #![proptest_config(crate::test_support::proptest_config(256))]
         #[test]
         fn interpolated_stages_stay_rotations_with_reflection_inside_the_unit_interval(
             k0 in proptest::collection::vec(-0.99999f64..0.99999, 24),

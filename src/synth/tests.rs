@@ -551,7 +551,7 @@ mod properties {
     }
 
     proptest! {
-        #![proptest_config(ProptestConfig { cases: 24, ..ProptestConfig::default() })]
+        #![proptest_config(crate::test_support::proptest_config(24))]
 
         #[test]
         fn every_output_is_finite_the_stated_length_and_fits_a_16_bit_file(cfg in any_config()) {
