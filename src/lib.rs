@@ -25,7 +25,7 @@ pub(crate) mod test_support {
             config.cases = cases;
         }
         if std::env::var_os("PROPTEST_RNG_SEED").is_none() {
-            config.rng_seed = RngSeed::Fixed(0x6c70_766f_78);
+            config.rng_seed = RngSeed::Fixed(0x006c_7076_6f78);
         }
         config
     }

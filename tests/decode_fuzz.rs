@@ -44,7 +44,7 @@ fn config() -> ProptestConfig {
         config.cases = 256;
     }
     if std::env::var_os("PROPTEST_RNG_SEED").is_none() {
-        config.rng_seed = proptest::test_runner::RngSeed::Fixed(0x6c70_766f_78);
+        config.rng_seed = proptest::test_runner::RngSeed::Fixed(0x006c_7076_6f78);
     }
     config
 }
