@@ -220,7 +220,11 @@ fn bad_inputs_and_flags_get_one_line_errors() {
     std::fs::write(p("empty.wav"), b"").unwrap();
     let s = |p: PathBuf| p.to_string_lossy().into_owned();
 
-    assert_one_line_error(&lpvox(&["analyze", "no/such/file.wav"]), "no/such/file.wav");
+    let missing = lpvox(&["analyze", "no/such/file.wav"]);
+    assert_one_line_error(&missing, "no/such/file.wav");
+    // The operating system's reason once, not again from the error's source chain.
+    let text = String::from_utf8_lossy(&missing.stderr);
+    assert_eq!(text.matches("os error").count(), 1, "{text}");
     assert_one_line_error(
         &lpvox(&["analyze", &s(dir.path().to_path_buf())]),
         "directory",

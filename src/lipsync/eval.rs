@@ -345,22 +345,14 @@ impl EvalReport {
         }
         let _ = writeln!(s);
         let _ = writeln!(s);
-        let _ = writeln!(
-            s,
-            "strict confusion (rows = label, columns = predicted, - = none), frames:"
+        let names: Vec<String> = PhonemeClass::ALL.iter().map(|c| c.name().into()).collect();
+        write_confusion(
+            &mut s,
+            "strict confusion (rows = label, columns = predicted, - = none), frames:",
+            &names,
+            &self.class_confusion,
+            (5, 6),
         );
-        let _ = write!(s, "{:<5}", "");
-        for c in PhonemeClass::ALL {
-            let _ = write!(s, "{:>6}", c.name());
-        }
-        let _ = writeln!(s, "{:>6}", "-");
-        for c in PhonemeClass::ALL {
-            let _ = write!(s, "{:<5}", c.name());
-            for v in &self.class_confusion[c.index()] {
-                let _ = write!(s, "{v:>6}");
-            }
-            let _ = writeln!(s);
-        }
         let _ = writeln!(s);
         let _ = write!(s, "shape per-shape recall (frames):");
         for (sh, r) in Shape::ALL.iter().zip(self.shape_recall()) {
@@ -368,22 +360,14 @@ impl EvalReport {
             let _ = write!(s, "  {sh} {} ({total})", f(r));
         }
         let _ = writeln!(s);
-        let _ = writeln!(
-            s,
-            "shape confusion (rows = label, columns = predicted), frames:"
+        let letters: Vec<String> = Shape::ALL.iter().map(|sh| sh.letter().into()).collect();
+        write_confusion(
+            &mut s,
+            "shape confusion (rows = label, columns = predicted), frames:",
+            &letters,
+            &self.shape_confusion,
+            (3, 7),
         );
-        let _ = write!(s, "{:<3}", "");
-        for sh in Shape::ALL {
-            let _ = write!(s, "{:>7}", sh.letter());
-        }
-        let _ = writeln!(s, "{:>7}", "-");
-        for sh in Shape::ALL {
-            let _ = write!(s, "{:<3}", sh.letter());
-            for v in &self.shape_confusion[sh.index()] {
-                let _ = write!(s, "{v:>7}");
-            }
-            let _ = writeln!(s);
-        }
         s
     }
 }
@@ -462,5 +446,29 @@ mod tests {
         );
         assert_eq!(r.shape_recall()[Shape::B.index()], Some(0.5));
         assert!(r.table().contains("mouth shape (A-H, X)"));
+    }
+}
+
+/// A confusion table under `title`: a header row of `names` and `-` (no prediction), then one
+/// row per label; `(label_width, column_width)` in characters.
+fn write_confusion<const N: usize>(
+    s: &mut String,
+    title: &str,
+    names: &[String],
+    rows: &[[usize; N]],
+    (label_width, column_width): (usize, usize),
+) {
+    let _ = writeln!(s, "{title}");
+    let _ = write!(s, "{:<label_width$}", "");
+    for name in names {
+        let _ = write!(s, "{name:>column_width$}");
+    }
+    let _ = writeln!(s, "{:>column_width$}", "-");
+    for (name, row) in names.iter().zip(rows) {
+        let _ = write!(s, "{name:<label_width$}");
+        for v in row {
+            let _ = write!(s, "{v:>column_width$}");
+        }
+        let _ = writeln!(s);
     }
 }

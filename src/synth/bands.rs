@@ -284,25 +284,6 @@ impl BandVoicing {
     }
 }
 
-/// Dot product in four independent lanes (so several FMAs stay in flight).
-#[inline]
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    let mut acc = [0.0; 4];
-    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
-    let tail: f64 = ca
-        .remainder()
-        .iter()
-        .zip(cb.remainder())
-        .map(|(x, y)| x * y)
-        .sum();
-    for (x, y) in ca.zip(cb) {
-        for i in 0..4 {
-            acc[i] += x[i] * y[i];
-        }
-    }
-    acc[0] + acc[1] + acc[2] + acc[3] + tail
-}
-
 /// Zero-phase FIR band-passes g_b (2·[`SHAPING_HALF_TAPS`] + 1 taps, Hann-windowed sincs)
 /// that sum to a unit impulse, for building the shaping filters.
 #[derive(Clone, Debug)]
@@ -407,7 +388,7 @@ pub fn shaped(
         h.reverse();
         for (i, o) in chunk.iter_mut().enumerate() {
             let n = n0 + i;
-            *o += dot(&h, &padded[n..n + len]);
+            *o += crate::analysis::kernels::dot(&h, &padded[n..n + len]);
         }
     }
 }
