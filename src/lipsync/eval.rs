@@ -372,6 +372,30 @@ impl EvalReport {
     }
 }
 
+/// A confusion table under `title`: a header row of `names` and `-` (no prediction), then one
+/// row per label; `(label_width, column_width)` in characters.
+fn write_confusion<const N: usize>(
+    s: &mut String,
+    title: &str,
+    names: &[String],
+    rows: &[[usize; N]],
+    (label_width, column_width): (usize, usize),
+) {
+    let _ = writeln!(s, "{title}");
+    let _ = write!(s, "{:<label_width$}", "");
+    for name in names {
+        let _ = write!(s, "{name:>column_width$}");
+    }
+    let _ = writeln!(s, "{:>column_width$}", "-");
+    for (name, row) in names.iter().zip(rows) {
+        let _ = write!(s, "{name:<label_width$}");
+        for v in row {
+            let _ = write!(s, "{v:>column_width$}");
+        }
+        let _ = writeln!(s);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -446,29 +470,5 @@ mod tests {
         );
         assert_eq!(r.shape_recall()[Shape::B.index()], Some(0.5));
         assert!(r.table().contains("mouth shape (A-H, X)"));
-    }
-}
-
-/// A confusion table under `title`: a header row of `names` and `-` (no prediction), then one
-/// row per label; `(label_width, column_width)` in characters.
-fn write_confusion<const N: usize>(
-    s: &mut String,
-    title: &str,
-    names: &[String],
-    rows: &[[usize; N]],
-    (label_width, column_width): (usize, usize),
-) {
-    let _ = writeln!(s, "{title}");
-    let _ = write!(s, "{:<label_width$}", "");
-    for name in names {
-        let _ = write!(s, "{name:>column_width$}");
-    }
-    let _ = writeln!(s, "{:>column_width$}", "-");
-    for (name, row) in names.iter().zip(rows) {
-        let _ = write!(s, "{name:<label_width$}");
-        for v in row {
-            let _ = write!(s, "{v:>column_width$}");
-        }
-        let _ = writeln!(s);
     }
 }
