@@ -164,24 +164,52 @@ impl BlockIir {
 
     /// y[0], y[K], y[2K], … of `x` filtered from a zero state.
     fn run(&self, x: &[f64]) -> Vec<f64> {
-        let k = self.step;
-        let mut out = Vec::with_capacity(x.len().div_ceil(k));
+        let mut out = Vec::with_capacity(x.len().div_ceil(self.step));
         let mut state = [0.0f64; 4];
-        for block in x.chunks(k) {
-            out.push(
-                self.c.iter().zip(&state).map(|(c, s)| c * s).sum::<f64>() + self.d * block[0],
-            );
-            let mut next: [f64; 4] =
-                std::array::from_fn(|r| (0..4).map(|col| self.a_k[r][col] * state[col]).sum());
-            // A short last block is the input followed by zeros: its later outputs are not read.
-            for (g, &s) in self.inputs.iter().zip(block) {
-                for r in 0..4 {
-                    next[r] += g[r] * s;
-                }
-            }
-            state = next;
+        for block in x.chunks(self.step) {
+            out.push(self.advance(&mut state, block));
         }
         out
+    }
+
+    /// The output at the first sample of `block` (at most `step` samples), then the state
+    /// advanced over it. A short last block is the input followed by zeros: its later outputs
+    /// are not read.
+    #[inline]
+    fn advance(&self, state: &mut [f64; 4], block: &[f64]) -> f64 {
+        let y = self.c.iter().zip(&*state).map(|(c, s)| c * s).sum::<f64>() + self.d * block[0];
+        let mut next: [f64; 4] =
+            std::array::from_fn(|r| (0..4).map(|col| self.a_k[r][col] * state[col]).sum());
+        for (g, &s) in self.inputs.iter().zip(block) {
+            for r in 0..4 {
+                next[r] += g[r] * s;
+            }
+        }
+        *state = next;
+        y
+    }
+}
+
+/// The voicing low-pass run a block at a time: [`PitchTracker::prepare`] in pieces, carrying
+/// the filter state, so the decimated output is the same whatever the pieces.
+#[derive(Clone, Debug)]
+pub struct PrepareStream {
+    iir: BlockIir,
+    state: [f64; 4],
+}
+
+impl PrepareStream {
+    /// The decimation step: every `step()`-th low-passed sample is kept.
+    pub fn step(&self) -> usize {
+        self.iir.step
+    }
+
+    /// Filters `residual` (a whole number of steps, or the signal's last samples) and appends
+    /// one output per step to `out`.
+    pub fn push(&mut self, residual: &[f64], out: &mut Vec<f64>) {
+        for block in residual.chunks(self.iir.step) {
+            out.push(self.iir.advance(&mut self.state, block));
+        }
     }
 }
 
@@ -250,6 +278,18 @@ impl PitchTracker {
     /// sinc ±6 ms 92.9%, 0.649 / 0.631. The sincs also read F0 less precisely on vocoded
     /// speech (their smoother output flattens the autocorrelation peak), so Butterworth it is.
     pub fn prepare(&self, residual: &[f64]) -> Vec<f64> {
+        self.block_iir().run(residual)
+    }
+
+    /// [`prepare`](Self::prepare) a block at a time (for streams).
+    pub fn prepare_stream(&self) -> PrepareStream {
+        PrepareStream {
+            iir: self.block_iir(),
+            state: [0.0; 4],
+        }
+    }
+
+    fn block_iir(&self) -> BlockIir {
         // Butterworth 4th order = two sections with Q = 1 / (2 cos(π/8)), 1 / (2 cos(3π/8)).
         let section = |q: f64| Biquad::lowpass(VOICING_LOWPASS_HZ, self.sample_rate_hz, q);
         BlockIir::new(
@@ -257,20 +297,34 @@ impl PitchTracker {
             &section(1.0 / (2.0 * (3.0 * PI / 8.0).cos())),
             self.decimation,
         )
-        .run(residual)
+    }
+
+    /// The decimated samples frame `centre` reads: `[first, first + len)` (first may be
+    /// negative; samples outside the prepared signal count as zero).
+    pub fn frame_span(&self, centre: f64) -> (isize, usize) {
+        let len = self.window.len();
+        let centre_d = centre / self.decimation as f64;
+        ((centre_d - len as f64 / 2.0).round() as isize, len)
     }
 
     /// The voicing error and F0 candidates of the frame centred at `centre` (a sample index at
     /// the full rate, may be fractional) of a [`prepare`](Self::prepare)d residual.
     pub fn frame(&mut self, prepared: &[f64], centre: f64) -> FramePitch {
-        let len = self.window.len();
-        let centre_d = centre / self.decimation as f64;
-        let start = (centre_d - len as f64 / 2.0).round() as isize;
+        self.frame_at(prepared, 0, centre)
+    }
+
+    /// [`frame`](Self::frame) on a window of the prepared residual: `prepared[i]` is decimated
+    /// sample `base + i`, samples past its end count as zero, and the frame's span
+    /// ([`frame_span`](Self::frame_span)) must not reach below `base` (unless below zero).
+    pub fn frame_at(&mut self, prepared: &[f64], base: usize, centre: f64) -> FramePitch {
+        let (start, len) = self.frame_span(centre);
+        let end = base + prepared.len();
         let mut mean = 0.0;
         for (i, slot) in self.frame[..len].iter_mut().enumerate() {
             let idx = start + i as isize;
-            *slot = if idx >= 0 && (idx as usize) < prepared.len() {
-                prepared[idx as usize]
+            *slot = if idx >= 0 && (idx as usize) < end {
+                debug_assert!(idx as usize >= base, "frame reaches below the kept samples");
+                prepared[idx as usize - base]
             } else {
                 0.0
             };
@@ -348,45 +402,121 @@ pub fn decide_voicing(
     threshold: f64,
     switch_cost: f64,
 ) -> Vec<bool> {
-    let n = pitch.len();
-    if n == 0 {
-        return Vec::new();
+    let mut path = VoicingPath::new(threshold, switch_cost);
+    let mut out = Vec::with_capacity(pitch.len());
+    for (p, &a) in pitch.iter().zip(allowed) {
+        path.push(p.voicing_error, a, &mut out);
     }
-    let local = |i: usize| -> [f64; 2] {
-        let e = pitch[i].voicing_error;
-        let unvoiced = (threshold - e).max(0.0);
-        let voiced = if allowed[i] {
-            (e - threshold).max(0.0)
+    path.finish(&mut out);
+    out
+}
+
+/// Most frames a stream holds undecided before it forces a decision (about 18 minutes at 60
+/// frames/s). Real signals decide within a few frames; only this cap could make a stream differ
+/// from the whole-signal path, and no speech has come near it.
+pub const MAX_UNDECIDED_FRAMES: usize = 1 << 16;
+
+/// [`decide_voicing`] a frame at a time. A frame is decided as soon as both surviving paths
+/// agree on it (their back-pointers meet), which is exactly the whole-signal answer: the part
+/// every survivor shares is the part of the final best path.
+#[derive(Clone, Debug)]
+pub struct VoicingPath {
+    threshold: f64,
+    switch_cost: f64,
+    cost: [f64; 2],
+    /// Back-pointers of the undecided frames: `back[j][s]` is the state at the frame before
+    /// frame `decided + j` on the best path into state `s`.
+    back: std::collections::VecDeque<[u8; 2]>,
+    frames: usize,
+    decided: usize,
+}
+
+impl VoicingPath {
+    /// An empty path.
+    pub fn new(threshold: f64, switch_cost: f64) -> Self {
+        VoicingPath {
+            threshold,
+            switch_cost,
+            cost: [0.0; 2],
+            back: std::collections::VecDeque::new(),
+            frames: 0,
+            decided: 0,
+        }
+    }
+
+    /// Adds the next frame; appends to `out` the decisions that became final (in order).
+    pub fn push(&mut self, voicing_error: f64, allowed: bool, out: &mut Vec<bool>) {
+        let unvoiced = (self.threshold - voicing_error).max(0.0);
+        let voiced = if allowed {
+            (voicing_error - self.threshold).max(0.0)
         } else {
             f64::INFINITY
         };
-        [unvoiced, voiced]
-    };
-    let mut cost = local(0);
-    let mut back = vec![[0u8; 2]; n];
-    for (i, step) in back.iter_mut().enumerate().skip(1) {
-        let l = local(i);
-        let mut next = [0.0; 2];
-        for s in 0..2 {
-            let stay = cost[s];
-            let switch = cost[1 - s] + switch_cost;
-            if stay <= switch {
-                next[s] = stay + l[s];
-                step[s] = s as u8;
-            } else {
-                next[s] = switch + l[s];
-                step[s] = (1 - s) as u8;
+        let local = [unvoiced, voiced];
+        if self.frames == 0 {
+            self.cost = local;
+            self.back.push_back([0, 0]);
+        } else {
+            let mut next = [0.0; 2];
+            let mut step = [0u8; 2];
+            for s in 0..2 {
+                let stay = self.cost[s];
+                let switch = self.cost[1 - s] + self.switch_cost;
+                if stay <= switch {
+                    next[s] = stay + local[s];
+                    step[s] = s as u8;
+                } else {
+                    next[s] = switch + local[s];
+                    step[s] = (1 - s) as u8;
+                }
+            }
+            self.cost = next;
+            self.back.push_back(step);
+        }
+        self.frames += 1;
+        // Where do the two survivors meet? Walk back until their states coincide.
+        let (mut a, mut b) = (0u8, 1u8);
+        let mut meet = None;
+        for j in (1..self.back.len()).rev() {
+            a = self.back[j][usize::from(a)];
+            b = self.back[j][usize::from(b)];
+            if a == b {
+                meet = Some((j - 1, a));
+                break;
             }
         }
-        cost = next;
+        match meet {
+            Some((j, state)) => self.emit_through(j, state, out),
+            None if self.back.len() > MAX_UNDECIDED_FRAMES => {
+                let state = u8::from(self.cost[1] < self.cost[0]);
+                let last = self.back.len() - 1;
+                self.emit_through(last, state, out);
+            }
+            None => {}
+        }
     }
-    let mut state = usize::from(cost[1] < cost[0]);
-    let mut out = vec![false; n];
-    for i in (0..n).rev() {
-        out[i] = state == 1;
-        state = usize::from(back[i][state]);
+
+    /// Decides the undecided frames `0..=j` (relative), frame `j` being in `state`.
+    fn emit_through(&mut self, j: usize, mut state: u8, out: &mut Vec<bool>) {
+        let start = out.len();
+        out.resize(start + j + 1, false);
+        for i in (0..=j).rev() {
+            out[start + i] = state == 1;
+            state = self.back[i][usize::from(state)];
+        }
+        self.back.drain(..=j);
+        self.decided += j + 1;
     }
-    out
+
+    /// Decides every frame still open (the end of the signal); appends them to `out`.
+    pub fn finish(&mut self, out: &mut Vec<bool>) {
+        if self.back.is_empty() {
+            return;
+        }
+        let state = u8::from(self.cost[1] < self.cost[0]);
+        let last = self.back.len() - 1;
+        self.emit_through(last, state, out);
+    }
 }
 
 /// Picks one F0 per voiced frame by Viterbi over each run of consecutive voiced frames.
@@ -400,58 +530,287 @@ pub fn track_f0(
     frame_step_s: f64,
     f0_min_hz: f64,
 ) -> Vec<Option<f64>> {
-    let mut out = vec![None; pitch.len()];
-    let jump = OCTAVE_JUMP_COST * (0.01 / frame_step_s);
-    let score = |c: &PitchCandidate| c.strength + OCTAVE_COST * (c.f0_hz / f0_min_hz).log2();
-    let mut n = 0;
-    while n < pitch.len() {
-        if !voiced[n] || pitch[n].candidates.is_empty() {
-            n += 1;
-            continue;
+    let mut path = F0Path::new(frame_step_s, f0_min_hz);
+    let mut out = Vec::with_capacity(pitch.len());
+    for (p, &v) in pitch.iter().zip(voiced) {
+        path.push(p, v, &mut out);
+    }
+    path.finish(&mut out);
+    out
+}
+
+/// [`track_f0`] a frame at a time: a run's frames are decided when it ends or when every
+/// surviving path through it agrees on them (as [`VoicingPath`]).
+#[derive(Clone, Debug)]
+pub struct F0Path {
+    jump: f64,
+    f0_min_hz: f64,
+    /// Best score into each candidate of the run's last frame.
+    total: Vec<f64>,
+    /// The undecided frames of the current run: their candidate F0s and back-pointers.
+    f0s: std::collections::VecDeque<Vec<f64>>,
+    back: std::collections::VecDeque<Vec<usize>>,
+}
+
+impl F0Path {
+    /// An empty path for frames `frame_step_s` apart, F0 searched from `f0_min_hz`.
+    pub fn new(frame_step_s: f64, f0_min_hz: f64) -> Self {
+        F0Path {
+            jump: OCTAVE_JUMP_COST * (0.01 / frame_step_s),
+            f0_min_hz,
+            total: Vec::new(),
+            f0s: std::collections::VecDeque::new(),
+            back: std::collections::VecDeque::new(),
         }
-        let start = n;
-        while n < pitch.len() && voiced[n] && !pitch[n].candidates.is_empty() {
-            n += 1;
+    }
+
+    fn score(&self, c: &PitchCandidate) -> f64 {
+        c.strength + OCTAVE_COST * (c.f0_hz / self.f0_min_hz).log2()
+    }
+
+    /// Adds the next frame (its candidates and voicing decision); appends to `out` the F0s that
+    /// became final, in order.
+    pub fn push(&mut self, pitch: &FramePitch, voiced: bool, out: &mut Vec<Option<f64>>) {
+        if !voiced || pitch.candidates.is_empty() {
+            self.finish(out);
+            out.push(None);
+            return;
         }
-        // Viterbi over frames start..n.
-        let mut total: Vec<f64> = pitch[start].candidates.iter().map(score).collect();
-        let mut back: Vec<Vec<usize>> = vec![vec![0; total.len()]];
-        for f in start + 1..n {
-            let prev_c = &pitch[f - 1].candidates;
-            let cur_c = &pitch[f].candidates;
-            let mut next_total = Vec::with_capacity(cur_c.len());
-            let mut next_back = Vec::with_capacity(cur_c.len());
-            for c in cur_c {
-                let (arg, val) = prev_c
-                    .iter()
-                    .zip(&total)
-                    .map(|(p, t)| t - jump * (c.f0_hz / p.f0_hz).log2().abs())
-                    .enumerate()
-                    .max_by(|a, b| a.1.total_cmp(&b.1))
-                    .unwrap_or((0, 0.0));
-                next_total.push(val + score(c));
-                next_back.push(arg);
+        let f0s: Vec<f64> = pitch.candidates.iter().map(|c| c.f0_hz).collect();
+        match self.f0s.back() {
+            None => {
+                self.total = pitch.candidates.iter().map(|c| self.score(c)).collect();
+                self.back.push_back(vec![0; f0s.len()]);
             }
-            total = next_total;
-            back.push(next_back);
+            Some(prev) => {
+                let mut next_total = Vec::with_capacity(f0s.len());
+                let mut next_back = Vec::with_capacity(f0s.len());
+                for c in &pitch.candidates {
+                    let (arg, val) = prev
+                        .iter()
+                        .zip(&self.total)
+                        .map(|(p, t)| t - self.jump * (c.f0_hz / p).log2().abs())
+                        .enumerate()
+                        .max_by(|a, b| a.1.total_cmp(&b.1))
+                        .unwrap_or((0, 0.0));
+                    next_total.push(val + self.score(c));
+                    next_back.push(arg);
+                }
+                self.total = next_total;
+                self.back.push_back(next_back);
+            }
         }
-        let mut idx = total
+        self.f0s.push_back(f0s);
+        // Frames every survivor agrees on are final.
+        let mut states: Vec<usize> = (0..self.total.len()).collect();
+        for j in (1..self.back.len()).rev() {
+            for s in &mut states {
+                *s = self.back[j][*s];
+            }
+            if states.iter().all(|&s| s == states[0]) {
+                self.emit_through(j - 1, states[0], out);
+                return;
+            }
+        }
+        if self.back.len() > MAX_UNDECIDED_FRAMES {
+            self.finish(out);
+        }
+    }
+
+    /// Decides the run's frames `0..=j` (relative), frame `j` taking candidate `idx`.
+    fn emit_through(&mut self, j: usize, mut idx: usize, out: &mut Vec<Option<f64>>) {
+        let start = out.len();
+        out.resize(start + j + 1, None);
+        for i in (0..=j).rev() {
+            out[start + i] = Some(self.f0s[i][idx]);
+            idx = self.back[i][idx];
+        }
+        self.f0s.drain(..=j);
+        self.back.drain(..=j);
+    }
+
+    /// Ends the current run (its best final candidate, traced back); appends its F0s to `out`.
+    pub fn finish(&mut self, out: &mut Vec<Option<f64>>) {
+        if self.f0s.is_empty() {
+            return;
+        }
+        let idx = self
+            .total
             .iter()
             .enumerate()
             .max_by(|a, b| a.1.total_cmp(b.1))
             .map_or(0, |(i, _)| i);
-        for f in (start..n).rev() {
-            out[f] = Some(pitch[f].candidates[idx].f0_hz);
-            idx = back[f - start][idx];
-        }
+        let last = self.f0s.len() - 1;
+        self.emit_through(last, idx, out);
+        self.total.clear();
     }
-    out
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use rand::{RngExt, SeedableRng};
+
+    // The whole-signal Viterbi paths as they were before the streaming versions: the
+    // reference every streamed decision is checked against.
+    fn reference_decide_voicing(
+        pitch: &[FramePitch],
+        allowed: &[bool],
+        threshold: f64,
+        switch_cost: f64,
+    ) -> Vec<bool> {
+        let n = pitch.len();
+        if n == 0 {
+            return Vec::new();
+        }
+        let local = |i: usize| -> [f64; 2] {
+            let e = pitch[i].voicing_error;
+            let unvoiced = (threshold - e).max(0.0);
+            let voiced = if allowed[i] {
+                (e - threshold).max(0.0)
+            } else {
+                f64::INFINITY
+            };
+            [unvoiced, voiced]
+        };
+        let mut cost = local(0);
+        let mut back = vec![[0u8; 2]; n];
+        for (i, step) in back.iter_mut().enumerate().skip(1) {
+            let l = local(i);
+            let mut next = [0.0; 2];
+            for s in 0..2 {
+                let stay = cost[s];
+                let switch = cost[1 - s] + switch_cost;
+                if stay <= switch {
+                    next[s] = stay + l[s];
+                    step[s] = s as u8;
+                } else {
+                    next[s] = switch + l[s];
+                    step[s] = (1 - s) as u8;
+                }
+            }
+            cost = next;
+        }
+        let mut state = usize::from(cost[1] < cost[0]);
+        let mut out = vec![false; n];
+        for i in (0..n).rev() {
+            out[i] = state == 1;
+            state = usize::from(back[i][state]);
+        }
+        out
+    }
+
+    fn reference_track_f0(
+        pitch: &[FramePitch],
+        voiced: &[bool],
+        frame_step_s: f64,
+        f0_min_hz: f64,
+    ) -> Vec<Option<f64>> {
+        let mut out = vec![None; pitch.len()];
+        let jump = OCTAVE_JUMP_COST * (0.01 / frame_step_s);
+        let score = |c: &PitchCandidate| c.strength + OCTAVE_COST * (c.f0_hz / f0_min_hz).log2();
+        let mut n = 0;
+        while n < pitch.len() {
+            if !voiced[n] || pitch[n].candidates.is_empty() {
+                n += 1;
+                continue;
+            }
+            let start = n;
+            while n < pitch.len() && voiced[n] && !pitch[n].candidates.is_empty() {
+                n += 1;
+            }
+            // Viterbi over frames start..n.
+            let mut total: Vec<f64> = pitch[start].candidates.iter().map(score).collect();
+            let mut back: Vec<Vec<usize>> = vec![vec![0; total.len()]];
+            for f in start + 1..n {
+                let prev_c = &pitch[f - 1].candidates;
+                let cur_c = &pitch[f].candidates;
+                let mut next_total = Vec::with_capacity(cur_c.len());
+                let mut next_back = Vec::with_capacity(cur_c.len());
+                for c in cur_c {
+                    let (arg, val) = prev_c
+                        .iter()
+                        .zip(&total)
+                        .map(|(p, t)| t - jump * (c.f0_hz / p.f0_hz).log2().abs())
+                        .enumerate()
+                        .max_by(|a, b| a.1.total_cmp(&b.1))
+                        .unwrap_or((0, 0.0));
+                    next_total.push(val + score(c));
+                    next_back.push(arg);
+                }
+                total = next_total;
+                back.push(next_back);
+            }
+            let mut idx = total
+                .iter()
+                .enumerate()
+                .max_by(|a, b| a.1.total_cmp(b.1))
+                .map_or(0, |(i, _)| i);
+            for f in (start..n).rev() {
+                out[f] = Some(pitch[f].candidates[idx].f0_hz);
+                idx = back[f - start][idx];
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn streamed_voicing_and_f0_paths_equal_the_whole_signal_viterbi() {
+        let mut rng = rand::rngs::ChaCha8Rng::seed_from_u64(11);
+        for case in 0..300 {
+            let n = rng.random_range(1..400);
+            // Errors near the threshold and long stretches either side, so paths stay open
+            // for a while and then meet.
+            let mut e = rng.random_range(0.0..1.0);
+            let pitch: Vec<FramePitch> = (0..n)
+                .map(|_| {
+                    if rng.random_range(0.0..1.0) < 0.2 {
+                        e = rng.random_range(0.0..1.0);
+                    }
+                    let k = rng.random_range(0..=MAX_CANDIDATES);
+                    FramePitch {
+                        voicing_error: (e + rng.random_range(-0.1..0.1f64)).clamp(0.0, 1.0),
+                        candidates: (0..k)
+                            .map(|_| PitchCandidate {
+                                f0_hz: 80.0 * 2f64.powf(rng.random_range(0.0..2.3)),
+                                strength: rng.random_range(0.0..1.0),
+                            })
+                            .collect(),
+                    }
+                })
+                .collect();
+            let allowed: Vec<bool> = pitch
+                .iter()
+                .map(|p| !p.candidates.is_empty() && rng.random_range(0.0..1.0) < 0.95)
+                .collect();
+            let switch = [0.0, 0.1, 0.5, 3.0][case % 4];
+            let want = reference_decide_voicing(&pitch, &allowed, 0.3, switch);
+            assert_eq!(
+                decide_voicing(&pitch, &allowed, 0.3, switch),
+                want,
+                "case {case}"
+            );
+            let want_f0 = reference_track_f0(&pitch, &want, 1.0 / 60.0, 76.9);
+            assert_eq!(
+                track_f0(&pitch, &want, 1.0 / 60.0, 76.9),
+                want_f0,
+                "case {case}"
+            );
+            // A stream decides frames before the end: check it actually does.
+            if case == 0 {
+                let mut path = VoicingPath::new(0.3, 0.1);
+                let mut early = Vec::new();
+                for (p, &a) in pitch.iter().zip(&allowed) {
+                    path.push(p.voicing_error, a, &mut early);
+                }
+                assert!(
+                    n < 50 || early.len() > n / 2,
+                    "{} of {n} decided early",
+                    early.len()
+                );
+            }
+        }
+    }
 
     fn pulse_train(f0: f64, rate: f64, n: usize) -> Vec<f64> {
         let period = rate / f0;

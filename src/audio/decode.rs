@@ -84,19 +84,25 @@ fn validate(interleaved: Vec<f64>, channels: usize, rate: u32, path: &Path) -> R
     })
 }
 
-enum WavError {
+/// Why hound could not read a WAV: an encoding it lacks (symphonia may have it), or a fatal
+/// problem with the file.
+pub(super) enum WavError {
     Unsupported(String),
     Fatal(Error),
 }
 
-fn decode_wav(bytes: &[u8], path: &Path) -> std::result::Result<(Vec<f64>, usize, u32), WavError> {
+/// Reads a WAV header with hound and checks the channel count and sample rate.
+pub(super) fn open_wav<R: std::io::Read>(
+    source: R,
+    path: &Path,
+) -> std::result::Result<hound::WavReader<R>, WavError> {
     let fatal = |reason: String| {
         WavError::Fatal(Error::Decode {
             path: path.into(),
             reason,
         })
     };
-    let reader = match hound::WavReader::new(Cursor::new(bytes)) {
+    let reader = match hound::WavReader::new(source) {
         Ok(r) => r,
         Err(hound::Error::Unsupported) => return Err(WavError::Unsupported("hound".into())),
         Err(hound::Error::FormatError(msg)) if msg.contains("channels") => {
@@ -109,8 +115,7 @@ fn decode_wav(bytes: &[u8], path: &Path) -> std::result::Result<(Vec<f64>, usize
         Err(e) => return Err(fatal(format!("not a valid WAV file ({e})"))),
     };
     let spec = reader.spec();
-    let channels = usize::from(spec.channels);
-    if channels == 0 {
+    if spec.channels == 0 {
         return Err(WavError::Fatal(Error::NoChannels { path: path.into() }));
     }
     if !(MIN_SAMPLE_RATE_HZ..=MAX_SAMPLE_RATE_HZ).contains(&spec.sample_rate) {
@@ -119,6 +124,22 @@ fn decode_wav(bytes: &[u8], path: &Path) -> std::result::Result<(Vec<f64>, usize
             sample_rate_hz: spec.sample_rate,
         }));
     }
+    match (spec.sample_format, spec.bits_per_sample) {
+        (hound::SampleFormat::Float, 32) | (hound::SampleFormat::Int, 1..=32) => Ok(reader),
+        (format, bits) => Err(WavError::Unsupported(format!("{bits}-bit {format:?}"))),
+    }
+}
+
+fn decode_wav(bytes: &[u8], path: &Path) -> std::result::Result<(Vec<f64>, usize, u32), WavError> {
+    let fatal = |reason: String| {
+        WavError::Fatal(Error::Decode {
+            path: path.into(),
+            reason,
+        })
+    };
+    let reader = open_wav(Cursor::new(bytes), path)?;
+    let spec = reader.spec();
+    let channels = usize::from(spec.channels);
     let declared = reader.len() as usize;
     let truncated = |got: usize, e: hound::Error| {
         fatal(format!(

@@ -5,10 +5,12 @@
 
 mod decode;
 mod resample;
+mod stream;
 mod wav;
 
 pub use decode::{read_audio, read_audio_bytes};
-pub use resample::resample;
+pub use resample::{StreamResampler, resample};
+pub use stream::AudioStream;
 pub use wav::{WavFormat, WavWriteReport, ensure_not_input, write_atomic, write_wav};
 
 /// The lowest sample rate lpvox accepts from a file.

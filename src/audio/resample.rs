@@ -1,7 +1,7 @@
 //! Sample-rate conversion with rubato's synchronous FFT resampler.
 
 use audioadapter_buffers::direct::InterleavedSlice;
-use rubato::{Fft, FixedSync, Resampler};
+use rubato::{Fft, FixedSync, Indexing, Resampler};
 
 use super::Audio;
 use crate::error::{Error, Result};
@@ -10,29 +10,179 @@ use crate::error::{Error, Result};
 ///
 /// Uses rubato's FFT resampler (fixed ratio, band-limited), which trims its own start-up delay
 /// so the output is time-aligned with the input and `len × to / from` samples long (rounded up).
+/// The same [`StreamResampler`] a block at a time gives the same samples.
 pub fn resample(audio: &Audio, to_hz: u32) -> Result<Audio> {
-    let from_hz = audio.sample_rate_hz;
-    if from_hz == to_hz {
+    if audio.sample_rate_hz == to_hz {
         return Ok(audio.clone());
     }
-    let err = |reason: String| Error::Resample {
-        from_hz,
-        to_hz,
-        reason,
-    };
-    let frames = audio.samples.len();
-    let input =
-        InterleavedSlice::new(&audio.samples[..], 1, frames).map_err(|e| err(e.to_string()))?;
-    let mut resampler = Fft::<f64>::new(from_hz as usize, to_hz as usize, 1024, 1, FixedSync::Both)
-        .map_err(|e| err(e.to_string()))?;
-    let output = resampler
-        .process_all(&input, frames, None)
-        .map_err(|e| err(e.to_string()))?;
+    let mut resampler = StreamResampler::new(audio.sample_rate_hz, to_hz)?;
+    let mut samples = Vec::with_capacity(resampler.expected_len(audio.samples.len()) + 1);
+    resampler.push(&audio.samples, &mut samples)?;
+    resampler.finish(&mut samples)?;
     Ok(Audio {
-        samples: output.take_data(),
+        samples,
         sample_rate_hz: to_hz,
         source_channels: audio.source_channels,
     })
+}
+
+/// The FFT chunk size asked of rubato (it rounds it to suit the ratio: `input_frames_next`).
+const CHUNK_FRAMES: usize = 1024;
+
+/// Resampling a block at a time, in bounded memory: the same output as [`resample`] on the
+/// whole signal, whatever the block sizes (rubato's `process_all` schedule: full chunks while
+/// more than a chunk is left, then the partial last chunk, then zeros until the start-up delay
+/// is trimmed; the output is cut to ⌈len × to / from⌉).
+pub struct StreamResampler {
+    from_hz: u32,
+    to_hz: u32,
+    /// `None` when the rates match: samples pass through.
+    fft: Option<Fft<f64>>,
+    /// Input frames per chunk (constant with `FixedSync::Both`).
+    chunk: usize,
+    pending: Vec<f64>,
+    scratch: Vec<f64>,
+    to_trim: usize,
+    input_len: usize,
+    emitted: usize,
+}
+
+impl std::fmt::Debug for StreamResampler {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("StreamResampler")
+            .field("from_hz", &self.from_hz)
+            .field("to_hz", &self.to_hz)
+            .field("input_len", &self.input_len)
+            .field("emitted", &self.emitted)
+            .finish()
+    }
+}
+
+impl StreamResampler {
+    /// A resampler from `from_hz` to `to_hz` (a pass-through when they are equal).
+    pub fn new(from_hz: u32, to_hz: u32) -> Result<Self> {
+        let fft = if from_hz == to_hz {
+            None
+        } else {
+            let fft = Fft::<f64>::new(
+                from_hz as usize,
+                to_hz as usize,
+                CHUNK_FRAMES,
+                1,
+                FixedSync::Both,
+            )
+            .map_err(|e| Self::error(from_hz, to_hz, e))?;
+            Some(fft)
+        };
+        let (to_trim, scratch, chunk) = match &fft {
+            Some(f) => (
+                f.output_delay(),
+                vec![0.0; f.output_frames_max()],
+                f.input_frames_next(),
+            ),
+            None => (0, Vec::new(), CHUNK_FRAMES),
+        };
+        Ok(StreamResampler {
+            from_hz,
+            to_hz,
+            fft,
+            chunk,
+            pending: Vec::with_capacity(2 * chunk),
+            scratch,
+            to_trim,
+            input_len: 0,
+            emitted: 0,
+        })
+    }
+
+    fn error(from_hz: u32, to_hz: u32, e: impl std::fmt::Display) -> Error {
+        Error::Resample {
+            from_hz,
+            to_hz,
+            reason: e.to_string(),
+        }
+    }
+
+    /// The output length for `input_len` input samples: ⌈input_len × to / from⌉.
+    pub fn expected_len(&self, input_len: usize) -> usize {
+        match &self.fft {
+            Some(f) => (f.resample_ratio() * input_len as f64).ceil() as usize,
+            None => input_len,
+        }
+    }
+
+    /// Feeds `input`, appending the output that is ready to `out`.
+    pub fn push(&mut self, input: &[f64], out: &mut Vec<f64>) -> Result<()> {
+        self.input_len += input.len();
+        if self.fft.is_none() {
+            out.extend_from_slice(input);
+            self.emitted += input.len();
+            return Ok(());
+        }
+        self.pending.extend_from_slice(input);
+        // A full chunk only while more than a chunk is pending: the last chunk, even a full
+        // one, goes through `finish` as the partial chunk, as in `process_all`.
+        let mut used = 0;
+        while self.pending.len() - used > self.chunk {
+            self.process(used, None, out)?;
+            used += self.chunk;
+        }
+        self.pending.drain(..used);
+        Ok(())
+    }
+
+    /// Flushes the last partial chunk and the filter's delay line, appending to `out`.
+    pub fn finish(&mut self, out: &mut Vec<f64>) -> Result<()> {
+        let Some(fft) = &self.fft else {
+            return Ok(());
+        };
+        let expected = (fft.resample_ratio() * self.input_len as f64).ceil() as usize;
+        let start = out.len();
+        if !self.pending.is_empty() {
+            let partial = self.pending.len();
+            self.pending.resize(self.chunk, 0.0);
+            self.process(0, Some(partial), out)?;
+        }
+        while self.emitted < expected {
+            self.pending.clear();
+            self.pending.resize(self.chunk, 0.0);
+            self.process(0, Some(0), out)?;
+        }
+        // Cut to the expected length (what `process_all` keeps). Full chunks never produce more
+        // than ⌈len × ratio⌉, so the surplus is all in what this call appended.
+        let extra = self.emitted - expected;
+        debug_assert!(extra <= out.len() - start);
+        out.truncate(out.len() - extra.min(out.len() - start));
+        self.emitted = expected;
+        self.pending.clear();
+        Ok(())
+    }
+
+    /// One chunk from `pending[offset..]`; the output after the start-up delay goes to `out`.
+    fn process(&mut self, offset: usize, partial: Option<usize>, out: &mut Vec<f64>) -> Result<()> {
+        let (from_hz, to_hz) = (self.from_hz, self.to_hz);
+        let fft = self.fft.as_mut().expect("only called when resampling");
+        let chunk = &self.pending[offset..offset + self.chunk];
+        let input = InterleavedSlice::new(chunk, 1, self.chunk)
+            .map_err(|e| Self::error(from_hz, to_hz, e))?;
+        let frames_out = self.scratch.len();
+        let mut output = InterleavedSlice::new_mut(&mut self.scratch[..], 1, frames_out)
+            .map_err(|e| Self::error(from_hz, to_hz, e))?;
+        let indexing = Indexing {
+            input_offset: 0,
+            output_offset: 0,
+            active_channels_mask: None,
+            partial_len: partial,
+        };
+        let (_, produced) = fft
+            .process_into_buffer(&input, &mut output, Some(&indexing))
+            .map_err(|e| Self::error(from_hz, to_hz, e))?;
+        let skip = self.to_trim.min(produced);
+        self.to_trim -= skip;
+        out.extend_from_slice(&self.scratch[skip..produced]);
+        self.emitted += produced - skip;
+        Ok(())
+    }
 }
 
 #[cfg(test)]
@@ -74,5 +224,46 @@ mod tests {
     fn equal_rates_are_a_copy() {
         let a = Audio::mono(vec![0.1, 0.2, 0.3], 16_000);
         assert_eq!(resample(&a, 16_000).unwrap(), a);
+    }
+
+    /// rubato's own whole-clip call, the reference the streaming schedule reproduces.
+    fn process_all(x: &[f64], from: u32, to: u32) -> Vec<f64> {
+        let input = InterleavedSlice::new(x, 1, x.len()).unwrap();
+        let mut fft =
+            Fft::<f64>::new(from as usize, to as usize, CHUNK_FRAMES, 1, FixedSync::Both).unwrap();
+        fft.process_all(&input, x.len(), None).unwrap().take_data()
+    }
+
+    #[test]
+    fn streaming_in_any_blocks_gives_the_whole_signal_result() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand::rngs::ChaCha8Rng::seed_from_u64(7);
+        for (from, to, n) in [
+            (44_100, 20_000, 30_000),
+            (16_000, 8_000, 5000),
+            (8_000, 20_000, 1024),
+            (48_000, 8_000, 1025),
+            (16_000, 20_000, 300),
+        ] {
+            let x: Vec<f64> = (0..n).map(|_| rng.random_range(-1.0..1.0)).collect();
+            let whole = resample(&Audio::mono(x.clone(), from), to).unwrap().samples;
+            assert_eq!(
+                whole,
+                process_all(&x, from, to),
+                "{from} -> {to}, {n} samples"
+            );
+            for _ in 0..4 {
+                let mut r = StreamResampler::new(from, to).unwrap();
+                let mut out = Vec::new();
+                let mut i = 0;
+                while i < n {
+                    let len = rng.random_range(1..3000).min(n - i);
+                    r.push(&x[i..i + len], &mut out).unwrap();
+                    i += len;
+                }
+                r.finish(&mut out).unwrap();
+                assert_eq!(out, whole, "{from} -> {to}, {n} samples");
+            }
+        }
     }
 }

@@ -1,0 +1,278 @@
+//! Reading audio a block at a time, for recordings too long to hold in memory.
+//!
+//! WAV (hound's PCM and float encodings) is read straight from the file, so memory stays bounded
+//! whatever the file's length. Other formats (FLAC, Ogg Vorbis, MP3, WAV encodings hound lacks)
+//! are decoded whole by [`read_audio`] and then handed out in blocks. Either way the blocks,
+//! joined, are exactly the samples [`read_audio`] returns, and the same checks apply (a bad
+//! sample or a truncated file is an error when the stream reaches it).
+
+use std::fs::File;
+use std::io::{BufReader, Read};
+use std::path::{Path, PathBuf};
+
+use super::decode::{WavError, open_wav};
+use super::{Audio, mix_to_mono, read_audio};
+use crate::error::{Error, Result};
+
+/// Mono samples of a file, block by block.
+pub struct AudioStream {
+    path: PathBuf,
+    sample_rate_hz: u32,
+    channels: usize,
+    source: Source,
+    /// Interleaved samples read so far (for error messages).
+    read: usize,
+    /// Mono samples handed out so far.
+    delivered: usize,
+    interleaved: Vec<f64>,
+}
+
+enum Source {
+    Wav {
+        samples: WavSamples,
+        declared: usize,
+    },
+    Memory {
+        audio: Audio,
+        position: usize,
+    },
+}
+
+/// hound's sample iterators for the two sample kinds lpvox reads.
+enum WavSamples {
+    Float(hound::WavIntoSamples<BufReader<File>, f32>),
+    Int(hound::WavIntoSamples<BufReader<File>, i32>, f64),
+}
+
+impl std::fmt::Debug for AudioStream {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("AudioStream")
+            .field("path", &self.path)
+            .field("sample_rate_hz", &self.sample_rate_hz)
+            .field("channels", &self.channels)
+            .field("delivered", &self.delivered)
+            .finish()
+    }
+}
+
+impl AudioStream {
+    /// Opens `path`: the header is read and checked now, the samples as they are asked for.
+    pub fn open(path: impl AsRef<Path>) -> Result<Self> {
+        let path = path.as_ref();
+        let meta = std::fs::metadata(path).map_err(|e| Error::io(path, e))?;
+        if meta.is_dir() {
+            return Err(Error::IsDirectory { path: path.into() });
+        }
+        if meta.len() == 0 {
+            return Err(Error::Empty { path: path.into() });
+        }
+        let mut magic = [0u8; 12];
+        let is_riff_wave = File::open(path)
+            .and_then(|mut f| f.read_exact(&mut magic))
+            .is_ok()
+            && &magic[0..4] == b"RIFF"
+            && &magic[8..12] == b"WAVE";
+        if is_riff_wave {
+            let file = File::open(path).map_err(|e| Error::io(path, e))?;
+            match open_wav(BufReader::with_capacity(1 << 16, file), path) {
+                Ok(reader) => {
+                    let spec = reader.spec();
+                    let declared = reader.len() as usize;
+                    let samples = match spec.sample_format {
+                        hound::SampleFormat::Float => WavSamples::Float(reader.into_samples()),
+                        hound::SampleFormat::Int => WavSamples::Int(
+                            reader.into_samples(),
+                            1.0 / 2f64.powi(i32::from(spec.bits_per_sample) - 1),
+                        ),
+                    };
+                    return Ok(AudioStream {
+                        path: path.into(),
+                        sample_rate_hz: spec.sample_rate,
+                        channels: usize::from(spec.channels),
+                        source: Source::Wav { samples, declared },
+                        read: 0,
+                        delivered: 0,
+                        interleaved: Vec::new(),
+                    });
+                }
+                Err(WavError::Fatal(e)) => return Err(e),
+                // Encodings hound lacks: the whole-file decoder tries symphonia.
+                Err(WavError::Unsupported(_)) => {}
+            }
+        }
+        let audio = read_audio(path)?;
+        Ok(AudioStream {
+            path: path.into(),
+            sample_rate_hz: audio.sample_rate_hz,
+            channels: usize::from(audio.source_channels),
+            source: Source::Memory { audio, position: 0 },
+            read: 0,
+            delivered: 0,
+            interleaved: Vec::new(),
+        })
+    }
+
+    /// The file's sample rate in Hz.
+    pub fn sample_rate_hz(&self) -> u32 {
+        self.sample_rate_hz
+    }
+
+    /// How many channels the file has (they are mixed to mono).
+    pub fn source_channels(&self) -> u16 {
+        u16::try_from(self.channels).unwrap_or(u16::MAX)
+    }
+
+    /// Mono samples handed out so far.
+    pub fn samples_read(&self) -> usize {
+        self.delivered
+    }
+
+    /// Appends up to `max_samples` mono samples to `out`; returns how many, 0 at the end. A file
+    /// with no samples at all is [`Error::Empty`] at its first read.
+    pub fn read(&mut self, max_samples: usize, out: &mut Vec<f64>) -> Result<usize> {
+        let max_samples = max_samples.max(1);
+        let n = match &mut self.source {
+            Source::Memory { audio, position } => {
+                let end = (*position + max_samples).min(audio.samples.len());
+                out.extend_from_slice(&audio.samples[*position..end]);
+                let n = end - *position;
+                *position = end;
+                n
+            }
+            Source::Wav { samples, declared } => {
+                let channels = self.channels;
+                let want = max_samples * channels;
+                self.interleaved.clear();
+                let path = &self.path;
+                let read = self.read;
+                let truncated = |got: usize, e: hound::Error| Error::Decode {
+                    path: path.clone(),
+                    reason: format!(
+                        "truncated WAV data: {got} of {declared} samples readable ({e})"
+                    ),
+                };
+                match samples {
+                    WavSamples::Float(it) => {
+                        for s in it.take(want) {
+                            let v = s.map_err(|e| truncated(read + self.interleaved.len(), e))?;
+                            self.interleaved.push(f64::from(v));
+                        }
+                    }
+                    WavSamples::Int(it, scale) => {
+                        for s in it.take(want) {
+                            let v = s.map_err(|e| truncated(read + self.interleaved.len(), e))?;
+                            self.interleaved.push(f64::from(v) * *scale);
+                        }
+                    }
+                }
+                if let Some((i, &value)) = self
+                    .interleaved
+                    .iter()
+                    .enumerate()
+                    .find(|(_, v)| !v.is_finite())
+                {
+                    return Err(Error::NonFinite {
+                        path: self.path.clone(),
+                        index: self.read + i,
+                        value,
+                    });
+                }
+                self.read += self.interleaved.len();
+                if self.interleaved.len() % channels != 0 {
+                    return Err(Error::Decode {
+                        path: self.path.clone(),
+                        reason: format!(
+                            "truncated WAV data: {} samples is not a whole number of \
+                             {channels}-channel frames",
+                            self.read
+                        ),
+                    });
+                }
+                if channels <= 1 {
+                    out.extend_from_slice(&self.interleaved);
+                } else {
+                    out.extend(mix_to_mono(&self.interleaved, channels));
+                }
+                self.interleaved.len() / channels
+            }
+        };
+        if n == 0 && self.delivered == 0 {
+            return Err(Error::Empty {
+                path: self.path.clone(),
+            });
+        }
+        self.delivered += n;
+        Ok(n)
+    }
+
+    /// Reads the rest of the stream into one [`Audio`].
+    pub fn read_to_end(mut self) -> Result<Audio> {
+        let mut samples = Vec::new();
+        while self.read(1 << 16, &mut samples)? > 0 {}
+        Ok(Audio {
+            samples,
+            sample_rate_hz: self.sample_rate_hz,
+            source_channels: self.source_channels(),
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn samples_dir() -> PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("samples")
+    }
+
+    #[test]
+    fn every_bundled_sample_streams_to_exactly_what_read_audio_gives() {
+        for name in [
+            "slt-fox-16k-s16.wav",
+            "slt-fox-16k-u8.wav",
+            "slt-fox-16k-f32.wav",
+            "slt-fox-44k1-s24-stereo.wav",
+            "slt-fox-16k.flac",
+            "slt-fox-16k.mp3",
+        ] {
+            let path = samples_dir().join(name);
+            let whole = read_audio(&path).unwrap();
+            for block in [1usize, 7, 1000, 1 << 20] {
+                let mut stream = AudioStream::open(&path).unwrap();
+                assert_eq!(stream.sample_rate_hz(), whole.sample_rate_hz, "{name}");
+                assert_eq!(stream.source_channels(), whole.source_channels, "{name}");
+                let mut got = Vec::new();
+                while stream.read(block, &mut got).unwrap() > 0 {}
+                assert_eq!(got, whole.samples, "{name}, blocks of {block}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_truncated_or_empty_wav_is_an_error_when_reached() {
+        let dir = tempfile::tempdir().unwrap();
+        let good = std::fs::read(samples_dir().join("slt-fox-16k-s16.wav")).unwrap();
+        let cut = dir.path().join("cut.wav");
+        std::fs::write(&cut, &good[..good.len() - 1001]).unwrap();
+        let mut stream = AudioStream::open(&cut).unwrap();
+        let mut out = Vec::new();
+        let err = loop {
+            match stream.read(4096, &mut out) {
+                Ok(0) => panic!("a truncated file streamed to the end"),
+                Ok(_) => {}
+                Err(e) => break e,
+            }
+        };
+        assert!(err.to_string().contains("truncated"), "{err}");
+        let empty = dir.path().join("empty.wav");
+        std::fs::write(&empty, b"").unwrap();
+        assert!(matches!(
+            AudioStream::open(&empty),
+            Err(Error::Empty { .. })
+        ));
+        assert!(matches!(
+            AudioStream::open(dir.path()),
+            Err(Error::IsDirectory { .. })
+        ));
+    }
+}
