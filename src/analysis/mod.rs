@@ -14,20 +14,22 @@ pub mod kernels;
 pub mod levinson;
 pub mod pitch;
 pub mod spectrum;
+mod stream;
 mod window;
 
 use serde::{Deserialize, Serialize};
 
 pub use formants::{Formant, formants};
 pub use spectrum::LpcSpectrum;
+pub use stream::{AnalysisStream, LoudnessMeter};
 pub use window::WindowKind;
 
 use crate::audio::{Audio, resample};
 use crate::error::{Error, Result};
 use autocorrelation::{autocorrelation_padded, padded_len};
-use filter::{inverse_filter, pre_emphasis_coefficient};
+use filter::pre_emphasis_coefficient;
 use levinson::levinson_durbin;
-use pitch::{FramePitch, PitchTracker, track_f0};
+use pitch::PitchTracker;
 
 /// Analysis settings. Defaults follow the paper: 20 kHz, order 24, 60 frames/s (twice a 30 fps
 /// animation), a window of two hops.
@@ -297,52 +299,24 @@ impl Analyzer {
     }
 
     /// [`analyze`](Self::analyze) taking ownership of the signal (no copy).
+    ///
+    /// This is the two streaming passes ([`LoudnessMeter`], then [`AnalysisStream`]) over the
+    /// whole signal at once: streaming a file block by block gives the same frames.
     pub fn analyze_signal(&mut self, signal: Vec<f64>) -> Analysis {
-        let samples = &signal[..];
+        let mut meter = self.loudness_meter();
+        meter.push(&signal);
+        let loud = meter.finish();
         let cfg = self.config;
-        let rate = f64::from(cfg.sample_rate_hz);
-        let hop = cfg.hop_samples();
-        let count = (samples.len() as f64 / hop).ceil() as usize;
-        let mu = pre_emphasis_coefficient(cfg.pre_emphasis_hz, rate);
-        let mut frames = Vec::with_capacity(count);
-        let mut residual = vec![0.0; samples.len()];
-        // The residual of the pre-emphasised signal, e = A(z)(1 − μz⁻¹)s, taken straight from
-        // the raw signal with the combined order-(P+1) filter: no pre-emphasised copy is kept.
-        let mut combined = vec![0.0; cfg.order + 1];
-        for n in 0..count {
-            let start_sample = ((n as f64 * hop).round() as usize).min(samples.len());
-            let end_sample = (((n + 1) as f64 * hop).round() as usize).min(samples.len());
-            let centre = (n as f64 + 0.5) * hop;
-            let frame = self.lpc_frame(samples, mu, centre, start_sample, end_sample);
-            emphasis_into_predictor(&frame.coefficients, mu, &mut combined);
-            inverse_filter(samples, &combined, start_sample, end_sample, &mut residual);
+        let mut frames =
+            Vec::with_capacity((signal.len() as f64 / cfg.hop_samples()).ceil() as usize);
+        let mut residual = Vec::with_capacity(signal.len());
+        let mut collect = |frame: Frame, _signal: &[f64], hop_residual: &[f64]| {
+            residual.extend_from_slice(hop_residual);
             frames.push(frame);
-        }
-
-        // Voicing and F0 from the residual's pitch-prediction error.
-        let prepared = self.pitch.prepare(&residual);
-        let pitch: Vec<FramePitch> = (0..count)
-            .map(|n| self.pitch.frame(&prepared, (n as f64 + 0.5) * hop))
-            .collect();
-        let loud = loud_level(&frames);
-        let gate = loud * 10f64.powf(-cfg.silence_db / 20.0);
-        let allowed: Vec<bool> = frames
-            .iter()
-            .zip(&pitch)
-            .map(|(f, p)| f.rms > gate && !p.candidates.is_empty())
-            .collect();
-        let voiced = pitch::decide_voicing(
-            &pitch,
-            &allowed,
-            cfg.voicing_threshold,
-            pitch::VOICING_SWITCH_COST,
-        );
-        let f0 = track_f0(&pitch, &voiced, 1.0 / cfg.frame_rate_hz, cfg.f0_min_hz);
-        for ((frame, p), f0) in frames.iter_mut().zip(&pitch).zip(f0) {
-            frame.voicing_error = p.voicing_error;
-            frame.f0_hz = f0;
-            frame.voiced = f0.is_some();
-        }
+        };
+        let mut stream = self.stream(loud);
+        stream.push(&signal, &mut collect);
+        stream.finish(&mut collect);
         Analysis {
             config: cfg,
             signal,
@@ -351,52 +325,56 @@ impl Analyzer {
         }
     }
 
+    /// Windows the frame whose window starts at sample `first` into `self.frame` (pre-emphasis
+    /// on the fly, e[n] = x[n] − μ x[n−1]); returns the window-weighted energy of the raw
+    /// samples, Σ (x[n] w[n])².
+    fn window_frame(&mut self, view: &SignalView<'_>, mu: f64, first: isize) -> f64 {
+        let len = self.window.len();
+        if first >= 1 && first as usize + len <= view.len {
+            // Inside the signal: whole-slice loops that vectorise.
+            let start = first as usize - view.base;
+            let cur = &view.samples[start..start + len];
+            let prev = &view.samples[start - 1..start - 1 + len];
+            for (((slot, &w), &x), &p) in self.frame.iter_mut().zip(&self.window).zip(cur).zip(prev)
+            {
+                *slot = (x - mu * p) * w;
+            }
+            windowed_energy(cur, &self.window)
+        } else {
+            // At the edges: zeros outside the signal. The pre-emphasised signal is zero outside
+            // the file too (as if it had been pre-emphasised as a whole and then zero-extended).
+            let mut raw_energy = 0.0;
+            for (i, (slot, w)) in self.frame.iter_mut().zip(&self.window).enumerate() {
+                let idx = first + i as isize;
+                let x = view.sample(idx);
+                raw_energy += (x * w) * (x * w);
+                let inside = idx >= 0 && (idx as usize) < view.len;
+                *slot = if inside {
+                    (x - mu * view.sample(idx - 1)) * w
+                } else {
+                    0.0
+                };
+            }
+            raw_energy
+        }
+    }
+
+    /// The first sample of the window of the frame centred at `centre`.
+    fn window_start(&self, centre: f64) -> isize {
+        (centre - self.window.len() as f64 / 2.0).round() as isize
+    }
+
     /// LPC of the frame centred at `centre` (fractional sample index).
     fn lpc_frame(
         &mut self,
-        raw: &[f64],
+        view: &SignalView<'_>,
         mu: f64,
         centre: f64,
         start_sample: usize,
         end_sample: usize,
     ) -> Frame {
         let len = self.window.len();
-        let first = (centre - len as f64 / 2.0).round() as isize;
-        let mut raw_energy = 0.0;
-        if first >= 1 && first as usize + len <= raw.len() {
-            // Inside the signal: whole-slice loops that vectorise. Pre-emphasis on the fly,
-            // e[n] = x[n] − μ x[n−1].
-            let start = first as usize;
-            let cur = &raw[start..start + len];
-            let prev = &raw[start - 1..start - 1 + len];
-            for (((slot, &w), &x), &p) in self.frame.iter_mut().zip(&self.window).zip(cur).zip(prev)
-            {
-                *slot = (x - mu * p) * w;
-            }
-            raw_energy = windowed_energy(cur, &self.window);
-        } else {
-            // At the edges: zeros outside the signal.
-            let sample = |idx: isize| {
-                if idx >= 0 && (idx as usize) < raw.len() {
-                    raw[idx as usize]
-                } else {
-                    0.0
-                }
-            };
-            // The pre-emphasised signal is zero outside the file too (as if it had been
-            // pre-emphasised as a whole and then zero-extended).
-            for (i, (slot, w)) in self.frame.iter_mut().zip(&self.window).enumerate() {
-                let idx = first + i as isize;
-                let x = sample(idx);
-                raw_energy += (x * w) * (x * w);
-                let inside = idx >= 0 && (idx as usize) < raw.len();
-                *slot = if inside {
-                    (x - mu * sample(idx - 1)) * w
-                } else {
-                    0.0
-                };
-            }
-        }
+        let raw_energy = self.window_frame(view, mu, self.window_start(centre));
         autocorrelation_padded(&self.frame, len, 0, &mut self.r);
         let r0 = self.r[0];
         let order = self.config.order;
@@ -423,6 +401,27 @@ impl Analyzer {
             f0_hz: None,
             reflection,
             coefficients,
+        }
+    }
+}
+
+/// Samples `base..base + samples.len()` of a signal `len` samples long (or at least that long:
+/// a stream passes what it has received). Samples outside `0..len` are zero; samples below
+/// `base` must not be asked for.
+#[derive(Clone, Copy, Debug)]
+struct SignalView<'a> {
+    samples: &'a [f64],
+    base: usize,
+    len: usize,
+}
+
+impl SignalView<'_> {
+    #[inline]
+    fn sample(&self, idx: isize) -> f64 {
+        if idx >= 0 && (idx as usize) < self.len {
+            self.samples[idx as usize - self.base]
+        } else {
+            0.0
         }
     }
 }
@@ -460,11 +459,10 @@ fn emphasis_into_predictor(a: &[f64], mu: f64, out: &mut [f64]) {
 }
 
 /// The file's loud level: the 99th percentile of frame RMS (robust to a stray click).
-fn loud_level(frames: &[Frame]) -> f64 {
-    if frames.is_empty() {
+fn loud_level(mut rms: Vec<f64>) -> f64 {
+    if rms.is_empty() {
         return 0.0;
     }
-    let mut rms: Vec<f64> = frames.iter().map(|f| f.rms).collect();
     rms.sort_by(f64::total_cmp);
     rms[((rms.len() - 1) as f64 * 0.99).round() as usize]
 }

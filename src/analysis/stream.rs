@@ -1,0 +1,532 @@
+//! The analysis a block at a time, in bounded memory, for recordings of any length.
+//!
+//! Two passes, as the whole-signal [`Analyzer::analyze_signal`] (which is these two passes over
+//! one block):
+//!
+//! 1. [`LoudnessMeter`]: every frame's RMS, for the file's loud level (the 99th percentile),
+//!    which sets the silence gate of the voicing decision. It keeps one number per frame.
+//! 2. [`AnalysisStream`]: LPC frames as soon as their window has arrived, the residual of each
+//!    hop, the voicing low-pass a decimation step at a time, each frame's pitch search once the
+//!    low-passed residual covers its window, and the voicing and F0 paths, which decide a frame
+//!    once every surviving path agrees on it. Finished frames go to a sink in order, with their
+//!    hop of the signal and of the residual; only the samples still needed are kept.
+//!
+//! The frames are the same, bit for bit, however the signal is cut into blocks.
+
+use std::collections::VecDeque;
+
+use super::filter::{inverse_filter, pre_emphasis_coefficient};
+use super::pitch::{F0Path, FramePitch, PrepareStream, VOICING_SWITCH_COST, VoicingPath};
+use super::{Analyzer, Frame, SignalView, emphasis_into_predictor, loud_level};
+
+/// Samples a buffer may hold unused at its front before it is compacted.
+const COMPACT_SAMPLES: usize = 1 << 15;
+
+/// Frame timing shared by the two passes: frame n owns the hop [round(n·hop), round((n+1)·hop))
+/// and is centred at (n + ½)·hop; a signal of `len` samples has ⌈len / hop⌉ frames.
+#[derive(Clone, Copy, Debug)]
+struct FrameClock {
+    hop: f64,
+    window: usize,
+}
+
+impl FrameClock {
+    fn centre(&self, n: usize) -> f64 {
+        (n as f64 + 0.5) * self.hop
+    }
+
+    fn hop_start(&self, n: usize) -> usize {
+        (n as f64 * self.hop).round() as usize
+    }
+
+    fn window_start(&self, n: usize) -> isize {
+        (self.centre(n) - self.window as f64 / 2.0).round() as isize
+    }
+
+    /// Samples that must have arrived before frame `n` (not the last ones) can be analysed: its
+    /// window and its hop.
+    fn needs(&self, n: usize) -> usize {
+        let window_end = self.window_start(n) + self.window as isize;
+        (window_end.max(0) as usize).max(self.hop_start(n + 1))
+    }
+
+    fn count(&self, len: usize) -> usize {
+        (len as f64 / self.hop).ceil() as usize
+    }
+
+    /// The first sample frame `n`'s window or inverse filter (order `order`) reads.
+    fn first_read(&self, n: usize, order: usize) -> usize {
+        let window = (self.window_start(n) - 1).max(0) as usize;
+        window.min(self.hop_start(n).saturating_sub(order + 1))
+    }
+}
+
+/// A growing signal buffer that forgets its front: holds samples `base..base + data.len()`.
+#[derive(Clone, Debug, Default)]
+struct Tail {
+    data: Vec<f64>,
+    base: usize,
+}
+
+impl Tail {
+    fn end(&self) -> usize {
+        self.base + self.data.len()
+    }
+
+    /// Forgets the samples below `keep_from` (in large steps, so the copying stays cheap).
+    fn forget_below(&mut self, keep_from: usize) {
+        let drop = keep_from.saturating_sub(self.base).min(self.data.len());
+        if drop >= COMPACT_SAMPLES && drop * 2 >= self.data.len() {
+            self.data.drain(..drop);
+            self.base += drop;
+        }
+    }
+
+    fn view(&self, len: usize) -> SignalView<'_> {
+        SignalView {
+            samples: &self.data,
+            base: self.base,
+            len,
+        }
+    }
+
+    fn slice(&self, from: usize, to: usize) -> &[f64] {
+        &self.data[from - self.base..to - self.base]
+    }
+}
+
+/// Pass 1: the loud level of a signal fed a block at a time.
+pub struct LoudnessMeter<'a> {
+    analyzer: &'a mut Analyzer,
+    clock: FrameClock,
+    signal: Tail,
+    next: usize,
+    rms: Vec<f64>,
+}
+
+impl std::fmt::Debug for LoudnessMeter<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("LoudnessMeter")
+            .field("frames", &self.rms.len())
+            .finish()
+    }
+}
+
+impl<'a> LoudnessMeter<'a> {
+    fn measure(&mut self, len: usize) {
+        let view = self.signal.view(len);
+        let first = self.clock.window_start(self.next);
+        let energy = self.analyzer.window_frame(&view, 0.0, first);
+        self.rms.push((energy / self.analyzer.window_energy).sqrt());
+        self.next += 1;
+    }
+
+    /// Feeds the next samples (at the analysis rate).
+    pub fn push(&mut self, samples: &[f64]) {
+        self.signal.data.extend_from_slice(samples);
+        let received = self.signal.end();
+        while self.clock.needs(self.next) <= received {
+            self.measure(received);
+        }
+        let keep = self.clock.first_read(self.next, 0);
+        self.signal.forget_below(keep);
+    }
+
+    /// The loud level: the 99th percentile of the frames' RMS (0 for an empty signal).
+    pub fn finish(mut self) -> f64 {
+        let len = self.signal.end();
+        while self.next < self.clock.count(len) {
+            self.measure(len);
+        }
+        loud_level(std::mem::take(&mut self.rms))
+    }
+}
+
+/// A frame that is analysed but not yet decided (voicing, F0).
+#[derive(Debug)]
+struct Pending {
+    frame: Frame,
+    pitch: Option<FramePitch>,
+}
+
+/// Pass 2: the frames of a signal fed a block at a time.
+pub struct AnalysisStream<'a> {
+    analyzer: &'a mut Analyzer,
+    clock: FrameClock,
+    mu: f64,
+    gate: f64,
+    signal: Tail,
+    residual: Tail,
+    combined: Vec<f64>,
+    /// The next frame to analyse.
+    next_lpc: usize,
+    /// The residual is complete below this sample.
+    residual_end: usize,
+    prepare: PrepareStream,
+    prepared: Tail,
+    /// The next residual sample the low-pass reads.
+    prepare_at: usize,
+    next_pitch: usize,
+    /// Frames from `first_pending` on, analysed and awaiting their decisions.
+    pending: VecDeque<Pending>,
+    first_pending: usize,
+    /// Frames (from the first with no F0 decision yet) whose voicing is decided.
+    voicing: VoicingPath,
+    voiced: Vec<bool>,
+    /// Voicing decided, F0 path not yet fed: index into `pending` of the next one.
+    to_track: usize,
+    f0: F0Path,
+    f0s: Vec<Option<f64>>,
+}
+
+impl std::fmt::Debug for AnalysisStream<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("AnalysisStream")
+            .field("analysed", &self.next_lpc)
+            .field("pending", &self.pending.len())
+            .finish()
+    }
+}
+
+impl Analyzer {
+    fn clock(&self) -> FrameClock {
+        FrameClock {
+            hop: self.config.hop_samples(),
+            window: self.window.len(),
+        }
+    }
+
+    /// Pass 1 of a streamed analysis: measures the loud level.
+    pub fn loudness_meter(&mut self) -> LoudnessMeter<'_> {
+        LoudnessMeter {
+            clock: self.clock(),
+            analyzer: self,
+            signal: Tail::default(),
+            next: 0,
+            rms: Vec::new(),
+        }
+    }
+
+    /// Pass 2 of a streamed analysis, given the signal's loud level from
+    /// [`loudness_meter`](Self::loudness_meter).
+    pub fn stream(&mut self, loud_level: f64) -> AnalysisStream<'_> {
+        let cfg = self.config;
+        let rate = f64::from(cfg.sample_rate_hz);
+        AnalysisStream {
+            clock: self.clock(),
+            mu: pre_emphasis_coefficient(cfg.pre_emphasis_hz, rate),
+            gate: loud_level * 10f64.powf(-cfg.silence_db / 20.0),
+            signal: Tail::default(),
+            residual: Tail::default(),
+            combined: vec![0.0; cfg.order + 1],
+            next_lpc: 0,
+            residual_end: 0,
+            prepare: self.pitch.prepare_stream(),
+            prepared: Tail::default(),
+            prepare_at: 0,
+            next_pitch: 0,
+            pending: VecDeque::new(),
+            first_pending: 0,
+            voicing: VoicingPath::new(cfg.voicing_threshold, VOICING_SWITCH_COST),
+            voiced: Vec::new(),
+            to_track: 0,
+            f0: F0Path::new(1.0 / cfg.frame_rate_hz, cfg.f0_min_hz),
+            f0s: Vec::new(),
+            analyzer: self,
+        }
+    }
+}
+
+impl AnalysisStream<'_> {
+    /// Feeds the next samples (at the analysis rate); finished frames go to `sink` in order,
+    /// each with its hop of the signal and of the residual.
+    pub fn push(&mut self, samples: &[f64], sink: &mut impl FnMut(Frame, &[f64], &[f64])) {
+        self.signal.data.extend_from_slice(samples);
+        self.advance(None, sink);
+    }
+
+    /// Ends the signal: the last frames (their windows reach past the end) go to `sink`.
+    pub fn finish(mut self, sink: &mut impl FnMut(Frame, &[f64], &[f64])) {
+        let len = self.signal.end();
+        self.advance(Some(len), sink);
+        self.voicing.finish(&mut self.voiced);
+        self.track_decided();
+        self.f0.finish(&mut self.f0s);
+        self.emit(sink);
+        debug_assert!(self.pending.is_empty());
+    }
+
+    /// Everything the samples so far allow; `end` is the signal's length once it is known.
+    fn advance(&mut self, end: Option<usize>, sink: &mut impl FnMut(Frame, &[f64], &[f64])) {
+        let received = self.signal.end();
+        let known_len = end.unwrap_or(received);
+        let count = end.map(|len| self.clock.count(len));
+        let order = self.analyzer.config.order;
+
+        // LPC frames and the residual of their hops.
+        loop {
+            let n = self.next_lpc;
+            let ready = match count {
+                Some(count) => n < count,
+                None => self.clock.needs(n) <= received,
+            };
+            if !ready {
+                break;
+            }
+            let start = self.clock.hop_start(n).min(known_len);
+            let end_sample = self.clock.hop_start(n + 1).min(known_len);
+            let view = self.signal.view(known_len);
+            let frame =
+                self.analyzer
+                    .lpc_frame(&view, self.mu, self.clock.centre(n), start, end_sample);
+            emphasis_into_predictor(&frame.coefficients, self.mu, &mut self.combined);
+            // The residual buffer shadows the signal buffer sample for sample.
+            self.residual.data.resize(self.signal.data.len(), 0.0);
+            self.residual.base = self.signal.base;
+            let base = self.signal.base;
+            inverse_filter(
+                &self.signal.data,
+                &self.combined,
+                start - base,
+                end_sample - base,
+                &mut self.residual.data,
+            );
+            self.residual_end = end_sample;
+            self.pending.push_back(Pending { frame, pitch: None });
+            self.next_lpc += 1;
+        }
+
+        // The voicing low-pass, a decimation step at a time.
+        let step = self.prepare.step();
+        while self.prepare_at + step <= self.residual_end {
+            let block = self.residual.slice(self.prepare_at, self.prepare_at + step);
+            self.prepare.push(block, &mut self.prepared.data);
+            self.prepare_at += step;
+        }
+        if end.is_some() && self.prepare_at < self.residual_end {
+            let block = self.residual.slice(self.prepare_at, self.residual_end);
+            self.prepare.push(block, &mut self.prepared.data);
+            self.prepare_at = self.residual_end;
+        }
+
+        // Pitch searches, voicing decisions, F0 paths.
+        while self.next_pitch < self.next_lpc {
+            let n = self.next_pitch;
+            let centre = self.clock.centre(n);
+            let (first, len) = self.analyzer.pitch.frame_span(centre);
+            if end.is_none() && first + len as isize > self.prepared.end() as isize {
+                break;
+            }
+            let pitch =
+                self.analyzer
+                    .pitch
+                    .frame_at(&self.prepared.data, self.prepared.base, centre);
+            let slot = &mut self.pending[n - self.first_pending];
+            slot.frame.voicing_error = pitch.voicing_error;
+            let allowed = slot.frame.rms > self.gate && !pitch.candidates.is_empty();
+            self.voicing
+                .push(pitch.voicing_error, allowed, &mut self.voiced);
+            slot.pitch = Some(pitch);
+            self.next_pitch += 1;
+        }
+        self.track_decided();
+        self.emit(sink);
+
+        // Forget what no later frame reads.
+        let mut keep = self
+            .clock
+            .first_read(self.next_lpc, order)
+            .min(self.prepare_at);
+        if let Some(p) = self.pending.front() {
+            keep = keep.min(p.frame.start_sample);
+        }
+        self.signal.forget_below(keep);
+        if self.residual.base < self.signal.base {
+            let drop = self.signal.base - self.residual.base;
+            self.residual
+                .data
+                .drain(..drop.min(self.residual.data.len()));
+            self.residual.base = self.signal.base;
+        }
+        let (first, _) = self
+            .analyzer
+            .pitch
+            .frame_span(self.clock.centre(self.next_pitch));
+        self.prepared.forget_below(first.max(0) as usize);
+    }
+
+    /// Feeds the F0 path every frame whose voicing is decided.
+    fn track_decided(&mut self) {
+        for &voiced in &self.voiced[self.to_track.min(self.voiced.len())..] {
+            let pitch = self.pending[self.to_track]
+                .pitch
+                .as_ref()
+                .expect("voicing is decided after the pitch search");
+            self.f0.push(pitch, voiced, &mut self.f0s);
+            self.to_track += 1;
+        }
+        // `voiced[i]` and `pending[i]` both count from the first pending frame.
+    }
+
+    /// Hands every fully decided frame to `sink`.
+    fn emit(&mut self, sink: &mut impl FnMut(Frame, &[f64], &[f64])) {
+        let done = self.f0s.len();
+        for f0 in self.f0s.drain(..) {
+            let Pending { mut frame, .. } = self.pending.pop_front().expect("a decided frame");
+            frame.f0_hz = f0;
+            frame.voiced = f0.is_some();
+            let signal = self.signal.slice(frame.start_sample, frame.end_sample);
+            let residual = self.residual.slice(frame.start_sample, frame.end_sample);
+            sink(frame, signal, residual);
+        }
+        self.first_pending += done;
+        self.voiced.drain(..done);
+        self.to_track -= done;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::{AnalysisConfig, Analyzer, WindowKind};
+    use rand::{RngExt, SeedableRng};
+
+    /// Speech-like test signal: a gliding pulse train through a resonance, with noise bursts
+    /// and silences, so every stage (voicing runs, gaps, the silence gate) is exercised.
+    fn signal(rate: f64, seconds: f64, seed: u64) -> Vec<f64> {
+        let mut rng = rand::rngs::ChaCha8Rng::seed_from_u64(seed);
+        let n = (rate * seconds) as usize;
+        let mut phase = 0.0;
+        let (mut y1, mut y2) = (0.0, 0.0);
+        (0..n)
+            .map(|i| {
+                let t = i as f64 / rate;
+                let segment = (t * 3.0) as usize % 4;
+                let f0 = 110.0 + 40.0 * (t * 1.3).sin();
+                phase += f0 / rate;
+                let pulse = phase >= 1.0;
+                if pulse {
+                    phase -= 1.0;
+                }
+                let x = match segment {
+                    0 | 1 if pulse => 1.0,
+                    2 => rng.random_range(-0.3..0.3),
+                    _ => 0.0,
+                };
+                let y = x + 1.6 * y1 - 0.8 * y2;
+                y2 = y1;
+                y1 = y;
+                0.05 * y
+            })
+            .collect()
+    }
+
+    #[test]
+    fn frames_are_the_same_however_the_signal_is_cut() {
+        let mut rng = rand::rngs::ChaCha8Rng::seed_from_u64(3);
+        let configs = [
+            AnalysisConfig::default(),
+            AnalysisConfig {
+                sample_rate_hz: 8000,
+                order: 12,
+                ..AnalysisConfig::default()
+            },
+            AnalysisConfig {
+                frame_rate_hz: 100.0,
+                window_ms: Some(20.0),
+                ..AnalysisConfig::default()
+            },
+            // A window shorter than the hop, and a hop that is not a whole number of samples.
+            AnalysisConfig {
+                frame_rate_hz: 47.0,
+                window_ms: Some(8.0),
+                window: WindowKind::Hann,
+                ..AnalysisConfig::default()
+            },
+        ];
+        for (c, config) in configs.into_iter().enumerate() {
+            let rate = f64::from(config.sample_rate_hz);
+            for (seconds, seed) in [(2.3, 1), (0.004, 2), (0.05, 3)] {
+                let x = signal(rate, seconds, seed);
+                let mut analyzer = Analyzer::new(config).unwrap();
+                let whole = analyzer.analyze(&x);
+                for cuts in 0..5 {
+                    // Blocks of 1 sample, of odd sizes, and of random sizes up to a second.
+                    let max_block = [1, 3, 97, 4096, 20_000][cuts];
+                    let blocks: Vec<usize> = {
+                        let mut v = Vec::new();
+                        let mut left = x.len();
+                        while left > 0 {
+                            let b = rng.random_range(1..=max_block).min(left);
+                            v.push(b);
+                            left -= b;
+                        }
+                        v
+                    };
+                    let mut meter = analyzer.loudness_meter();
+                    let mut i = 0;
+                    for &b in &blocks {
+                        meter.push(&x[i..i + b]);
+                        i += b;
+                    }
+                    let loud = meter.finish();
+                    let mut frames = Vec::new();
+                    let mut residual = Vec::new();
+                    let mut signal_out = Vec::new();
+                    let mut sink = |f, s: &[f64], r: &[f64]| {
+                        frames.push(f);
+                        signal_out.extend_from_slice(s);
+                        residual.extend_from_slice(r);
+                    };
+                    let mut stream = analyzer.stream(loud);
+                    let mut i = 0;
+                    for &b in &blocks {
+                        stream.push(&x[i..i + b], &mut sink);
+                        i += b;
+                    }
+                    stream.finish(&mut sink);
+                    let what = format!("config {c}, {seconds} s, blocks up to {max_block}");
+                    assert_eq!(frames, whole.frames, "{what}");
+                    assert_eq!(residual, whole.residual, "{what}");
+                    assert_eq!(signal_out, x, "{what}");
+                }
+                if seconds > 1.0 {
+                    assert!(
+                        whole.frames.iter().any(|f| f.voiced),
+                        "config {c}: no voicing"
+                    );
+                    assert!(whole.frames.iter().any(|f| !f.voiced));
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_long_stream_keeps_only_a_short_tail() {
+        let config = AnalysisConfig::default();
+        let mut analyzer = Analyzer::new(config).unwrap();
+        let x = signal(20_000.0, 20.0, 9);
+        let mut stream = analyzer.stream(0.05);
+        let mut frames = 0usize;
+        let mut sink = |_, _: &[f64], _: &[f64]| frames += 1;
+        let (mut most_samples, mut most_frames) = (0usize, 0usize);
+        for block in x.chunks(1000) {
+            stream.push(block, &mut sink);
+            most_samples = most_samples
+                .max(stream.signal.data.len())
+                .max(stream.residual.data.len());
+            most_frames = most_frames.max(stream.pending.len());
+        }
+        stream.finish(&mut sink);
+        assert_eq!(
+            frames,
+            (x.len() as f64 / config.hop_samples()).ceil() as usize
+        );
+        // Buffers stay within a few compaction steps, whatever the signal's length, and frames
+        // wait for their decisions a fraction of a second.
+        assert!(
+            most_samples < 4 * super::COMPACT_SAMPLES,
+            "{most_samples} samples held"
+        );
+        assert!(most_frames < 60, "{most_frames} frames undecided");
+    }
+}
