@@ -1,11 +1,13 @@
 //! `lpvox analyze`: one record per analysis frame, as JSON or CSV.
 
 use std::path::PathBuf;
+use std::process::ExitCode;
 
 use anyhow::Result;
 use clap::{Args, ValueEnum};
 use lpvox::analysis::export::{FrameFormat, FrameMetadata, write_frames};
 
+use crate::batch::{BATCH_HELP, BatchArgs, Outputs};
 use crate::common::{AnalysisArgs, emit, extension};
 
 /// Output formats of `analyze`.
@@ -19,11 +21,12 @@ pub enum Format {
 
 /// Analyse speech into LPC frames: gain, errors, voicing, F0, reflection and predictor coefficients
 #[derive(Args, Debug)]
-#[command(allow_negative_numbers = true)]
+#[command(allow_negative_numbers = true, after_long_help = BATCH_HELP)]
 pub struct AnalyzeArgs {
-    /// Input audio (WAV, FLAC, Ogg Vorbis, MP3)
-    pub input: PathBuf,
-    /// Output file; standard output when absent
+    /// Input audio files (WAV, FLAC, Ogg Vorbis, MP3) and folders (with -O)
+    #[arg(required = true, value_name = "INPUT")]
+    pub inputs: Vec<PathBuf>,
+    /// Output file (one input); standard output when absent
     #[arg(short, long, value_name = "FILE")]
     pub output: Option<PathBuf>,
     /// Output format [default: from the output's extension, else json]
@@ -37,23 +40,40 @@ pub struct AnalyzeArgs {
     pub formants: bool,
     #[command(flatten)]
     pub analysis: AnalysisArgs,
+    #[command(flatten)]
+    pub batch: BatchArgs,
 }
 
-pub fn run(args: AnalyzeArgs) -> Result<()> {
+/// `lpvox analyze`: every input's frames, one output per input.
+pub fn run(args: AnalyzeArgs) -> Result<ExitCode> {
     let config = args.analysis.config(args.fps)?;
-    let audio = lpvox::read_audio(&args.input)?;
-    let analysis = lpvox::Analyzer::new(config)?.analyze_audio(&audio)?;
-    let format = match args.format {
-        Some(Format::Json) => FrameFormat::Json,
-        Some(Format::Csv) => FrameFormat::Csv,
-        None if extension(args.output.as_ref()).as_deref() == Some("csv") => FrameFormat::Csv,
-        None => FrameFormat::Json,
+    lpvox::Analyzer::new(config)?; // a bad configuration fails once, before any file
+    let (format, extension) = match args.format {
+        Some(Format::Json) => (FrameFormat::Json, "json"),
+        Some(Format::Csv) => (FrameFormat::Csv, "csv"),
+        None if extension(args.output.as_ref()).as_deref() == Some("csv") => {
+            (FrameFormat::Csv, "csv")
+        }
+        None => (FrameFormat::Json, "json"),
     };
-    let metadata = FrameMetadata::new(
-        &analysis,
-        &args.input.to_string_lossy(),
-        audio.sample_rate_hz,
-    );
-    let text = write_frames(&analysis, &metadata, args.formants, format);
-    emit(args.output.as_deref(), &[&args.input], text.as_bytes())
+    let outputs = Outputs {
+        command: "analyze",
+        extension,
+        stdout: true,
+    };
+    let plan = crate::batch::plan(
+        &args.inputs,
+        args.output.as_deref(),
+        args.batch.output_dir.as_deref(),
+        outputs,
+    )?;
+    Ok(crate::batch::run(&plan, &args.batch, |input, output| {
+        let audio = lpvox::read_audio(input)?;
+        let analysis = lpvox::Analyzer::new(config)?.analyze_audio(&audio)?;
+        let metadata =
+            FrameMetadata::new(&analysis, &input.to_string_lossy(), audio.sample_rate_hz);
+        let text = write_frames(&analysis, &metadata, args.formants, format);
+        emit(output, &[input], text.as_bytes())?;
+        Ok(None)
+    }))
 }

@@ -1,6 +1,7 @@
 //! `lpvox lipsync`, `lpvox train`, `lpvox calibrate`, `lpvox eval`: the lip-sync commands.
 
 use std::path::{Path, PathBuf};
+use std::process::ExitCode;
 
 use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
@@ -17,6 +18,7 @@ use lpvox::lipsync::{
     ClassifierKind, DecoderKind, LipSyncConfig, ReferenceSet, ShapeSet, lipsync_frames,
 };
 
+use crate::batch::{BATCH_HELP, BatchArgs, Outputs};
 use crate::common::{AnalysisArgs, emit, extension};
 
 /// Output formats of `lipsync`.
@@ -226,10 +228,12 @@ pub fn overlay(args: &AnalysisArgs, base: AnalysisConfig) -> Result<AnalysisConf
 
 /// Make a timed phonetic script, mouth cues and face tracks from speech
 #[derive(Args, Debug)]
+#[command(after_long_help = BATCH_HELP)]
 pub struct LipsyncArgs {
-    /// Input audio (WAV, FLAC, Ogg Vorbis, MP3)
-    pub input: PathBuf,
-    /// Output file; standard output when absent
+    /// Input audio files (WAV, FLAC, Ogg Vorbis, MP3) and folders (with -O)
+    #[arg(required = true, value_name = "INPUT")]
+    pub inputs: Vec<PathBuf>,
+    /// Output file (one input); standard output when absent
     #[arg(short, long, value_name = "FILE")]
     pub output: Option<PathBuf>,
     /// Output format [default: from the output's extension, else json]
@@ -239,35 +243,53 @@ pub struct LipsyncArgs {
     pub lipsync: LipSyncArgs,
     #[command(flatten)]
     pub analysis: AnalysisArgs,
+    #[command(flatten)]
+    pub batch: BatchArgs,
 }
 
-pub fn run_lipsync(args: LipsyncArgs) -> Result<()> {
+/// `lpvox lipsync`: every input's lip-sync, one output per input.
+pub fn run_lipsync(args: LipsyncArgs) -> Result<ExitCode> {
     let refs = load_refs(args.lipsync.refs.as_deref())?;
     let config = args.lipsync.config(&refs)?;
     let analysis_config = overlay(&args.analysis, config.analysis_for(&refs))?;
-    let audio = lpvox::read_audio(&args.input)?;
-    let at_rate = lpvox::lipsync::decimate::to_rate(&audio, analysis_config.sample_rate_hz)?;
-    let analysis = lpvox::Analyzer::new(analysis_config)?.analyze(&at_rate.samples);
-    let result = lipsync_frames(
-        &analysis.frames,
-        &analysis.config,
-        audio.duration_s(),
-        &refs,
-        &config,
-    )?;
+    lpvox::Analyzer::new(analysis_config)?; // a bad configuration fails once, before any file
     let format = match args.format {
         Some(f) => f.format(),
         None => extension(args.output.as_ref())
             .and_then(|e| Format::from_extension(&e))
             .unwrap_or(Format::Json),
     };
-    let absolute = std::path::absolute(&args.input).unwrap_or_else(|_| args.input.clone());
-    let info = OutputInfo {
-        sound_file: args.input.to_string_lossy().into_owned(),
-        absolute_sound_file: absolute.to_string_lossy().into_owned(),
+    let outputs = Outputs {
+        command: "lipsync",
+        extension: format.extension(),
+        stdout: true,
     };
-    let text = render(&result, &info, format);
-    emit(args.output.as_deref(), &[&args.input], text.as_bytes())
+    let plan = crate::batch::plan(
+        &args.inputs,
+        args.output.as_deref(),
+        args.batch.output_dir.as_deref(),
+        outputs,
+    )?;
+    Ok(crate::batch::run(&plan, &args.batch, |input, output| {
+        let audio = lpvox::read_audio(input)?;
+        let at_rate = lpvox::lipsync::decimate::to_rate(&audio, analysis_config.sample_rate_hz)?;
+        let analysis = lpvox::Analyzer::new(analysis_config)?.analyze(&at_rate.samples);
+        let result = lipsync_frames(
+            &analysis.frames,
+            &analysis.config,
+            audio.duration_s(),
+            &refs,
+            &config,
+        )?;
+        let absolute = std::path::absolute(input).unwrap_or_else(|_| input.to_path_buf());
+        let info = OutputInfo {
+            sound_file: input.to_string_lossy().into_owned(),
+            absolute_sound_file: absolute.to_string_lossy().into_owned(),
+        };
+        let text = render(&result, &info, format);
+        emit(output, &[input], text.as_bytes())?;
+        Ok(None)
+    }))
 }
 
 /// Train a reference set (templates and Gaussian mixtures) from labelled speech

@@ -1,5 +1,7 @@
 //! The `lpvox` command: parses flags into a validated configuration and calls the library.
 
+#[macro_use]
+mod batch;
 mod analyze;
 mod common;
 mod lipsync;
@@ -35,19 +37,32 @@ enum Command {
     Presets(synth::PresetsArgs),
 }
 
+/// Runs the command; the processing commands give their batch's exit status.
 fn run(cli: Cli) -> Result<ExitCode> {
-    match cli.command {
+    let code = match cli.command {
         Command::Analyze(args) => analyze::run(args)?,
         Command::Lipsync(args) => lipsync::run_lipsync(args)?,
-        Command::Train(args) => lipsync::run_train(args)?,
-        Command::Calibrate(args) => lipsync::run_calibrate(args)?,
-        Command::Eval(args) => lipsync::run_eval(args)?,
+        Command::Train(args) => {
+            lipsync::run_train(args)?;
+            ExitCode::SUCCESS
+        }
+        Command::Calibrate(args) => {
+            lipsync::run_calibrate(args)?;
+            ExitCode::SUCCESS
+        }
+        Command::Eval(args) => {
+            lipsync::run_eval(args)?;
+            ExitCode::SUCCESS
+        }
         Command::Resynth(args) => synth::run(args, synth::Mode::Resynth)?,
         Command::Stretch(args) => synth::run(args, synth::Mode::Stretch)?,
         Command::Robot(args) => synth::run(args, synth::Mode::Robot)?,
-        Command::Presets(args) => synth::presets(args)?,
-    }
-    Ok(ExitCode::SUCCESS)
+        Command::Presets(args) => {
+            synth::presets(args)?;
+            ExitCode::SUCCESS
+        }
+    };
+    Ok(code)
 }
 
 fn main() -> ExitCode {
@@ -67,28 +82,20 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
+    // A panic is a bug; say so on one line (the batch driver also catches it per file).
+    std::panic::set_hook(Box::new(|info| {
+        let text = info.to_string().replace('\n', " ");
+        eprintln!("lpvox: internal error (a bug in lpvox, please report it): {text}");
+    }));
     match run(cli) {
         Ok(code) => code,
         Err(err) => {
-            eprintln!("lpvox: error: {}", one_line(&err));
-            ExitCode::FAILURE
+            eprintln!("lpvox: error: {}", batch::one_line(&err));
+            if err.downcast_ref::<batch::UsageError>().is_some() {
+                ExitCode::from(2)
+            } else {
+                ExitCode::FAILURE
+            }
         }
     }
-}
-
-/// The error and its causes on one line, leaving out a cause the message before already quotes
-/// (the library's messages name their underlying error, e.g. `dir: Not a directory`).
-fn one_line(err: &anyhow::Error) -> String {
-    let mut line = String::new();
-    for cause in err.chain() {
-        let text = cause.to_string();
-        if line.contains(&text) {
-            continue;
-        }
-        if !line.is_empty() {
-            line.push_str(": ");
-        }
-        line.push_str(&text);
-    }
-    line.replace('\n', " ")
 }

@@ -1,6 +1,7 @@
 //! `lpvox resynth`, `lpvox stretch`, `lpvox robot`: analysis frames back to audio.
 
 use std::path::{Path, PathBuf};
+use std::process::ExitCode;
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
@@ -9,6 +10,7 @@ use lpvox::synth::{
     Excitation, Mix, Preset, PulseShape, ReverbKind, SynthConfig, SynthPatch, Synthesizer,
 };
 
+use crate::batch::{BatchArgs, Outputs};
 use crate::common::AnalysisArgs;
 
 /// Analysis frames per second of the synthesis commands when `--analysis-fps` is absent: finer
@@ -43,14 +45,19 @@ impl std::str::FromStr for OutputRate {
 /// Resynthesize speech from its LPC frames: residual or pulse/noise excitation
 #[derive(Args, Debug)]
 #[command(
-    after_help = "The synthesis commands analyse at 100 frames/s (window 20 ms) unless --analysis-fps says otherwise."
+    after_help = "The synthesis commands analyse at 100 frames/s (window 20 ms) unless --analysis-fps says otherwise.",
+    after_long_help = concat!(
+        "The synthesis commands analyse at 100 frames/s (window 20 ms) unless --analysis-fps says otherwise.\n\n",
+        batch_help!()
+    )
 )]
 pub struct SynthArgs {
-    /// Input audio (WAV, FLAC, Ogg Vorbis, MP3)
-    pub input: PathBuf,
-    /// Output WAV file
+    /// Input audio files (WAV, FLAC, Ogg Vorbis, MP3) and folders (with -O)
+    #[arg(required = true, value_name = "INPUT")]
+    pub inputs: Vec<PathBuf>,
+    /// Output WAV file (one input; -O DIR for several)
     #[arg(short, long, value_name = "OUT.wav")]
-    pub output: PathBuf,
+    pub output: Option<PathBuf>,
     /// A built-in voice preset (see `lpvox presets`); other flags override its settings
     #[arg(long, value_name = "NAME", conflicts_with = "preset_file")]
     pub preset: Option<String>,
@@ -110,6 +117,8 @@ pub struct SynthArgs {
     pub float: bool,
     #[command(flatten)]
     pub analysis: AnalysisArgs,
+    #[command(flatten)]
+    pub batch: BatchArgs,
 }
 
 /// Which subcommand the arguments came from.
@@ -121,6 +130,17 @@ pub enum Mode {
     Stretch,
     /// `lpvox robot`: the `robot` preset unless another is given.
     Robot,
+}
+
+impl Mode {
+    /// The subcommand's name.
+    fn name(self) -> &'static str {
+        match self {
+            Mode::Resynth => "resynth",
+            Mode::Stretch => "stretch",
+            Mode::Robot => "robot",
+        }
+    }
 }
 
 impl SynthArgs {
@@ -172,24 +192,43 @@ impl SynthArgs {
     }
 }
 
-pub fn run(args: SynthArgs, mode: Mode) -> Result<()> {
+/// `lpvox resynth`, `stretch`, `robot`: every input resynthesized, one WAV per input.
+pub fn run(args: SynthArgs, mode: Mode) -> Result<ExitCode> {
     let analysis_config = args.analysis.config(Some(SYNTH_ANALYSIS_FPS))?;
     let config = args.config(mode)?;
-    ensure_not_input(&args.output, &[&args.input])?;
-    let audio = lpvox::read_audio(&args.input)?;
-    let analysis = lpvox::Analyzer::new(analysis_config)?.analyze_audio(&audio)?;
-    let samples = Synthesizer::new(config)?.synthesize(&analysis);
-    let out = Audio::mono(samples, analysis_config.sample_rate_hz);
-    let out = match args.output_rate {
-        None => out,
-        Some(OutputRate::Input) => resample(&out, audio.sample_rate_hz)?,
-        Some(OutputRate::Hz(hz)) => resample(&out, hz)?,
+    // A bad configuration fails once, before any file.
+    lpvox::Analyzer::new(analysis_config)?;
+    Synthesizer::new(config.clone())?;
+    let outputs = Outputs {
+        command: mode.name(),
+        extension: "wav",
+        stdout: false,
     };
-    write_output(&args.output, &out, args.float)
+    let plan = crate::batch::plan(
+        &args.inputs,
+        args.output.as_deref(),
+        args.batch.output_dir.as_deref(),
+        outputs,
+    )?;
+    Ok(crate::batch::run(&plan, &args.batch, |input, output| {
+        let output = output.context("internal error: a synthesis job without an output file")?;
+        ensure_not_input(output, &[input])?;
+        let audio = lpvox::read_audio(input)?;
+        let analysis = lpvox::Analyzer::new(analysis_config)?.analyze_audio(&audio)?;
+        let samples = Synthesizer::new(config.clone())?.synthesize(&analysis);
+        let out = Audio::mono(samples, analysis_config.sample_rate_hz);
+        let out = match args.output_rate {
+            None => out,
+            Some(OutputRate::Input) => resample(&out, audio.sample_rate_hz)?,
+            Some(OutputRate::Hz(hz)) => resample(&out, hz)?,
+        };
+        write_output(output, &out, args.float)
+    }))
 }
 
-/// Writes the WAV atomically; a 16-bit file that would clip is scaled down, with a note.
-fn write_output(path: &Path, audio: &Audio, float: bool) -> Result<()> {
+/// Writes the WAV atomically; a 16-bit file that would clip is scaled down, and the note
+/// saying so is returned.
+fn write_output(path: &Path, audio: &Audio, float: bool) -> Result<Option<String>> {
     if !audio.samples.iter().all(|s| s.is_finite()) {
         bail!("internal error: the synthesized signal is not finite");
     }
@@ -198,19 +237,19 @@ fn write_output(path: &Path, audio: &Audio, float: bool) -> Result<()> {
     } else {
         WavFormat::Pcm16
     };
-    let report = write_wav(path, &audio.samples, audio.sample_rate_hz, format)
-        .with_context(|| format!("writing {}", path.display()))?;
+    // The library's error names the file and the system's reason.
+    let report = write_wav(path, &audio.samples, audio.sample_rate_hz, format)?;
     if report.scaled_by < 1.0 {
-        eprintln!(
-            "lpvox: note: {}: the output peaked at {:.3} ({:+.1} dBFS) and was scaled by {:.3} ({:.1} dB) to fit 16-bit PCM; use --float to keep the level",
+        return Ok(Some(format!(
+            "{}: the output peaked at {:.3} ({:+.1} dBFS) and was scaled by {:.3} ({:.1} dB) to fit 16-bit PCM; use --float to keep the level",
             path.display(),
             report.peak,
             20.0 * report.peak.log10(),
             report.scaled_by,
             20.0 * report.scaled_by.log10()
-        );
+        )));
     }
-    Ok(())
+    Ok(None)
 }
 
 /// List the built-in voice presets, or print one as JSON (a template for --preset-file)

@@ -2,6 +2,7 @@
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
 
 use serde::{Deserialize, Serialize};
 
@@ -87,6 +88,9 @@ pub fn write_wav(
     Ok(WavWriteReport { peak, scaled_by })
 }
 
+/// Numbers the temporary files of [`write_atomic`] within this process.
+static TEMP_SERIAL: AtomicU64 = AtomicU64::new(0);
+
 /// Writes bytes to `path` atomically: a temporary sibling file is written, synced and renamed
 /// over the target, so a reader never sees a half-written file and a failed write leaves any
 /// existing file untouched.
@@ -102,9 +106,12 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_else(|| "out".into());
-    let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
+    // Hidden (lpvox skips dot files when it walks folders), and unique to this process and
+    // call, so threads writing in parallel never share a temporary file.
+    let serial = TEMP_SERIAL.fetch_add(1, Ordering::Relaxed);
+    let tmp = dir.join(format!(".{name}.{}-{serial}.tmp", std::process::id()));
     let result = (|| -> std::io::Result<()> {
-        let mut file = std::fs::File::create(&tmp)?;
+        let mut file = std::fs::File::create_new(&tmp)?;
         file.write_all(bytes)?;
         file.sync_all()?;
         std::fs::rename(&tmp, path)

@@ -57,6 +57,22 @@ impl Format {
             .unwrap_or("json")
     }
 
+    /// The file extension (without the dot) an output in this format gets when lpvox names
+    /// the file itself (`lpvox lipsync DIR -O OUT`); [`Format::from_extension`] reads it back,
+    /// except for Rhubarb JSON and Moho, which share `json` and `dat` with lpvox JSON and
+    /// Rhubarb DAT.
+    pub fn extension(self) -> &'static str {
+        match self {
+            Format::Json | Format::RhubarbJson => "json",
+            Format::Script => "txt",
+            Format::RhubarbTsv => "tsv",
+            Format::RhubarbXml => "xml",
+            Format::RhubarbDat | Format::Moho => "dat",
+            Format::TextGrid => "TextGrid",
+            Format::Csv => "csv",
+        }
+    }
+
     /// The format an output file's extension suggests, if any.
     pub fn from_extension(ext: &str) -> Option<Format> {
         Some(match ext {
@@ -178,6 +194,19 @@ pub fn push_number(out: &mut String, x: f64, decimals: usize) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_extension_a_format_writes_reads_back_as_that_format_or_its_twin() {
+        for (format, _) in Format::ALL {
+            let back = Format::from_extension(&format.extension().to_ascii_lowercase());
+            let expected = match format {
+                Format::RhubarbJson => Format::Json,
+                Format::Moho => Format::RhubarbDat,
+                other => other,
+            };
+            assert_eq!(back, Some(expected), "{format:?}");
+        }
+    }
 
     #[test]
     fn numbers_are_short_and_exact_to_their_decimals() {
