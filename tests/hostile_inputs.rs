@@ -138,6 +138,7 @@ fn cases() -> Vec<Case> {
             many.extend_from_slice(&((v * 32767.0).round() as i16).to_le_bytes());
         }
     }
+    let float64: Vec<u8> = voiceish(0.3).iter().flat_map(|x| x.to_le_bytes()).collect();
     let mut nan = vec![0.1f32; 4000];
     nan[1234] = f32::NAN;
     let mut inf = vec![0.1f32; 4000];
@@ -199,6 +200,17 @@ fn cases() -> Vec<Case> {
             Expect::Succeed,
         ),
         case("square.wav", pcm16(square), Expect::Succeed),
+        // 64-bit float (sox's layout): hound calls it invalid; lpvox must still read it.
+        case(
+            "float64.wav",
+            wav(FLOAT, 1, RATE_HZ, 64, &float64, None),
+            Expect::Succeed,
+        ),
+        case(
+            "unknown-encoding.wav",
+            wav(0x1234, 1, RATE_HZ, 16, &good[44..], None),
+            Expect::Fail("format tag 0x1234"),
+        ),
         case("one-sample.wav", pcm16([0.25]), Expect::Succeed),
         case(
             "text.wav",
@@ -267,11 +279,17 @@ fn listing(dir: &Path) -> Vec<String> {
     names
 }
 
-/// A failed run: one line naming `file` and containing `needle`, exit status 1, no panic.
+/// A failed run: one line naming `file` and containing `needle`, exit status 1 or 2 (never a
+/// panic's 101), no panic message.
 fn assert_clean_failure(out: &Output, file: &str, needle: &str, what: &str) {
     let err = stderr(out);
     assert!(!out.status.success(), "{what}: should fail");
-    assert_eq!(out.status.code(), Some(1), "{what}: exit status; {err}");
+    // 1 for a file that failed, 2 for a usage error (a folder given where a file goes).
+    assert!(
+        matches!(out.status.code(), Some(1 | 2)),
+        "{what}: exit status {:?}; {err}",
+        out.status.code()
+    );
     assert_eq!(err.trim_end().lines().count(), 1, "{what}: one line: {err}");
     assert!(err.starts_with("lpvox: error: "), "{what}: {err}");
     assert!(err.contains(file), "{what}: should name {file}: {err}");
@@ -329,8 +347,10 @@ fn assert_sane_output(command: &str, output: &Path, input_seconds: f64, what: &s
             } else {
                 input_seconds
             };
+            // The robot preset's reverb adds a tail.
+            let tail_s = if command == "robot" { 0.5 } else { 0.0 };
             assert!(
-                (seconds - expected).abs() < 0.05,
+                seconds > expected - 0.05 && seconds < expected + 0.05 + tail_s,
                 "{what}: {seconds} s out for {input_seconds} s in"
             );
         }

@@ -41,11 +41,12 @@ pub fn read_audio_bytes(bytes: &[u8], path: &Path) -> Result<Audio> {
     let (interleaved, channels, rate) = if is_riff_wave {
         match decode_wav(bytes, path) {
             Ok(decoded) => decoded,
-            // hound reads PCM and float; let symphonia try the other WAV codecs.
+            // hound reads 8-32-bit PCM and 32-bit float; symphonia gets a try at the rest
+            // (64-bit float, A-law, µ-law, ADPCM), and if it fails too, hound's reason stands.
             Err(WavError::Unsupported(reason)) => {
                 decode_symphonia(bytes, path).map_err(|_| Error::Decode {
                     path: path.into(),
-                    reason: format!("unsupported WAV encoding ({reason})"),
+                    reason,
                 })?
             }
             Err(WavError::Fatal(e)) => return Err(e),
@@ -84,9 +85,53 @@ fn validate(interleaved: Vec<f64>, channels: usize, rate: u32, path: &Path) -> R
     })
 }
 
+/// Why hound did not decode a WAV file.
 enum WavError {
+    /// An encoding or layout hound does not read: another decoder may; the message is the
+    /// error to give if none does.
     Unsupported(String),
+    /// Damaged or absurd: no other decoder should try.
     Fatal(Error),
+}
+
+/// The format tag of a RIFF/WAVE file's `fmt ` chunk (the sub-format's for
+/// WAVE_FORMAT_EXTENSIBLE), if the chunk can be found.
+fn wav_format_tag(bytes: &[u8]) -> Option<u16> {
+    let mut at = 12usize;
+    while at.checked_add(8)? <= bytes.len() {
+        let id = &bytes[at..at + 4];
+        let size = u32::from_le_bytes(bytes[at + 4..at + 8].try_into().ok()?) as usize;
+        let body = bytes.get(at + 8..)?;
+        if id == b"fmt " {
+            let tag = u16::from_le_bytes(body.get(0..2)?.try_into().ok()?);
+            if tag == 0xFFFE {
+                // The sub-format GUID's first two bytes are the format tag.
+                return body.get(24..26).map(|b| u16::from_le_bytes([b[0], b[1]]));
+            }
+            return Some(tag);
+        }
+        at = at
+            .checked_add(8)?
+            .checked_add(size)?
+            .checked_add(size % 2)?;
+    }
+    None
+}
+
+/// A WAV format tag as a user would know it.
+fn format_tag_name(tag: u16) -> String {
+    let name = match tag {
+        0x0001 => "PCM",
+        0x0002 => "Microsoft ADPCM",
+        0x0003 => "IEEE float",
+        0x0006 => "A-law",
+        0x0007 => "µ-law",
+        0x0011 => "IMA ADPCM",
+        0x0031 => "GSM 6.10",
+        0x0050 | 0x0055 => "MPEG audio",
+        _ => return format!("format tag 0x{tag:04X}"),
+    };
+    format!("{name}, format tag 0x{tag:04X}")
 }
 
 fn decode_wav(bytes: &[u8], path: &Path) -> std::result::Result<(Vec<f64>, usize, u32), WavError> {
@@ -98,12 +143,21 @@ fn decode_wav(bytes: &[u8], path: &Path) -> std::result::Result<(Vec<f64>, usize
     };
     let reader = match hound::WavReader::new(Cursor::new(bytes)) {
         Ok(r) => r,
-        Err(hound::Error::Unsupported) => return Err(WavError::Unsupported("hound".into())),
+        Err(hound::Error::Unsupported) => {
+            let encoding = wav_format_tag(bytes).map_or_else(|| "unknown".into(), format_tag_name);
+            return Err(WavError::Unsupported(format!(
+                "unsupported WAV encoding ({encoding})"
+            )));
+        }
         Err(hound::Error::FormatError(msg)) if msg.contains("channels") => {
             return Err(WavError::Fatal(Error::NoChannels { path: path.into() }));
         }
+        // hound also refuses layouts it does not read as malformed (64-bit float, ADPCM's
+        // fmt chunk): another decoder may know them.
         Err(hound::Error::FormatError(msg)) => {
-            return Err(fatal(format!("not a valid WAV file ({msg})")));
+            return Err(WavError::Unsupported(format!(
+                "not a valid WAV file ({msg})"
+            )));
         }
         Err(hound::Error::IoError(e)) => return Err(fatal(format!("truncated WAV header ({e})"))),
         Err(e) => return Err(fatal(format!("not a valid WAV file ({e})"))),
@@ -141,7 +195,9 @@ fn decode_wav(bytes: &[u8], path: &Path) -> std::result::Result<(Vec<f64>, usize
             }
         }
         (format, bits) => {
-            return Err(WavError::Unsupported(format!("{bits}-bit {format:?}")));
+            return Err(WavError::Unsupported(format!(
+                "unsupported WAV encoding ({bits}-bit {format:?})"
+            )));
         }
     }
     if out.len() % channels != 0 {
@@ -378,6 +434,45 @@ mod tests {
         bytes[40..44].copy_from_slice(&0xFFFF_FFF0u32.to_le_bytes());
         let err = read_audio_bytes(&bytes, Path::new("huge.wav")).unwrap_err();
         assert!(err.to_string().contains("truncated"), "{err}");
+    }
+
+    /// A plain (not extensible) WAV header with any format tag, as sox writes them.
+    fn raw_wav(tag: u16, bits: u16, data: &[u8]) -> Vec<u8> {
+        let block_align = bits / 8;
+        let mut b = b"RIFF".to_vec();
+        b.extend_from_slice(&(36 + data.len() as u32).to_le_bytes());
+        b.extend_from_slice(b"WAVEfmt ");
+        b.extend_from_slice(&16u32.to_le_bytes());
+        b.extend_from_slice(&tag.to_le_bytes());
+        b.extend_from_slice(&1u16.to_le_bytes());
+        b.extend_from_slice(&8000u32.to_le_bytes());
+        b.extend_from_slice(&(8000 * u32::from(block_align)).to_le_bytes());
+        b.extend_from_slice(&block_align.to_le_bytes());
+        b.extend_from_slice(&bits.to_le_bytes());
+        b.extend_from_slice(b"data");
+        b.extend_from_slice(&(data.len() as u32).to_le_bytes());
+        b.extend_from_slice(data);
+        b
+    }
+
+    #[test]
+    fn float64_wav_decodes_though_hound_calls_it_invalid() {
+        // Found by tests/hostile_inputs.rs work: sox's 64-bit float WAV was refused as "not a
+        // valid WAV file (bits per sample is not 32)"; symphonia reads it.
+        let values = [0.0f64, 0.5, -0.25, 1.0];
+        let data: Vec<u8> = values.iter().flat_map(|v| v.to_le_bytes()).collect();
+        let audio = read_audio_bytes(&raw_wav(3, 64, &data), Path::new("f64.wav")).unwrap();
+        assert_eq!(audio.samples, values.to_vec());
+    }
+
+    #[test]
+    fn an_unknown_encoding_is_named_by_its_format_tag() {
+        let err = read_audio_bytes(&raw_wav(0x1234, 16, &[0; 64]), Path::new("u.wav")).unwrap_err();
+        assert!(err.to_string().contains("format tag 0x1234"), "{err}");
+        let bytes = raw_wav(6, 8, &[0; 64]);
+        assert_eq!(wav_format_tag(&bytes), Some(6));
+        assert_eq!(wav_format_tag(b"RIFF\0\0\0\0WAVE"), None);
+        assert_eq!(wav_format_tag(&bytes[..30]), Some(6));
     }
 
     #[test]
