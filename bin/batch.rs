@@ -283,7 +283,8 @@ fn walk(dir: &Path, visited: &mut HashSet<PathBuf>, found: &mut Vec<PathBuf>) ->
         // `metadata` follows links: a linked folder is walked, a linked file taken.
         match std::fs::metadata(&path) {
             Ok(meta) if meta.is_dir() => walk(&path, visited, found)?,
-            Ok(_) if is_audio_name(&name) => found.push(path),
+            // Only regular files: a pipe or device in a folder would stall or flood the batch.
+            Ok(meta) if meta.is_file() && is_audio_name(&name) => found.push(path),
             // A dangling link or an unreadable entry with an audio name: its turn reports it.
             Err(_) if is_audio_name(&name) => found.push(path),
             _ => {}

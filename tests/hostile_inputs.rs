@@ -399,6 +399,20 @@ fn sample(name: &str) -> Vec<u8> {
 }
 
 #[test]
+fn a_device_is_refused_not_read_forever() {
+    // Reading /dev/zero to its end would fill the memory.
+    for (command, flags, extension) in COMMANDS {
+        let dir = tempfile::tempdir().unwrap();
+        let output = dir.path().join(format!("out.{extension}"));
+        let mut args = vec![command, "/dev/zero", "-o", s(&output)];
+        args.extend_from_slice(flags);
+        let out = lpvox(&args);
+        assert_clean_failure(&out, "/dev/zero", "not a regular file", command);
+        assert!(listing(dir.path()).is_empty());
+    }
+}
+
+#[test]
 fn an_output_that_cannot_be_written_fails_cleanly_for_every_command() {
     let dir = tempfile::tempdir().unwrap();
     let input = dir.path().join("in.wav");

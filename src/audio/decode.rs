@@ -28,8 +28,29 @@ pub fn read_audio(path: impl AsRef<Path>) -> Result<Audio> {
     if meta.is_dir() {
         return Err(Error::IsDirectory { path: path.into() });
     }
+    if !is_readable_kind(&meta) {
+        // A device such as /dev/zero would be read until memory runs out.
+        return Err(Error::Decode {
+            path: path.into(),
+            reason: "not a regular file (a device or socket)".into(),
+        });
+    }
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
     read_audio_bytes(&bytes, path)
+}
+
+/// Whether a path's kind can be read as a file: a regular file, or a pipe (a shell's
+/// `<(command)`), which ends when its writer closes it.
+fn is_readable_kind(meta: &std::fs::Metadata) -> bool {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::FileTypeExt;
+        meta.is_file() || meta.file_type().is_fifo()
+    }
+    #[cfg(not(unix))]
+    {
+        meta.is_file()
+    }
 }
 
 /// Decodes audio held in memory; `path` is used for error messages and as a format hint.
