@@ -68,7 +68,7 @@ pub struct BatchArgs {
     /// Skip inputs whose output file already exists (resumes an interrupted batch)
     #[arg(long = "skip-existing")]
     pub skip_existing: bool,
-    /// Progress on stderr: auto (a bar on a terminal), none, json (events, see below)
+    /// Progress on stderr: auto (a bar on a terminal), none, json (events; the schema is in --help)
     #[arg(long, value_enum, value_name = "MODE", default_value_t = ProgressMode::Auto)]
     pub progress: ProgressMode,
     /// No progress bar, notes or summary (errors still print; --progress json still reports)
@@ -673,7 +673,12 @@ mod tests {
         let two = [a.clone(), b.clone()];
         assert!(is_usage(plan(&two, Some(&a), None, outputs(true))));
         assert!(is_usage(plan(&two, None, None, outputs(true))));
-        assert!(is_usage(plan(&[a.clone()], None, None, outputs(false))));
+        assert!(is_usage(plan(
+            std::slice::from_ref(&a),
+            None,
+            None,
+            outputs(false)
+        )));
         assert!(is_usage(plan(
             &[dir.path().to_path_buf()],
             None,
@@ -688,7 +693,7 @@ mod tests {
             Some(dir.path()),
             outputs(true)
         )));
-        let single = plan(&[a.clone()], None, None, outputs(true)).unwrap();
+        let single = plan(std::slice::from_ref(&a), None, None, outputs(true)).unwrap();
         assert_eq!(
             single.jobs,
             vec![Job {
