@@ -399,6 +399,33 @@ fn sample(name: &str) -> Vec<u8> {
 }
 
 #[test]
+fn float_output_never_holds_infinities() {
+    // A float input at the edge of the f32 range: the resynthesis can come out louder still.
+    let dir = tempfile::tempdir().unwrap();
+    let input = dir.path().join("edge.wav");
+    let loud: Vec<f32> = voiceish(0.3)
+        .iter()
+        .map(|x| (x * 2.0 * f64::from(f32::MAX)) as f32)
+        .collect();
+    std::fs::write(&input, float32(&loud)).unwrap();
+    for (command, flags, _) in &COMMANDS[2..] {
+        let out_dir = dir.path().join(format!("out-{command}"));
+        std::fs::create_dir(&out_dir).unwrap();
+        let output = out_dir.join("x.wav");
+        let mut args = vec![*command, s(&input), "-o", s(&output), "--float"];
+        args.extend_from_slice(flags);
+        let out = lpvox(&args);
+        if out.status.success() {
+            let audio = lpvox::read_audio(&output).unwrap_or_else(|e| panic!("{command}: {e}"));
+            assert!(audio.samples.iter().all(|x| x.is_finite()));
+        } else {
+            assert_clean_failure(&out, "edge.wav", "32-bit float range", command);
+            assert!(listing(&out_dir).is_empty());
+        }
+    }
+}
+
+#[test]
 fn a_device_is_refused_not_read_forever() {
     // Reading /dev/zero to its end would fill the memory.
     for (command, flags, extension) in COMMANDS {

@@ -46,6 +46,15 @@ pub fn write_wav(
             "samples must be finite",
         ));
     }
+    if format == WavFormat::Float32 && peak > f64::from(f32::MAX) {
+        // Found by tests/hostile_inputs.rs: a float input near f32::MAX resynthesized a little
+        // louder and was written as infinities.
+        return Err(Error::invalid(
+            "output peak",
+            format!("{peak:.3e}"),
+            "within the 32-bit float range (without --float the output is scaled into 16-bit PCM)",
+        ));
+    }
     let scaled_by = if format == WavFormat::Pcm16 && peak > 1.0 {
         0.999 / peak
     } else {
@@ -177,6 +186,18 @@ mod tests {
         // No temporary file is left behind.
         let names: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
         assert_eq!(names.len(), 1);
+    }
+
+    #[test]
+    fn float32_refuses_levels_it_would_write_as_infinity() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("f.wav");
+        let err = write_wav(&path, &[0.0, 1e39], 8_000, WavFormat::Float32).unwrap_err();
+        assert!(err.to_string().contains("32-bit float range"), "{err}");
+        assert!(!path.exists());
+        // 16-bit output scales the same signal down instead.
+        let report = write_wav(&path, &[0.0, 1e39], 8_000, WavFormat::Pcm16).unwrap();
+        assert!(report.scaled_by < 1e-38);
     }
 
     #[test]
