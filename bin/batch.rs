@@ -185,7 +185,7 @@ fn batch_jobs(inputs: &[PathBuf], dir: &Path, extension: &str) -> Result<Vec<Job
     let mut jobs = Vec::new();
     for input in inputs {
         if input.is_dir() {
-            for file in find_audio(input)? {
+            for file in find_audio(input, Some(dir))? {
                 let relative = file.strip_prefix(input).unwrap_or(&file).to_path_buf();
                 jobs.push(Job {
                     output: Some(dir.join(relative).with_extension(extension)),
@@ -249,10 +249,18 @@ pub fn is_audio_name(name: &str) -> bool {
 }
 
 /// The audio files under `root`, recursively, in sorted order; hidden files and folders are
-/// skipped, and a folder reached twice through links is walked once.
-pub fn find_audio(root: &Path) -> Result<Vec<PathBuf>> {
+/// skipped, and a folder reached twice through links is walked once. `exclude` (the output
+/// folder) is not walked when it lies inside `root`, so a rerun does not take the last run's
+/// outputs as inputs.
+pub fn find_audio(root: &Path, exclude: Option<&Path>) -> Result<Vec<PathBuf>> {
     let mut found = Vec::new();
     let mut visited = HashSet::new();
+    let real_root = root.canonicalize().ok();
+    if let Some(real) = exclude.and_then(|d| d.canonicalize().ok()) {
+        if Some(&real) != real_root.as_ref() {
+            visited.insert(real);
+        }
+    }
     walk(root, &mut visited, &mut found)?;
     Ok(found)
 }
@@ -662,6 +670,27 @@ mod tests {
                 (loose, out.join("loose.tsv")),
             ]
         );
+    }
+
+    #[test]
+    fn the_output_folder_inside_an_input_folder_is_not_walked() {
+        let dir = tempfile::tempdir().unwrap();
+        let root = dir.path().join("takes");
+        std::fs::create_dir_all(root.join("robots")).unwrap();
+        std::fs::write(root.join("a.wav"), b"").unwrap();
+        std::fs::write(root.join("robots/a.wav"), b"").unwrap();
+        let out = root.join("robots");
+        let plan = plan(
+            std::slice::from_ref(&root),
+            None,
+            Some(&out),
+            outputs(false),
+        )
+        .unwrap();
+        let inputs: Vec<PathBuf> = plan.jobs.into_iter().map(|j| j.input).collect();
+        assert_eq!(inputs, vec![root.join("a.wav")]);
+        // Without -O there, both are inputs.
+        assert_eq!(find_audio(&root, None).unwrap().len(), 2);
     }
 
     #[test]
