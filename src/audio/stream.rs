@@ -10,7 +10,7 @@ use std::fs::File;
 use std::io::{BufReader, Read};
 use std::path::{Path, PathBuf};
 
-use super::decode::{WavError, open_wav};
+use super::decode::{WavError, is_readable_kind, open_wav};
 use super::{Audio, mix_to_mono, read_audio};
 use crate::error::{Error, Result};
 
@@ -63,8 +63,13 @@ impl AudioStream {
         if meta.is_dir() {
             return Err(Error::IsDirectory { path: path.into() });
         }
-        if meta.len() == 0 {
+        if meta.len() == 0 && meta.is_file() {
             return Err(Error::Empty { path: path.into() });
+        }
+        if !meta.is_file() || !is_readable_kind(&meta) {
+            // A pipe can be read only once, a device not at all: the whole-file reader takes
+            // them (and refuses devices), and the samples are served from memory.
+            return Self::from_audio(path, read_audio(path)?);
         }
         let mut magic = [0u8; 12];
         let is_riff_wave = File::open(path)
@@ -74,7 +79,7 @@ impl AudioStream {
             && &magic[8..12] == b"WAVE";
         if is_riff_wave {
             let file = File::open(path).map_err(|e| Error::io(path, e))?;
-            match open_wav(BufReader::with_capacity(1 << 16, file), path) {
+            match open_wav(BufReader::with_capacity(1 << 16, file), None, path) {
                 Ok(reader) => {
                     let spec = reader.spec();
                     let declared = reader.len() as usize;
@@ -100,7 +105,10 @@ impl AudioStream {
                 Err(WavError::Unsupported(_)) => {}
             }
         }
-        let audio = read_audio(path)?;
+        Self::from_audio(path, read_audio(path)?)
+    }
+
+    fn from_audio(path: &Path, audio: Audio) -> Result<Self> {
         Ok(AudioStream {
             path: path.into(),
             sample_rate_hz: audio.sample_rate_hz,
@@ -110,6 +118,17 @@ impl AudioStream {
             delivered: 0,
             interleaved: Vec::new(),
         })
+    }
+
+    /// Starts again from the first sample (a second pass over the file).
+    pub fn restart(&mut self) -> Result<()> {
+        match &mut self.source {
+            Source::Memory { position, .. } => *position = 0,
+            Source::Wav { .. } => *self = Self::open(&self.path)?,
+        }
+        self.read = 0;
+        self.delivered = 0;
+        Ok(())
     }
 
     /// The file's sample rate in Hz.

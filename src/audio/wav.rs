@@ -2,6 +2,7 @@
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
 
 use serde::{Deserialize, Serialize};
 
@@ -43,6 +44,15 @@ pub fn write_wav(
             "output signal",
             peak,
             "samples must be finite",
+        ));
+    }
+    if format == WavFormat::Float32 && peak > f64::from(f32::MAX) {
+        // Found by tests/hostile_inputs.rs: a float input near f32::MAX resynthesized a little
+        // louder and was written as infinities.
+        return Err(Error::invalid(
+            "output peak",
+            format!("{peak:.3e}"),
+            "within the 32-bit float range (without --float the output is scaled into 16-bit PCM)",
         ));
     }
     let scaled_by = if format == WavFormat::Pcm16 && peak > 1.0 {
@@ -87,6 +97,9 @@ pub fn write_wav(
     Ok(WavWriteReport { peak, scaled_by })
 }
 
+/// Numbers the temporary files of [`write_atomic`] within this process.
+static TEMP_SERIAL: AtomicU64 = AtomicU64::new(0);
+
 /// Writes bytes to `path` atomically: a temporary sibling file is written, synced and renamed
 /// over the target, so a reader never sees a half-written file and a failed write leaves any
 /// existing file untouched.
@@ -102,9 +115,12 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_else(|| "out".into());
-    let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
+    // Hidden (lpvox skips dot files when it walks folders), and unique to this process and
+    // call, so threads writing in parallel never share a temporary file.
+    let serial = TEMP_SERIAL.fetch_add(1, Ordering::Relaxed);
+    let tmp = dir.join(format!(".{name}.{}-{serial}.tmp", std::process::id()));
     let result = (|| -> std::io::Result<()> {
-        let mut file = std::fs::File::create(&tmp)?;
+        let mut file = std::fs::File::create_new(&tmp)?;
         file.write_all(bytes)?;
         file.sync_all()?;
         std::fs::rename(&tmp, path)
@@ -170,6 +186,18 @@ mod tests {
         // No temporary file is left behind.
         let names: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
         assert_eq!(names.len(), 1);
+    }
+
+    #[test]
+    fn float32_refuses_levels_it_would_write_as_infinity() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("f.wav");
+        let err = write_wav(&path, &[0.0, 1e39], 8_000, WavFormat::Float32).unwrap_err();
+        assert!(err.to_string().contains("32-bit float range"), "{err}");
+        assert!(!path.exists());
+        // 16-bit output scales the same signal down instead.
+        let report = write_wav(&path, &[0.0, 1e39], 8_000, WavFormat::Pcm16).unwrap();
+        assert!(report.scaled_by < 1e-38);
     }
 
     #[test]
