@@ -1,14 +1,15 @@
 //! `lpvox analyze`: one record per analysis frame, as JSON or CSV.
 
-use std::path::PathBuf;
+use std::io::Write;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::Result;
 use clap::{Args, ValueEnum};
-use lpvox::analysis::export::{FrameFormat, FrameMetadata, write_frames};
+use lpvox::analysis::export::{FrameFormat, FrameMetadata, FrameWriter};
 
 use crate::batch::{BATCH_HELP, BatchArgs, Outputs};
-use crate::common::{AnalysisArgs, emit, extension};
+use crate::common::{AnalysisArgs, extension};
 
 /// Output formats of `analyze`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -68,12 +69,51 @@ pub fn run(args: AnalyzeArgs) -> Result<ExitCode> {
         outputs,
     )?;
     Ok(crate::batch::run(&plan, &args.batch, |input, output| {
-        let audio = lpvox::read_audio(input)?;
-        let analysis = lpvox::Analyzer::new(config)?.analyze_audio(&audio)?;
-        let metadata =
-            FrameMetadata::new(&analysis, &input.to_string_lossy(), audio.sample_rate_hz);
-        let text = write_frames(&analysis, &metadata, args.formants, format);
-        emit(output, &[input], text.as_bytes())?;
+        let mut analyzer = lpvox::Analyzer::new(config)?;
+        let job = FrameJob {
+            input,
+            with_formants: args.formants,
+            format,
+        };
+        match output {
+            Some(path) => {
+                lpvox::audio::ensure_not_input(path, &[input])?;
+                let file = lpvox::audio::AtomicFile::create(path)?;
+                job.run(&mut analyzer, file, path)?.commit()?;
+            }
+            None => {
+                let stdout = std::io::BufWriter::new(std::io::stdout().lock());
+                job.run(&mut analyzer, stdout, Path::new("<stdout>"))?;
+            }
+        }
         Ok(None)
     }))
+}
+
+/// One file's frames to one writer.
+struct FrameJob<'a> {
+    input: &'a Path,
+    with_formants: bool,
+    format: FrameFormat,
+}
+
+impl FrameJob<'_> {
+    /// Streamed: decoded, resampled and analysed a block at a time, each frame written as soon
+    /// as it is decided, so memory stays bounded for recordings of any length. `label` names
+    /// the output in errors.
+    fn run<W: Write>(&self, analyzer: &mut lpvox::Analyzer, out: W, label: &Path) -> Result<W> {
+        let config = *analyzer.config();
+        let sound_file = self.input.to_string_lossy();
+        let io_error = |e| lpvox::Error::io(label, e);
+        let (_, writer) = lpvox::analysis::analyze_file(
+            self.input,
+            analyzer,
+            |info| {
+                let metadata = FrameMetadata::streamed(&config, info, &sound_file);
+                FrameWriter::new(out, &metadata, self.with_formants, self.format).map_err(io_error)
+            },
+            |writer, frame, _, _| writer.write_frame(&frame).map_err(io_error),
+        )?;
+        Ok(writer.finish().map_err(io_error)?)
+    }
 }

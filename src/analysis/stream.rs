@@ -14,6 +14,10 @@
 //! The frames are the same, bit for bit, however the signal is cut into blocks.
 
 use std::collections::VecDeque;
+use std::path::Path;
+
+use crate::audio::{AudioStream, StreamResampler};
+use crate::error::Result;
 
 use super::filter::{inverse_filter, pre_emphasis_coefficient};
 use super::pitch::{F0Path, FramePitch, PrepareStream, VOICING_SWITCH_COST, VoicingPath};
@@ -385,10 +389,116 @@ impl AnalysisStream<'_> {
     }
 }
 
+/// Input samples read per block by [`analyze_file`].
+const FILE_BLOCK_SAMPLES: usize = 1 << 16;
+
+/// What is known of a streamed file after the first pass.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StreamInfo {
+    /// The file's own sample rate, Hz.
+    pub input_sample_rate_hz: u32,
+    /// The file's channel count (mixed to mono).
+    pub source_channels: u16,
+    /// The signal's length at the analysis rate, samples.
+    pub samples: usize,
+    /// How many frames the analysis gives.
+    pub frames: usize,
+    /// The loud level the silence gate is set from.
+    pub loud_level: f64,
+}
+
+impl StreamInfo {
+    /// The signal's duration, seconds.
+    pub fn duration_s(&self, sample_rate_hz: u32) -> f64 {
+        self.samples as f64 / f64::from(sample_rate_hz)
+    }
+}
+
+/// Analyses the file at `path` in bounded memory: decoded and resampled a block at a time,
+/// twice (the loudness pass, then the frames). `start` hears what the first pass found and
+/// makes the state `S` (a writer, say) that `sink` then receives with every frame, in order,
+/// and the frame's hop of the signal and of the residual. The frames are those of
+/// [`Analyzer::analyze_audio`] on the whole file. The first error from `start` or `sink` stops
+/// the analysis and is returned; otherwise the state comes back.
+pub fn analyze_file<S>(
+    path: &Path,
+    analyzer: &mut Analyzer,
+    start: impl FnOnce(&StreamInfo) -> Result<S>,
+    mut sink: impl FnMut(&mut S, Frame, &[f64], &[f64]) -> Result<()>,
+) -> Result<(StreamInfo, S)> {
+    let rate = analyzer.config.sample_rate_hz;
+    let mut input = AudioStream::open(path)?;
+    let from = input.sample_rate_hz();
+    let mut block = Vec::with_capacity(FILE_BLOCK_SAMPLES);
+    let mut resampled = Vec::new();
+
+    let mut resampler = StreamResampler::new(from, rate)?;
+    let mut meter = analyzer.loudness_meter();
+    let mut samples = 0usize;
+    loop {
+        block.clear();
+        if input.read(FILE_BLOCK_SAMPLES, &mut block)? == 0 {
+            break;
+        }
+        resampled.clear();
+        resampler.push(&block, &mut resampled)?;
+        meter.push(&resampled);
+        samples += resampled.len();
+    }
+    resampled.clear();
+    resampler.finish(&mut resampled)?;
+    meter.push(&resampled);
+    samples += resampled.len();
+    let loud_level = meter.finish();
+    let info = StreamInfo {
+        input_sample_rate_hz: from,
+        source_channels: input.source_channels(),
+        samples,
+        frames: analyzer.clock().count(samples),
+        loud_level,
+    };
+    let mut state = start(&info)?;
+
+    input.restart()?;
+    let mut resampler = StreamResampler::new(from, rate)?;
+    let failure = std::cell::RefCell::new(None);
+    let mut deliver = |frame: Frame, signal: &[f64], residual: &[f64]| {
+        if failure.borrow().is_none() {
+            if let Err(e) = sink(&mut state, frame, signal, residual) {
+                *failure.borrow_mut() = Some(e);
+            }
+        }
+    };
+    let mut stream = analyzer.stream(loud_level);
+    loop {
+        block.clear();
+        if input.read(FILE_BLOCK_SAMPLES, &mut block)? == 0 {
+            break;
+        }
+        resampled.clear();
+        resampler.push(&block, &mut resampled)?;
+        stream.push(&resampled, &mut deliver);
+        if failure.borrow().is_some() {
+            break;
+        }
+    }
+    if failure.borrow().is_none() {
+        resampled.clear();
+        resampler.finish(&mut resampled)?;
+        stream.push(&resampled, &mut deliver);
+        stream.finish(&mut deliver);
+    }
+    match failure.into_inner() {
+        Some(e) => Err(e),
+        None => Ok((info, state)),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::super::{AnalysisConfig, Analyzer, WindowKind};
     use rand::{RngExt, SeedableRng};
+    use std::path::Path;
 
     /// Speech-like test signal: a gliding pulse train through a resonance, with noise bursts
     /// and silences, so every stage (voicing runs, gaps, the silence gate) is exercised.
@@ -528,5 +638,46 @@ mod tests {
             "{most_samples} samples held"
         );
         assert!(most_frames < 60, "{most_frames} frames undecided");
+    }
+
+    #[test]
+    fn a_file_streams_to_the_frames_of_the_whole_file() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("samples");
+        for (name, config) in [
+            ("slt-fox-44k1-s24-stereo.wav", AnalysisConfig::default()),
+            (
+                "ked-hello-16k-s16.wav",
+                AnalysisConfig {
+                    sample_rate_hz: 8000,
+                    order: 12,
+                    ..AnalysisConfig::default()
+                },
+            ),
+            ("slt-fox-16k.flac", AnalysisConfig::for_rate(16_000)),
+        ] {
+            let path = dir.join(name);
+            let mut analyzer = Analyzer::new(config).unwrap();
+            let whole = analyzer
+                .analyze_audio(&crate::audio::read_audio(&path).unwrap())
+                .unwrap();
+            let mut frames = Vec::new();
+            let mut residual = Vec::new();
+            let (info, started) = super::analyze_file(
+                &path,
+                &mut analyzer,
+                |info| Ok(*info),
+                |_, f, _, r| {
+                    frames.push(f);
+                    residual.extend_from_slice(r);
+                    Ok(())
+                },
+            )
+            .unwrap();
+            assert_eq!(started, info);
+            assert_eq!(info.frames, whole.frames.len(), "{name}");
+            assert_eq!(info.samples, whole.signal.len(), "{name}");
+            assert_eq!(frames, whole.frames, "{name}");
+            assert_eq!(residual, whole.residual, "{name}");
+        }
     }
 }
