@@ -9,7 +9,7 @@ mod stream;
 mod wav;
 
 pub use decode::{read_audio, read_audio_bytes};
-pub use resample::{StreamResampler, resample};
+pub use resample::{RateConvert, StreamResampler, resample};
 pub use stream::AudioStream;
 pub use wav::{AtomicFile, WavFormat, WavWriteReport, ensure_not_input, write_atomic, write_wav};
 

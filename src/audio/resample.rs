@@ -26,6 +26,24 @@ pub fn resample(audio: &Audio, to_hz: u32) -> Result<Audio> {
     })
 }
 
+/// A sample-rate converter fed a block at a time.
+pub trait RateConvert {
+    /// Feeds `input`, appending the output that is ready to `out`.
+    fn push(&mut self, input: &[f64], out: &mut Vec<f64>) -> Result<()>;
+    /// Ends the input, appending the rest of the output to `out`.
+    fn finish(&mut self, out: &mut Vec<f64>) -> Result<()>;
+}
+
+impl RateConvert for StreamResampler {
+    fn push(&mut self, input: &[f64], out: &mut Vec<f64>) -> Result<()> {
+        StreamResampler::push(self, input, out)
+    }
+
+    fn finish(&mut self, out: &mut Vec<f64>) -> Result<()> {
+        StreamResampler::finish(self, out)
+    }
+}
+
 /// The FFT chunk size asked of rubato (it rounds it to suit the ratio: `input_frames_next`).
 const CHUNK_FRAMES: usize = 1024;
 

@@ -6,7 +6,7 @@
 //! resampler; other rates go through the core's rubato resampler. Phase is linear and the
 //! output is aligned with the input (the filter is centred), so frame times do not move.
 
-use crate::audio::{Audio, resample};
+use crate::audio::{Audio, RateConvert, StreamResampler, resample};
 use crate::error::Result;
 
 /// Half-length of the decimation filter, in output samples (taps = 2 · HALF · M + 1).
@@ -98,6 +98,136 @@ pub fn to_rate(audio: &Audio, rate_hz: u32) -> Result<Audio> {
     resample(audio, rate_hz)
 }
 
+/// [`to_rate`] a block at a time: the same samples, whatever the blocks.
+#[derive(Debug)]
+pub enum RateStream {
+    /// The rates match.
+    Same,
+    /// Integer decimation by the windowed-sinc filter of [`decimate`].
+    Decimate(StreamDecimator),
+    /// Any other ratio.
+    Resample(StreamResampler),
+}
+
+impl RateStream {
+    /// The converter [`to_rate`] would use from `from_hz` to `rate_hz`.
+    pub fn new(from_hz: u32, rate_hz: u32) -> Result<Self> {
+        if from_hz == rate_hz {
+            return Ok(RateStream::Same);
+        }
+        if from_hz % rate_hz == 0 {
+            let m = (from_hz / rate_hz) as usize;
+            if m <= 8 {
+                return Ok(RateStream::Decimate(StreamDecimator::new(m)));
+            }
+        }
+        Ok(RateStream::Resample(StreamResampler::new(
+            from_hz, rate_hz,
+        )?))
+    }
+}
+
+impl RateConvert for RateStream {
+    fn push(&mut self, input: &[f64], out: &mut Vec<f64>) -> Result<()> {
+        match self {
+            RateStream::Same => {
+                out.extend_from_slice(input);
+                Ok(())
+            }
+            RateStream::Decimate(d) => {
+                d.push(input, out);
+                Ok(())
+            }
+            RateStream::Resample(r) => r.push(input, out),
+        }
+    }
+
+    fn finish(&mut self, out: &mut Vec<f64>) -> Result<()> {
+        match self {
+            RateStream::Same => Ok(()),
+            RateStream::Decimate(d) => {
+                d.finish(out);
+                Ok(())
+            }
+            RateStream::Resample(r) => r.finish(out),
+        }
+    }
+}
+
+/// [`decimate`] a block at a time.
+#[derive(Debug)]
+pub struct StreamDecimator {
+    m: usize,
+    h: Vec<f64>,
+    half: usize,
+    /// Input samples `base..base + buf.len()`.
+    buf: Vec<f64>,
+    base: usize,
+    /// The next output sample.
+    next: usize,
+}
+
+impl StreamDecimator {
+    /// Decimation by `m` (at least 2).
+    pub fn new(m: usize) -> Self {
+        let h = decimation_filter(m);
+        StreamDecimator {
+            m,
+            half: (h.len() - 1) / 2,
+            h,
+            buf: Vec::new(),
+            base: 0,
+            next: 0,
+        }
+    }
+
+    /// Output `self.next` from the samples so far; `len` is the signal's length if known.
+    fn output(&self, len: Option<usize>) -> f64 {
+        let centre = self.next * self.m;
+        let end = self.base + self.buf.len();
+        if centre >= self.half && centre + self.half < len.unwrap_or(end) {
+            let from = centre - self.half - self.base;
+            dot(&self.h, &self.buf[from..=from + 2 * self.half])
+        } else {
+            let len = len.unwrap_or(end);
+            let mut acc = 0.0;
+            for (k, hk) in self.h.iter().enumerate() {
+                let i = centre as isize - self.half as isize + k as isize;
+                if i >= 0 && (i as usize) < len {
+                    acc += hk * self.buf[i as usize - self.base];
+                }
+            }
+            acc
+        }
+    }
+
+    /// Feeds `input`, appending the outputs whose filter span has arrived.
+    pub fn push(&mut self, input: &[f64], out: &mut Vec<f64>) {
+        self.buf.extend_from_slice(input);
+        let end = self.base + self.buf.len();
+        while self.next * self.m + self.half < end {
+            out.push(self.output(None));
+            self.next += 1;
+        }
+        // Keep what the next output reads.
+        let keep = (self.next * self.m).saturating_sub(self.half);
+        let drop = keep.saturating_sub(self.base);
+        if drop > 1 << 14 {
+            self.buf.drain(..drop);
+            self.base += drop;
+        }
+    }
+
+    /// The last outputs (their filter reaches past the end).
+    pub fn finish(&mut self, out: &mut Vec<f64>) {
+        let len = self.base + self.buf.len();
+        while self.next < len.div_ceil(self.m) {
+            out.push(self.output(Some(len)));
+            self.next += 1;
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -155,5 +285,37 @@ mod tests {
         assert!(b.samples.len().abs_diff(8000) <= 1);
         let c = to_rate(&Audio::mono(sine(440.0, 16_000.0, 16_000), 16_000), 8000).unwrap();
         assert_eq!(c.samples.len(), 8000);
+    }
+
+    #[test]
+    fn the_stream_gives_to_rate_s_samples_in_any_blocks() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand::rngs::ChaCha8Rng::seed_from_u64(5);
+        for (from, to) in [
+            (16_000, 8_000),
+            (48_000, 8_000),
+            (44_100, 8_000),
+            (8_000, 8_000),
+        ] {
+            for n in [1usize, 20, 33, 5000] {
+                let x: Vec<f64> = (0..n).map(|_| rng.random_range(-1.0..1.0)).collect();
+                let want = to_rate(&Audio::mono(x.clone(), from), to).unwrap().samples;
+                for max_block in [1usize, 7, 1000] {
+                    let mut stream = RateStream::new(from, to).unwrap();
+                    let mut got = Vec::new();
+                    let mut i = 0;
+                    while i < n {
+                        let b = rng.random_range(1..=max_block).min(n - i);
+                        stream.push(&x[i..i + b], &mut got).unwrap();
+                        i += b;
+                    }
+                    stream.finish(&mut got).unwrap();
+                    assert_eq!(
+                        got, want,
+                        "{from} -> {to}, {n} samples, blocks up to {max_block}"
+                    );
+                }
+            }
+        }
     }
 }
