@@ -13,7 +13,7 @@ use lpvox::lipsync::{
     ClassifierKind, DecoderKind, LipSyncConfig, ReferenceSet, decimate, lipsync_frames,
 };
 use lpvox::synth::{Excitation, Preset};
-use lpvox::{Analyzer, AnalysisConfig, Audio, SynthConfig, Synthesizer};
+use lpvox::{AnalysisConfig, Analyzer, Audio, SynthConfig, Synthesizer};
 
 /// At most this much decoded audio goes through analysis and synthesis, so one run stays fast.
 pub const MAX_SECONDS: f64 = 2.0;
@@ -80,8 +80,12 @@ fn check_audio(audio: &Audio) {
     );
     assert!(audio.source_channels > 0, "zero channels");
     for (i, s) in audio.samples.iter().enumerate() {
-        // Decoders give nominally [-1, 1]; lossy codecs overshoot a little.
-        assert!(s.is_finite() && s.abs() <= 4.0, "decoded sample {i} is {s}");
+        // Nominally [-1, 1], but a float WAV may hold any finite f32 (some tools write floats
+        // at 16-bit scale, ±32768); analysis and synthesis must cope with the scale.
+        assert!(
+            s.is_finite() && s.abs() <= f64::from(f32::MAX),
+            "decoded sample {i} is {s}"
+        );
     }
 }
 
@@ -111,9 +115,21 @@ pub fn check_analysis(analysis: &Analysis) {
             assert!(k.abs() < 1.0, "frame {n}: reflection coefficient {k}");
         }
         assert!(f.coefficients.iter().all(|a| a.is_finite()), "frame {n}");
-        assert!(f.gain.is_finite() && f.gain >= 0.0, "frame {n}: gain {}", f.gain);
-        assert!(f.rms.is_finite() && f.rms >= 0.0, "frame {n}: rms {}", f.rms);
-        assert!((0.0..=1.0).contains(&f.error), "frame {n}: error {}", f.error);
+        assert!(
+            f.gain.is_finite() && f.gain >= 0.0,
+            "frame {n}: gain {}",
+            f.gain
+        );
+        assert!(
+            f.rms.is_finite() && f.rms >= 0.0,
+            "frame {n}: rms {}",
+            f.rms
+        );
+        assert!(
+            (0.0..=1.0).contains(&f.error),
+            "frame {n}: error {}",
+            f.error
+        );
         assert!(
             (0.0..=1.0).contains(&f.voicing_error),
             "frame {n}: voicing error {}",
@@ -170,11 +186,21 @@ fn lipsync(audio: &Audio, selector: Selector) {
             .collect(),
     ] {
         assert!(!segments.is_empty(), "no segments");
-        assert!(segments[0].0.abs() < 1e-9, "first segment at {}", segments[0].0);
+        assert!(
+            segments[0].0.abs() < 1e-9,
+            "first segment at {}",
+            segments[0].0
+        );
         for (i, &(start, end)) in segments.iter().enumerate() {
-            assert!(start.is_finite() && end.is_finite() && start < end, "{segments:?}");
+            assert!(
+                start.is_finite() && end.is_finite() && start < end,
+                "{segments:?}"
+            );
             if i > 0 {
-                assert!((segments[i - 1].1 - start).abs() < 1e-9, "gap: {segments:?}");
+                assert!(
+                    (segments[i - 1].1 - start).abs() < 1e-9,
+                    "gap: {segments:?}"
+                );
             }
         }
     }
@@ -198,6 +224,7 @@ fn lipsync(audio: &Audio, selector: Selector) {
 }
 
 fn synth(audio: &Audio) {
+    let peak_in = audio.samples.iter().fold(0.0f64, |m, s| m.max(s.abs()));
     // What `lpvox resynth` does: 20 kHz, 100 frames/s.
     let analysis_config = AnalysisConfig {
         frame_rate_hz: 100.0,
@@ -210,7 +237,10 @@ fn synth(audio: &Audio) {
     check_analysis(&analysis);
     let robot = {
         let mut c = SynthConfig::default();
-        Preset::named("robot").expect("built-in").settings.apply(&mut c);
+        Preset::named("robot")
+            .expect("built-in")
+            .settings
+            .apply(&mut c);
         c
     };
     let configs = [
@@ -242,10 +272,14 @@ fn synth(audio: &Audio) {
         } else {
             assert_eq!(out.len(), expected, "{name}");
         }
-        // The WAV writer scales a 16-bit file that peaks above full scale, so a little over 1
-        // is allowed; far over means an unstable filter or a runaway gain.
+        // The WAV writer scales a 16-bit file that peaks above full scale, so a little over
+        // the input's level is allowed; far over means an unstable filter or a runaway gain.
+        let limit = 8.0 * peak_in.max(1.0);
         for (i, s) in out.iter().enumerate() {
-            assert!(s.is_finite() && s.abs() <= 8.0, "{name}: sample {i} is {s}");
+            assert!(
+                s.is_finite() && s.abs() <= limit,
+                "{name}: sample {i} is {s} (input peak {peak_in})"
+            );
         }
     }
 }
