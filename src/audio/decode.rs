@@ -38,22 +38,34 @@ pub fn read_audio_bytes(bytes: &[u8], path: &Path) -> Result<Audio> {
         return Err(Error::Empty { path: path.into() });
     }
     let is_riff_wave = bytes.len() >= 12 && &bytes[0..4] == b"RIFF" && &bytes[8..12] == b"WAVE";
-    let (interleaved, channels, rate) = if is_riff_wave {
+    if is_riff_wave {
         match decode_wav(bytes, path) {
-            Ok(decoded) => decoded,
+            Ok((interleaved, channels, rate)) => validate(interleaved, channels, rate, path),
             // hound reads PCM and float; let symphonia try the other WAV codecs.
             Err(WavError::Unsupported(reason)) => {
-                decode_symphonia(bytes, path).map_err(|_| Error::Decode {
+                let decoded = decode_symphonia(bytes, path).map_err(|_| Error::Decode {
                     path: path.into(),
                     reason: format!("unsupported WAV encoding ({reason})"),
-                })?
+                })?;
+                validate_mono(decoded, path)
             }
-            Err(WavError::Fatal(e)) => return Err(e),
+            Err(WavError::Fatal(e)) => Err(e),
         }
     } else {
-        decode_symphonia(bytes, path)?
-    };
-    validate(interleaved, channels, rate, path)
+        validate_mono(decode_symphonia(bytes, path)?, path)
+    }
+}
+
+/// [`validate`] for audio already mixed to mono from `channels` channels.
+fn validate_mono((mono, channels, rate): (Vec<f64>, usize, u32), path: &Path) -> Result<Audio> {
+    if channels == 0 {
+        return Err(Error::NoChannels { path: path.into() });
+    }
+    let audio = validate(mono, 1, rate, path)?;
+    Ok(Audio {
+        source_channels: u16::try_from(channels).unwrap_or(u16::MAX),
+        ..audio
+    })
 }
 
 fn validate(interleaved: Vec<f64>, channels: usize, rate: u32, path: &Path) -> Result<Audio> {
@@ -153,6 +165,21 @@ fn decode_wav(bytes: &[u8], path: &Path) -> std::result::Result<(Vec<f64>, usize
     Ok((out, channels, spec.sample_rate))
 }
 
+/// Decoded audio frames (samples per channel) always accepted from a compressed file: 2^24,
+/// 17 minutes at 16 kHz, 6 at 48 kHz.
+pub const MIN_DECODED_FRAMES: usize = 1 << 24;
+
+/// Beyond [`MIN_DECODED_FRAMES`], frames accepted per byte of a compressed file. Speech in
+/// FLAC takes about a byte per sample, in MP3 or Vorbis at low bit rates a tenth of one; only a
+/// file that is nearly all digital silence, or damaged, packs more than 256 frames into a byte.
+pub const DECODED_FRAMES_PER_BYTE: usize = 256;
+
+/// How many frames a compressed file of `len` bytes may decode to.
+fn decoded_frame_budget(len: usize) -> usize {
+    MIN_DECODED_FRAMES.max(len.saturating_mul(DECODED_FRAMES_PER_BYTE))
+}
+
+/// Decodes with symphonia, mixed to mono: (samples, source channels, rate).
 fn decode_symphonia(bytes: &[u8], path: &Path) -> Result<(Vec<f64>, usize, u32)> {
     let decode_err = |reason: String| Error::Decode {
         path: path.into(),
@@ -189,8 +216,13 @@ fn decode_symphonia(bytes: &[u8], path: &Path) -> Result<(Vec<f64>, usize, u32)>
 
     let mut channels = params.channels.as_ref().map_or(0, |c| c.count());
     let mut rate = params.sample_rate.unwrap_or(0);
+    // Compressed audio can decode to far more than its size (a FLAC frame of a dozen bytes can
+    // hold 65 535 samples of one value), so the output is bounded by the input's size.
+    let budget = decoded_frame_budget(bytes.len());
+    // Mixed to mono packet by packet: one f64 per frame is all that is kept.
+    let mut samples: Vec<f64> = Vec::new();
     let mut planes: Vec<Vec<f64>> = Vec::new();
-    let mut mono: Vec<Vec<f64>> = Vec::new();
+    let mut interleaved_index = 0usize;
     let mut good_packets = 0usize;
     let mut bad_packets = 0usize;
     loop {
@@ -208,15 +240,36 @@ fn decode_symphonia(bytes: &[u8], path: &Path) -> Result<(Vec<f64>, usize, u32)>
             Ok(buf) => {
                 good_packets += 1;
                 let spec = buf.spec();
-                channels = spec.channels().count();
                 rate = spec.rate();
-                buf.copy_to_vecs_planar::<f64>(&mut mono);
-                if planes.len() < mono.len() {
-                    planes.resize(mono.len(), Vec::new());
+                buf.copy_to_vecs_planar::<f64>(&mut planes);
+                let width = planes.len();
+                channels = channels.max(spec.channels().count()).max(width);
+                let frames = planes.iter().map(Vec::len).min().unwrap_or(0);
+                if samples.len() + frames > budget {
+                    return Err(decode_err(format!(
+                        "decodes to more than {budget} samples per channel from {} bytes \
+                         (damaged, or almost all digital silence); lpvox reads at most \
+                         {DECODED_FRAMES_PER_BYTE} per byte beyond the first {MIN_DECODED_FRAMES}",
+                        bytes.len()
+                    )));
                 }
-                for (plane, chunk) in planes.iter_mut().zip(&mono) {
-                    plane.extend_from_slice(chunk);
+                for (c, plane) in planes.iter().enumerate() {
+                    if let Some((i, &value)) = plane[..frames]
+                        .iter()
+                        .enumerate()
+                        .find(|(_, v)| !v.is_finite())
+                    {
+                        return Err(Error::NonFinite {
+                            path: path.into(),
+                            index: interleaved_index + i * width + c,
+                            value,
+                        });
+                    }
                 }
+                let scale = 1.0 / width.max(1) as f64;
+                samples
+                    .extend((0..frames).map(|i| planes.iter().map(|p| p[i]).sum::<f64>() * scale));
+                interleaved_index += frames * width;
             }
             Err(SymError::DecodeError(_)) | Err(SymError::IoError(_)) => bad_packets += 1,
             Err(e) => return Err(decode_err(format!("decoding failed ({e})"))),
@@ -230,20 +283,7 @@ fn decode_symphonia(bytes: &[u8], path: &Path) -> Result<(Vec<f64>, usize, u32)>
     if channels == 0 && good_packets > 0 {
         return Err(Error::NoChannels { path: path.into() });
     }
-    let frames = planes.iter().map(Vec::len).min().unwrap_or(0);
-    let channels = channels.max(planes.len().min(1));
-    let mut interleaved = Vec::with_capacity(frames * planes.len());
-    for i in 0..frames {
-        for plane in &planes {
-            interleaved.push(plane[i]);
-        }
-    }
-    let channels = if planes.is_empty() {
-        channels
-    } else {
-        planes.len()
-    };
-    Ok((interleaved, channels, rate))
+    Ok((samples, channels, rate))
 }
 
 #[cfg(test)]
@@ -378,6 +418,86 @@ mod tests {
         bytes[40..44].copy_from_slice(&0xFFFF_FFF0u32.to_le_bytes());
         let err = read_audio_bytes(&bytes, Path::new("huge.wav")).unwrap_err();
         assert!(err.to_string().contains("truncated"), "{err}");
+    }
+
+    #[test]
+    fn a_flac_of_tiny_frames_declaring_huge_blocks_is_refused_not_decoded() {
+        // Found checking decompression for the fuzz target: FLAC frames of 13 bytes, each a
+        // constant subframe of 65 535 samples. 58 KB of them decoded to 17 GB of f64 before
+        // any check; the decoder now stops at its budget for the file's size.
+        let frames = 1400; // 18 KB: 92 M samples, 5.5 times the budget
+        let bytes = flac_constant_frames(frames, 65_535);
+        assert!(bytes.len() < 20_000);
+        let err = read_audio_bytes(&bytes, Path::new("bomb.flac")).unwrap_err();
+        assert!(err.to_string().contains("decodes to more than"), "{err}");
+        // The same frames within the budget are read: 200 frames, 13 M samples.
+        let audio =
+            read_audio_bytes(&flac_constant_frames(200, 65_535), Path::new("ok.flac")).unwrap();
+        assert_eq!(audio.samples.len(), 200 * 65_535);
+        assert_eq!(audio.sample_rate_hz, 16_000);
+        assert!((audio.samples[0] - 1000.0 / 32768.0).abs() < 1e-12);
+    }
+
+    /// A mono 16-bit 16 kHz FLAC of `frames` frames, each one constant subframe of `block`
+    /// samples of the value 1000.
+    fn flac_constant_frames(frames: usize, block: u16) -> Vec<u8> {
+        fn crc8(data: &[u8]) -> u8 {
+            data.iter().fold(0u8, |mut c, &b| {
+                c ^= b;
+                for _ in 0..8 {
+                    c = if c & 0x80 != 0 {
+                        (c << 1) ^ 0x07
+                    } else {
+                        c << 1
+                    };
+                }
+                c
+            })
+        }
+        fn crc16(data: &[u8]) -> u16 {
+            data.iter().fold(0u16, |mut c, &b| {
+                c ^= u16::from(b) << 8;
+                for _ in 0..8 {
+                    c = if c & 0x8000 != 0 {
+                        (c << 1) ^ 0x8005
+                    } else {
+                        c << 1
+                    };
+                }
+                c
+            })
+        }
+        let mut out = b"fLaC".to_vec();
+        // STREAMINFO, the last metadata block: block sizes, unknown frame sizes, 16 kHz mono
+        // 16-bit, unknown length, no MD5.
+        out.extend([0x80, 0, 0, 34]);
+        out.extend(block.to_be_bytes());
+        out.extend(block.to_be_bytes());
+        out.extend([0; 6]);
+        out.extend(((16_000u64 << 44) | (15 << 36)).to_be_bytes());
+        out.extend([0; 16]);
+        for n in 0..frames {
+            // Sync, fixed blocking; block size from the end of the header, 16 kHz; mono
+            // 16-bit; the frame number (UTF-8 coded); block size − 1; CRC-8.
+            let mut frame = vec![0xFF, 0xF8, 0x75, 0x08];
+            match n {
+                0..0x80 => frame.push(n as u8),
+                0x80..0x800 => frame.extend([0xC0 | (n >> 6) as u8, 0x80 | (n & 0x3F) as u8]),
+                _ => frame.extend([
+                    0xE0 | (n >> 12) as u8,
+                    0x80 | ((n >> 6) & 0x3F) as u8,
+                    0x80 | (n & 0x3F) as u8,
+                ]),
+            }
+            frame.extend((block - 1).to_be_bytes());
+            frame.push(crc8(&frame));
+            // A constant subframe of 1000, then the frame's CRC-16.
+            frame.push(0);
+            frame.extend(1000i16.to_be_bytes());
+            frame.extend(crc16(&frame).to_be_bytes());
+            out.extend(frame);
+        }
+        out
     }
 
     #[test]
