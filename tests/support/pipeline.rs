@@ -137,9 +137,16 @@ pub fn check_analysis(analysis: &Analysis) {
         );
         assert_eq!(f.voiced, f.f0_hz.is_some(), "frame {n}");
         if let Some(f0) = f.f0_hz {
+            // The search covers the lags of the pitch range; the sub-sample peak can sit up to
+            // one lag beyond either end (404.8 Hz at 8 kHz for a 400 Hz top: a lag of 19.76).
+            let rate = f64::from(cfg.sample_rate_hz);
+            let (lo, hi) = (
+                rate / (rate / cfg.f0_min_hz + 1.0),
+                rate / (rate / cfg.f0_max_hz - 1.0),
+            );
             assert!(
-                f0.is_finite() && f0 >= cfg.f0_min_hz * 0.99 && f0 <= cfg.f0_max_hz * 1.01,
-                "frame {n}: f0 {f0}"
+                f0.is_finite() && f0 >= lo * 0.999 && f0 <= hi * 1.001,
+                "frame {n}: f0 {f0} outside {lo}-{hi} Hz"
             );
         }
         assert!(f.start_sample <= f.end_sample && f.end_sample <= len);
