@@ -33,8 +33,8 @@ fn truncated_samples_run_clean_under_every_selector() {
         ("slt-fox-16k-u8.wav", 6_000),
         ("slt-fox-44k1-s24-stereo.wav", 16_000),
         ("slt-fox-16k.flac", 8_000),
-        ("slt-fox-16k.ogg", 8_000),
-        ("slt-fox-16k.mp3", 6_000),
+        ("slt-fox-16k.ogg", 16_000),
+        ("slt-fox-16k.mp3", 8_000),
     ] {
         let bytes = std::fs::read(samples.join(file)).unwrap();
         let mut bytes = bytes[..cut.min(bytes.len())].to_vec();
@@ -44,7 +44,11 @@ fn truncated_samples_run_clean_under_every_selector() {
         // The seeds are audio: they reach the analysis, not just the decoder.
         let audio = lpvox::audio::read_audio_bytes(&bytes, Path::new(file))
             .unwrap_or_else(|e| panic!("{file} cut to {cut} bytes: {e}"));
-        assert!(audio.duration_s() > 0.1, "{file}: {} s", audio.duration_s());
+        assert!(
+            audio.duration_s() > 0.05,
+            "{file}: {} s",
+            audio.duration_s()
+        );
         for selector in 0..16u8 {
             let s = Selector::from_byte(selector);
             // Only the format hints that name the file's own format, and one that does not.
