@@ -1,16 +1,35 @@
-//! Sample-rate conversion with rubato's synchronous FFT resampler.
+//! Sample-rate conversion with rubato: its synchronous FFT resampler for the rates files have,
+//! its asynchronous sinc resampler for rate pairs with no usable common divisor.
 
 use audioadapter_buffers::direct::InterleavedSlice;
-use rubato::{Fft, FixedSync, Indexing, Resampler};
+use rubato::{
+    Async, Fft, FixedAsync, FixedSync, Indexing, Resampler, SincInterpolationParameters,
+    WindowFunction,
+};
 
 use super::Audio;
 use crate::error::{Error, Result};
 
+/// The FFT resampler works in blocks of `rate / gcd(from, to)` frames on each side; above this
+/// it uses the sinc resampler instead. The usual pairs are far below it (44.1 kHz → 20 kHz:
+/// 441 and 200; 48 kHz → 20 kHz: 12 and 5); a coprime pair such as 767 999 Hz → 20 kHz would
+/// need a 768 000-point block: half a gigabyte and seconds of set-up even for a short file.
+pub const MAX_FFT_BLOCK: usize = 4096;
+
+fn gcd(mut a: usize, mut b: usize) -> usize {
+    while b != 0 {
+        (a, b) = (b, a % b);
+    }
+    a
+}
+
 /// Resamples mono audio to `to_hz`; returns the input unchanged when the rates already match.
 ///
-/// Uses rubato's FFT resampler (fixed ratio, band-limited), which trims its own start-up delay
-/// so the output is time-aligned with the input and `len × to / from` samples long (rounded up).
-/// The same [`StreamResampler`] a block at a time gives the same samples.
+/// Uses rubato's FFT resampler (fixed ratio, band-limited) when the two rates share a divisor
+/// that keeps its blocks at most [`MAX_FFT_BLOCK`] frames, else its sinc resampler (256 taps).
+/// Both trim their own start-up delay, so the output is time-aligned with the input and
+/// `len × to / from` samples long (rounded up). The same [`StreamResampler`] a block at a time
+/// gives the same samples.
 pub fn resample(audio: &Audio, to_hz: u32) -> Result<Audio> {
     if audio.sample_rate_hz == to_hz {
         return Ok(audio.clone());
@@ -55,7 +74,7 @@ pub struct StreamResampler {
     from_hz: u32,
     to_hz: u32,
     /// `None` when the rates match: samples pass through.
-    fft: Option<Fft<f64>>,
+    fft: Option<Box<dyn Resampler<f64>>>,
     /// Input frames per chunk (constant with `FixedSync::Both`).
     chunk: usize,
     pending: Vec<f64>,
@@ -82,15 +101,7 @@ impl StreamResampler {
         let fft = if from_hz == to_hz {
             None
         } else {
-            let fft = Fft::<f64>::new(
-                from_hz as usize,
-                to_hz as usize,
-                CHUNK_FRAMES,
-                1,
-                FixedSync::Both,
-            )
-            .map_err(|e| Self::error(from_hz, to_hz, e))?;
-            Some(fft)
+            Some(Self::resampler(from_hz, to_hz).map_err(|e| Self::error(from_hz, to_hz, e))?)
         };
         let (to_trim, scratch, chunk) = match &fft {
             Some(f) => (
@@ -110,6 +121,28 @@ impl StreamResampler {
             to_trim,
             input_len: 0,
             emitted: 0,
+        })
+    }
+
+    /// rubato's FFT resampler, or its sinc resampler for pairs whose FFT blocks would be huge.
+    fn resampler(
+        from_hz: u32,
+        to_hz: u32,
+    ) -> std::result::Result<Box<dyn Resampler<f64>>, rubato::ResamplerConstructionError> {
+        let (from, to) = (from_hz as usize, to_hz as usize);
+        let divisor = gcd(from, to).max(1);
+        Ok(if from.max(to) / divisor <= MAX_FFT_BLOCK {
+            Box::new(Fft::<f64>::new(from, to, CHUNK_FRAMES, 1, FixedSync::Both)?)
+        } else {
+            let parameters = SincInterpolationParameters::new(256, WindowFunction::BlackmanHarris2);
+            Box::new(Async::<f64>::new_sinc(
+                f64::from(to_hz) / f64::from(from_hz),
+                1.0,
+                &parameters,
+                CHUNK_FRAMES,
+                1,
+                FixedAsync::Input,
+            )?)
         })
     }
 
@@ -239,6 +272,49 @@ mod tests {
     }
 
     #[test]
+    fn a_coprime_rate_pair_is_resampled_quickly_and_accurately() {
+        // Found checking slow inputs for the fuzz target: an 8-bit WAV declaring 767 999 Hz made the FFT resampler plan a
+        // 768 000-point block (half a gigabyte, seconds for 60 000 samples). The sinc resampler
+        // does it in a blink, keeping length, level and timing.
+        for (from, to) in [(767_999u32, 20_000u32), (44_101, 8_000), (7_919, 20_000)] {
+            assert!(from as usize / gcd(from as usize, to as usize) > MAX_FFT_BLOCK);
+            let freq = 440.0;
+            let n = from as usize / 4;
+            let samples: Vec<f64> = (0..n)
+                .map(|i| 0.5 * (TAU * freq * i as f64 / f64::from(from)).sin())
+                .collect();
+            let start = std::time::Instant::now();
+            let out = resample(&Audio::mono(samples, from), to).unwrap();
+            let elapsed = start.elapsed();
+            assert!(elapsed.as_secs_f64() < 2.0, "{from} -> {to}: {elapsed:?}");
+            let expected_len = (n as f64 * f64::from(to) / f64::from(from)).ceil() as usize;
+            assert!(
+                out.samples.len().abs_diff(expected_len) <= 1,
+                "{from} -> {to}: {} vs {expected_len}",
+                out.samples.len()
+            );
+            let (mut in_phase, mut quadrature) = (0.0, 0.0);
+            let count = out.samples.len() / 2;
+            let rate = f64::from(to);
+            for (i, &s) in out.samples.iter().enumerate().skip(count / 2).take(count) {
+                let phase = TAU * freq * i as f64 / rate;
+                in_phase += s * phase.sin();
+                quadrature += s * phase.cos();
+            }
+            let amplitude = 2.0 * in_phase.hypot(quadrature) / count as f64;
+            let delay_samples = -quadrature.atan2(in_phase) / (TAU * freq / rate);
+            assert!(
+                (amplitude - 0.5).abs() < 5e-3,
+                "{from} -> {to}: amplitude {amplitude}"
+            );
+            assert!(
+                delay_samples.abs() < 1.0,
+                "{from} -> {to}: delay {delay_samples}"
+            );
+        }
+    }
+
+    #[test]
     fn equal_rates_are_a_copy() {
         let a = Audio::mono(vec![0.1, 0.2, 0.3], 16_000);
         assert_eq!(resample(&a, 16_000).unwrap(), a);
@@ -247,9 +323,11 @@ mod tests {
     /// rubato's own whole-clip call, the reference the streaming schedule reproduces.
     fn process_all(x: &[f64], from: u32, to: u32) -> Vec<f64> {
         let input = InterleavedSlice::new(x, 1, x.len()).unwrap();
-        let mut fft =
-            Fft::<f64>::new(from as usize, to as usize, CHUNK_FRAMES, 1, FixedSync::Both).unwrap();
-        fft.process_all(&input, x.len(), None).unwrap().take_data()
+        let mut resampler = StreamResampler::resampler(from, to).unwrap();
+        resampler
+            .process_all(&input, x.len(), None)
+            .unwrap()
+            .take_data()
     }
 
     #[test]
