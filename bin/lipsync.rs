@@ -15,7 +15,8 @@ use lpvox::lipsync::train::{
     PreparedUtterance, TrainingConfig, prepare_all, prepare_augmented, to_rounded_json, train,
 };
 use lpvox::lipsync::{
-    ClassifierKind, DecoderKind, LipSyncConfig, ReferenceSet, ShapeSet, lipsync_frames,
+    ClassifierKind, DecoderKind, LipSyncConfig, ReferenceSet, ShapeSet, lipsync_file,
+    lipsync_frames,
 };
 
 use crate::batch::{BATCH_HELP, BatchArgs, Outputs};
@@ -271,16 +272,9 @@ pub fn run_lipsync(args: LipsyncArgs) -> Result<ExitCode> {
         outputs,
     )?;
     Ok(crate::batch::run(&plan, &args.batch, |input, output| {
-        let audio = lpvox::read_audio(input)?;
-        let at_rate = lpvox::lipsync::decimate::to_rate(&audio, analysis_config.sample_rate_hz)?;
-        let analysis = lpvox::Analyzer::new(analysis_config)?.analyze(&at_rate.samples);
-        let result = lipsync_frames(
-            &analysis.frames,
-            &analysis.config,
-            audio.duration_s(),
-            &refs,
-            &config,
-        )?;
+        // Streamed: the signal is never whole in memory, only what the lip-sync reads of each
+        // analysis frame.
+        let result = lipsync_file(input, analysis_config, &refs, &config)?;
         let absolute = std::path::absolute(input).unwrap_or_else(|_| input.to_path_buf());
         let info = OutputInfo {
             sound_file: input.to_string_lossy().into_owned(),

@@ -16,7 +16,7 @@
 use std::collections::VecDeque;
 use std::path::Path;
 
-use crate::audio::{AudioStream, StreamResampler};
+use crate::audio::{AudioStream, RateConvert, StreamResampler};
 use crate::error::Result;
 
 use super::filter::{inverse_filter, pre_emphasis_coefficient};
@@ -399,6 +399,8 @@ pub struct StreamInfo {
     pub input_sample_rate_hz: u32,
     /// The file's channel count (mixed to mono).
     pub source_channels: u16,
+    /// The file's length at its own rate, samples.
+    pub input_samples: usize,
     /// The signal's length at the analysis rate, samples.
     pub samples: usize,
     /// How many frames the analysis gives.
@@ -424,15 +426,33 @@ pub fn analyze_file<S>(
     path: &Path,
     analyzer: &mut Analyzer,
     start: impl FnOnce(&StreamInfo) -> Result<S>,
-    mut sink: impl FnMut(&mut S, Frame, &[f64], &[f64]) -> Result<()>,
+    sink: impl FnMut(&mut S, Frame, &[f64], &[f64]) -> Result<()>,
 ) -> Result<(StreamInfo, S)> {
     let rate = analyzer.config.sample_rate_hz;
+    analyze_file_with(
+        path,
+        analyzer,
+        |from| StreamResampler::new(from, rate),
+        start,
+        sink,
+    )
+}
+
+/// [`analyze_file`] with the file brought to the analysis rate by the converter `converter`
+/// makes for the file's own rate (the lip-sync's decimator, say).
+pub fn analyze_file_with<S, C: RateConvert>(
+    path: &Path,
+    analyzer: &mut Analyzer,
+    converter: impl Fn(u32) -> Result<C>,
+    start: impl FnOnce(&StreamInfo) -> Result<S>,
+    mut sink: impl FnMut(&mut S, Frame, &[f64], &[f64]) -> Result<()>,
+) -> Result<(StreamInfo, S)> {
     let mut input = AudioStream::open(path)?;
     let from = input.sample_rate_hz();
     let mut block = Vec::with_capacity(FILE_BLOCK_SAMPLES);
     let mut resampled = Vec::new();
 
-    let mut resampler = StreamResampler::new(from, rate)?;
+    let mut resampler = converter(from)?;
     let mut meter = analyzer.loudness_meter();
     let mut samples = 0usize;
     loop {
@@ -453,6 +473,7 @@ pub fn analyze_file<S>(
     let info = StreamInfo {
         input_sample_rate_hz: from,
         source_channels: input.source_channels(),
+        input_samples: input.samples_read(),
         samples,
         frames: analyzer.clock().count(samples),
         loud_level,
@@ -460,7 +481,7 @@ pub fn analyze_file<S>(
     let mut state = start(&info)?;
 
     input.restart()?;
-    let mut resampler = StreamResampler::new(from, rate)?;
+    let mut resampler = converter(from)?;
     let failure = std::cell::RefCell::new(None);
     let mut deliver = |frame: Frame, signal: &[f64], residual: &[f64]| {
         if failure.borrow().is_none() {

@@ -400,3 +400,33 @@ pub fn lipsync_audio(
     let analysis = Analyzer::new(analysis_config)?.analyze(&at_rate.samples);
     lipsync_analysis(&analysis, audio.duration_s(), refs, config)
 }
+
+/// Lip-sync of the file at `path`, analysed with `analysis` (see
+/// [`LipSyncConfig::analysis_for`]) as a stream: decoded, brought to the analysis rate and
+/// analysed a block at a time, keeping only what the lip-sync reads of each frame, so the whole
+/// signal is never in memory. The result is that of [`lipsync_frames`] on the whole file's
+/// analysis.
+pub fn lipsync_file(
+    path: &std::path::Path,
+    analysis: AnalysisConfig,
+    refs: &ReferenceSet,
+    config: &LipSyncConfig,
+) -> Result<LipSyncResult> {
+    config.validate()?;
+    let mut analyzer = Analyzer::new(analysis)?;
+    let rate = analysis.sample_rate_hz;
+    let (info, frames) = crate::analysis::analyze_file_with(
+        path,
+        &mut analyzer,
+        |from| decimate::RateStream::new(from, rate),
+        |info| Ok(Vec::with_capacity(info.frames)),
+        |frames: &mut Vec<Frame>, mut frame, _, _| {
+            // The lip-sync reads the predictor, not the reflection coefficients.
+            frame.reflection = Vec::new();
+            frames.push(frame);
+            Ok(())
+        },
+    )?;
+    let duration_s = info.input_samples as f64 / f64::from(info.input_sample_rate_hz);
+    lipsync_frames(&frames, &analysis, duration_s, refs, config)
+}
