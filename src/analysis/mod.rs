@@ -359,6 +359,24 @@ impl Analyzer {
         }
     }
 
+    /// The window-weighted energy Σ (x[n] w[n])² of the frame whose window starts at `first`:
+    /// what [`window_frame`](Self::window_frame) returns, by the same arithmetic, without
+    /// making the frame (the loudness pass reads only this).
+    fn window_energy_at(&self, view: &SignalView<'_>, first: isize) -> f64 {
+        let len = self.window.len();
+        if first >= 1 && first as usize + len <= view.len {
+            let start = first as usize - view.base;
+            windowed_energy(&view.samples[start..start + len], &self.window)
+        } else {
+            let mut raw_energy = 0.0;
+            for (i, w) in self.window.iter().enumerate() {
+                let x = view.sample(first + i as isize);
+                raw_energy += (x * w) * (x * w);
+            }
+            raw_energy
+        }
+    }
+
     /// The first sample of the window of the frame centred at `centre`.
     fn window_start(&self, centre: f64) -> isize {
         (centre - self.window.len() as f64 / 2.0).round() as isize

@@ -101,7 +101,7 @@ impl Tail {
 
 /// Pass 1: the loud level of a signal fed a block at a time.
 pub struct LoudnessMeter<'a> {
-    analyzer: &'a mut Analyzer,
+    analyzer: &'a Analyzer,
     clock: FrameClock,
     signal: Tail,
     next: usize,
@@ -120,7 +120,7 @@ impl<'a> LoudnessMeter<'a> {
     fn measure(&mut self, len: usize) {
         let view = self.signal.view(len);
         let first = self.clock.window_start(self.next);
-        let energy = self.analyzer.window_frame(&view, 0.0, first);
+        let energy = self.analyzer.window_energy_at(&view, first);
         self.rms.push((energy / self.analyzer.window_energy).sqrt());
         self.next += 1;
     }
@@ -201,7 +201,7 @@ impl Analyzer {
     }
 
     /// Pass 1 of a streamed analysis: measures the loud level.
-    pub fn loudness_meter(&mut self) -> LoudnessMeter<'_> {
+    pub fn loudness_meter(&self) -> LoudnessMeter<'_> {
         LoudnessMeter {
             clock: self.clock(),
             analyzer: self,
@@ -628,6 +628,32 @@ mod tests {
                     assert!(whole.frames.iter().any(|f| !f.voiced));
                 }
             }
+        }
+    }
+
+    #[test]
+    fn the_loudness_pass_measures_each_frame_s_rms_exactly() {
+        for config in [
+            AnalysisConfig::default(),
+            AnalysisConfig {
+                frame_rate_hz: 47.0,
+                window_ms: Some(8.0),
+                ..AnalysisConfig::default()
+            },
+        ] {
+            let x = signal(f64::from(config.sample_rate_hz), 1.3, 4);
+            let mut analyzer = Analyzer::new(config).unwrap();
+            let whole = analyzer.analyze(&x);
+            let mut meter = analyzer.loudness_meter();
+            for block in x.chunks(777) {
+                meter.push(block);
+            }
+            let len = meter.signal.end();
+            while meter.next < meter.clock.count(len) {
+                meter.measure(len);
+            }
+            let rms: Vec<f64> = whole.frames.iter().map(|f| f.rms).collect();
+            assert_eq!(meter.rms, rms);
         }
     }
 
