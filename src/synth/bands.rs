@@ -71,11 +71,33 @@ impl Biquad {
 
 /// A 4th-order Butterworth-squared high-pass (two 2nd-order sections, run in one pass), in place.
 pub fn high_pass(x: &mut [f64], cutoff_hz: f64, sample_rate_hz: f64) {
-    let section = Biquad::new(cutoff_hz, sample_rate_hz, true);
-    let (mut first, mut second) = ([0.0; 2], [0.0; 2]);
-    for s in x.iter_mut() {
-        let y = tick(&section, &mut first, *s);
-        *s = tick(&section, &mut second, y);
+    HighPass::new(cutoff_hz, sample_rate_hz).process(x);
+}
+
+/// [`high_pass`] a block at a time: the state carries from block to block.
+#[derive(Clone, Debug)]
+pub struct HighPass {
+    section: Biquad,
+    first: [f64; 2],
+    second: [f64; 2],
+}
+
+impl HighPass {
+    /// The filter with zero state.
+    pub fn new(cutoff_hz: f64, sample_rate_hz: f64) -> Self {
+        HighPass {
+            section: Biquad::new(cutoff_hz, sample_rate_hz, true),
+            first: [0.0; 2],
+            second: [0.0; 2],
+        }
+    }
+
+    /// Filters the next samples in place.
+    pub fn process(&mut self, x: &mut [f64]) {
+        for s in x.iter_mut() {
+            let y = tick(&self.section, &mut self.first, *s);
+            *s = tick(&self.section, &mut self.second, y);
+        }
     }
 }
 

@@ -94,9 +94,30 @@ pub fn pulse_train(
 /// Adds `amplitude` × one pulse starting at fractional sample `start` (an impulse is centred
 /// there), period `period` samples, energy `amplitude² · period`.
 pub fn add_pulse(shape: PulseShape, start: f64, period: f64, amplitude: f64, out: &mut [f64]) {
+    add_pulse_at(shape, start, period, amplitude, out, 0);
+}
+
+/// [`add_pulse`] into a window of the signal: `out[i]` is sample `base + i`. The arithmetic is
+/// on the absolute times, so any window gives the same sample values.
+pub(crate) fn add_pulse_at(
+    shape: PulseShape,
+    start: f64,
+    period: f64,
+    amplitude: f64,
+    out: &mut [f64],
+    base: usize,
+) {
     match shape {
-        PulseShape::Impulse => add_sinc(out, start, amplitude * period.sqrt()),
-        PulseShape::Glottal => add_rosenberg(out, start, period, amplitude),
+        PulseShape::Impulse => add_sinc(out, base, start, amplitude * period.sqrt()),
+        PulseShape::Glottal => add_rosenberg(out, base, start, period, amplitude),
+    }
+}
+
+/// Adds `value` at absolute sample `n` of the window `out` starting at `base` (dropped outside).
+#[inline]
+fn add_at(out: &mut [f64], base: usize, n: isize, value: f64) {
+    if n >= base as isize && ((n - base as isize) as usize) < out.len() {
+        out[(n - base as isize) as usize] += value;
     }
 }
 
@@ -115,7 +136,7 @@ pub fn pulse_support(shape: PulseShape, start: f64, period: f64) -> (isize, isiz
 }
 
 /// Adds `amplitude` × a Hann-windowed sinc centred at fractional sample `at`.
-fn add_sinc(out: &mut [f64], at: f64, amplitude: f64) {
+fn add_sinc(out: &mut [f64], base: usize, at: f64, amplitude: f64) {
     let half = SINC_HALF_TAPS as f64;
     let first = (at - half).ceil();
     let mut kernel = [0.0; 2 * SINC_HALF_TAPS + 1];
@@ -136,17 +157,14 @@ fn add_sinc(out: &mut [f64], at: f64, amplitude: f64) {
     let energy: f64 = kernel.iter().map(|k| k * k).sum();
     let scale = amplitude / energy.sqrt();
     for (j, k) in kernel.iter().enumerate() {
-        let n = first as isize + j as isize;
-        if n >= 0 && (n as usize) < out.len() {
-            out[n as usize] += scale * k;
-        }
+        add_at(out, base, first as isize + j as isize, scale * k);
     }
 }
 
 /// Adds a Rosenberg (model C) glottal flow derivative pulse of period `period` samples starting
 /// at `start`, scaled to energy `amplitude² · period`; the step at closure is smoothed with a two-sample
 /// polynomial band-limited step (polyBLEP, Välimäki & Huovilainen 2007).
-fn add_rosenberg(out: &mut [f64], start: f64, period: f64, amplitude: f64) {
+fn add_rosenberg(out: &mut [f64], base: usize, start: f64, period: f64, amplitude: f64) {
     use std::f64::consts::PI;
     let open = ROSENBERG_OPEN * period;
     let close = ROSENBERG_CLOSE * period;
@@ -180,20 +198,40 @@ fn add_rosenberg(out: &mut [f64], start: f64, period: f64, amplitude: f64) {
     let energy: f64 = pulse.iter().map(|p| p * p).sum();
     let scale = amplitude * (period / energy.max(1e-300)).sqrt();
     for (j, p) in pulse.iter().enumerate() {
-        let n = first as isize + j as isize;
-        if n >= 0 && (n as usize) < out.len() {
-            out[n as usize] += scale * p;
-        }
+        add_at(out, base, first as isize + j as isize, scale * p);
     }
 }
 
 /// Unit-variance white noise, uniform in ±√3, from ChaCha8 seeded with `seed`: the same seed
 /// gives the same samples on every machine.
 pub fn white_noise(seed: u64, out: &mut [f64]) {
-    let mut rng = rand::rngs::ChaCha8Rng::seed_from_u64(seed);
-    let scale = 2.0 * 3f64.sqrt();
+    let mut noise = NoiseSource::new(seed);
     for o in out.iter_mut() {
-        *o = (rng.random::<f64>() - 0.5) * scale;
+        *o = noise.next_sample();
+    }
+}
+
+/// The samples of [`white_noise`] one at a time.
+pub(crate) struct NoiseSource {
+    rng: rand::rngs::ChaCha8Rng,
+}
+
+impl std::fmt::Debug for NoiseSource {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("NoiseSource").finish_non_exhaustive()
+    }
+}
+
+impl NoiseSource {
+    pub(crate) fn new(seed: u64) -> Self {
+        NoiseSource {
+            rng: rand::rngs::ChaCha8Rng::seed_from_u64(seed),
+        }
+    }
+
+    #[inline]
+    pub(crate) fn next_sample(&mut self) -> f64 {
+        (self.rng.random::<f64>() - 0.5) * (2.0 * 3f64.sqrt())
     }
 }
 
@@ -249,7 +287,7 @@ mod tests {
     fn the_glottal_pulse_has_no_dc_and_its_main_excitation_at_closure() {
         let period = 200.0;
         let mut out = vec![0.0; 400];
-        add_rosenberg(&mut out, 100.0, period, 1.0);
+        add_rosenberg(&mut out, 0, 100.0, period, 1.0);
         let sum: f64 = out.iter().sum();
         assert!(
             sum.abs() < 0.05 * out.iter().map(|x| x.abs()).sum::<f64>(),

@@ -22,6 +22,7 @@ pub mod lattice;
 pub mod preset;
 pub mod psola;
 pub mod reverb;
+pub mod stream;
 mod track;
 mod vocoder;
 
@@ -34,6 +35,8 @@ pub use excitation::PulseShape;
 use lattice::{LatticeInverse, LatticeSynthesis, StageCoefficients};
 pub use preset::{Preset, SynthPatch};
 pub use reverb::ReverbKind;
+pub use stream::SynthStream;
+pub use vocoder::median_of;
 use track::Grid;
 
 /// Which excitation drives the vocal-tract filter.

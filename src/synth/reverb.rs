@@ -251,19 +251,75 @@ impl Reverb {
         if self.mix <= 0.0 {
             return dry.to_vec();
         }
-        let len = dry.len() + self.tail_samples();
-        let mut out = Vec::with_capacity(len);
-        for n in 0..len {
-            let x = dry.get(n).copied().unwrap_or(0.0);
-            let delayed = n
-                .checked_sub(self.pre_delay)
-                .and_then(|i| dry.get(i))
-                .copied()
-                .unwrap_or(0.0);
-            let wet = self.wet(delayed) * self.wet_gain;
-            out.push((1.0 - self.mix) * x + self.mix * wet);
-        }
+        let mut out = Vec::with_capacity(dry.len() + self.tail_samples());
+        let mut stream = self.clone().into_stream();
+        stream.push(dry, &mut out);
+        stream.finish(&mut out);
         out
+    }
+
+    /// The reverb a block at a time (same samples as [`process`](Self::process)).
+    pub fn into_stream(self) -> ReverbStream {
+        ReverbStream {
+            delay: std::collections::VecDeque::with_capacity(self.pre_delay + 1),
+            reverb: self,
+        }
+    }
+}
+
+/// [`Reverb::process`] fed a block at a time: the network's state and the pre-delay line carry
+/// over, and [`finish`](Self::finish) appends the tail.
+#[derive(Clone, Debug)]
+pub struct ReverbStream {
+    reverb: Reverb,
+    /// The last `pre_delay` dry samples (oldest first).
+    delay: std::collections::VecDeque<f64>,
+}
+
+impl ReverbStream {
+    #[inline]
+    fn tick(&mut self, x: f64, delayed: f64) -> f64 {
+        let r = &mut self.reverb;
+        let wet = r.wet(delayed) * r.wet_gain;
+        (1.0 - r.mix) * x + r.mix * wet
+    }
+
+    /// Appends the output for the next dry samples to `out`.
+    pub fn push(&mut self, dry: &[f64], out: &mut Vec<f64>) {
+        if self.reverb.mix <= 0.0 {
+            out.extend_from_slice(dry);
+            return;
+        }
+        let pre = self.reverb.pre_delay;
+        for &x in dry {
+            self.delay.push_back(x);
+            let delayed = if self.delay.len() > pre {
+                self.delay.pop_front().unwrap_or(0.0)
+            } else {
+                0.0
+            };
+            let y = self.tick(x, delayed);
+            out.push(y);
+        }
+    }
+
+    /// Appends the tail (`tail_samples()` samples; none without a wet share).
+    pub fn finish(mut self, out: &mut Vec<f64>) {
+        if self.reverb.mix <= 0.0 {
+            return;
+        }
+        let pre = self.reverb.pre_delay;
+        for _ in 0..self.reverb.tail_samples() {
+            self.delay.push_back(0.0);
+            // Zeros pushed past the end stand for "no sample": the dry signal read is 0 there.
+            let delayed = if self.delay.len() > pre {
+                self.delay.pop_front().unwrap_or(0.0)
+            } else {
+                0.0
+            };
+            let y = self.tick(0.0, delayed);
+            out.push(y);
+        }
     }
 }
 

@@ -5,7 +5,7 @@
 //! first centre and after the last the end frame is held. Every per-sample parameter (reflection
 //! coefficients, gain, F0, voicing) is interpolated linearly with that weight.
 
-use crate::analysis::Analysis;
+use crate::analysis::{Analysis, AnalysisConfig};
 
 /// Where a source position falls on the frame grid.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -29,9 +29,14 @@ pub(crate) struct Grid {
 impl Grid {
     pub fn of(analysis: &Analysis) -> Self {
         Grid {
-            frames_per_sample: 1.0 / analysis.config.hop_samples(),
+            frames_per_sample: Self::frames_per_sample(&analysis.config),
             count: analysis.frames.len(),
         }
+    }
+
+    /// 1 / hop of an analysis configuration.
+    pub fn frames_per_sample(config: &AnalysisConfig) -> f64 {
+        1.0 / config.hop_samples()
     }
 
     /// The frames around source position `pos` (samples) and the weight of the later one.

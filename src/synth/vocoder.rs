@@ -52,7 +52,11 @@ fn silence_gate(analysis: &Analysis) -> f64 {
 
 /// Median F0 over the voiced frames, if any.
 pub(crate) fn median_f0(analysis: &Analysis) -> Option<f64> {
-    let mut v: Vec<f64> = analysis.frames.iter().filter_map(|f| f.f0_hz).collect();
+    median_of(analysis.frames.iter().filter_map(|f| f.f0_hz).collect())
+}
+
+/// The median of the voiced frames' F0 values, in any order (`None` if there are none).
+pub fn median_of(mut v: Vec<f64>) -> Option<f64> {
     if v.is_empty() {
         return None;
     }
@@ -174,12 +178,12 @@ impl Controls {
 }
 
 #[inline]
-fn lerp(values: &[f64], at: GridPoint) -> f64 {
+pub(crate) fn lerp(values: &[f64], at: GridPoint) -> f64 {
     values[at.m0] + at.w * (values[at.m1] - values[at.m0])
 }
 
 #[inline]
-fn lerp_bands(values: &[[f64; BANDS]], at: GridPoint) -> [f64; BANDS] {
+pub(crate) fn lerp_bands(values: &[[f64; BANDS]], at: GridPoint) -> [f64; BANDS] {
     let (a, b) = (&values[at.m0], &values[at.m1]);
     std::array::from_fn(|i| a[i] + at.w * (b[i] - a[i]))
 }
