@@ -5,7 +5,9 @@ use std::process::ExitCode;
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
-use lpvox::audio::{Audio, WavFormat, ensure_not_input, resample, write_wav};
+use lpvox::audio::{
+    AudioStream, StreamResampler, WavFormat, WavStreamWriter, WavWriteReport, ensure_not_input,
+};
 use lpvox::synth::{
     Excitation, Mix, Preset, PulseShape, ReverbKind, SynthConfig, SynthPatch, Synthesizer,
 };
@@ -210,46 +212,156 @@ pub fn run(args: SynthArgs, mode: Mode) -> Result<ExitCode> {
         args.batch.output_dir.as_deref(),
         outputs,
     )?;
-    Ok(crate::batch::run(&plan, &args.batch, |input, output| {
-        let output = output.context("internal error: a synthesis job without an output file")?;
-        ensure_not_input(output, &[input])?;
-        let audio = lpvox::read_audio(input)?;
-        let analysis = lpvox::Analyzer::new(analysis_config)?.analyze_audio(&audio)?;
-        let samples = Synthesizer::new(config.clone())?.synthesize(&analysis);
-        let out = Audio::mono(samples, analysis_config.sample_rate_hz);
-        let out = match args.output_rate {
-            None => out,
-            Some(OutputRate::Input) => resample(&out, audio.sample_rate_hz)?,
-            Some(OutputRate::Hz(hz)) => resample(&out, hz)?,
-        };
-        write_output(output, &out, args.float)
-    }))
-}
-
-/// Writes the WAV atomically; a 16-bit file that would clip is scaled down, and the note
-/// saying so is returned.
-fn write_output(path: &Path, audio: &Audio, float: bool) -> Result<Option<String>> {
-    if !audio.samples.iter().all(|s| s.is_finite()) {
-        bail!("internal error: the synthesized signal is not finite");
-    }
-    let format = if float {
+    let format = if args.float {
         WavFormat::Float32
     } else {
         WavFormat::Pcm16
     };
-    // The library's error names the file and the system's reason.
-    let report = write_wav(path, &audio.samples, audio.sample_rate_hz, format)?;
-    if report.scaled_by < 1.0 {
-        return Ok(Some(format!(
+    Ok(crate::batch::run(&plan, &args.batch, |input, output| {
+        let output = output.context("internal error: a synthesis job without an output file")?;
+        ensure_not_input(output, &[input])?;
+        let mut audio = AudioStream::open(input)?;
+        let rate = analysis_config.sample_rate_hz;
+        let out_rate = match args.output_rate {
+            None => rate,
+            Some(OutputRate::Input) => audio.sample_rate_hz(),
+            Some(OutputRate::Hz(hz)) => hz,
+        };
+        let mut sink = OutputSink {
+            resampler: StreamResampler::new(rate, out_rate)?,
+            writer: WavStreamWriter::create(output, out_rate, format)?,
+            resampled: Vec::new(),
+        };
+        let synth = Synthesizer::new(config.clone())?;
+        if config.streams() {
+            synthesize_streamed(&mut audio, analysis_config, &synth, &mut sink)?;
+        } else {
+            // PSOLA re-timing and band mixing read the whole analysis (see SynthConfig::streams).
+            let audio = audio.read_to_end()?;
+            let analysis = lpvox::Analyzer::new(analysis_config)?.analyze_audio(&audio)?;
+            let samples = Synthesizer::new(config.clone())?.synthesize(&analysis);
+            drop(analysis);
+            sink.push(&samples)?;
+        }
+        let report = sink.finish()?;
+        Ok(scaled_note(output, report))
+    }))
+}
+
+/// Samples read from the input per block.
+const READ_BLOCK: usize = 1 << 16;
+
+/// The synthesis output on its way to the file: resampled to the output rate, written as it
+/// comes.
+struct OutputSink {
+    resampler: StreamResampler,
+    writer: WavStreamWriter,
+    resampled: Vec<f64>,
+}
+
+impl OutputSink {
+    fn push(&mut self, samples: &[f64]) -> Result<()> {
+        self.resampled.clear();
+        self.resampler.push(samples, &mut self.resampled)?;
+        self.write()
+    }
+
+    fn write(&mut self) -> Result<()> {
+        if !self.resampled.iter().all(|s| s.is_finite()) {
+            bail!("internal error: the synthesized signal is not finite");
+        }
+        // The library's error names the file and the system's reason.
+        self.writer.write(&self.resampled)?;
+        Ok(())
+    }
+
+    fn finish(mut self) -> Result<WavWriteReport> {
+        self.resampled.clear();
+        self.resampler.finish(&mut self.resampled)?;
+        self.write()?;
+        Ok(self.writer.finish()?)
+    }
+}
+
+/// Feeds every block of `audio`, resampled to the analysis rate, to `each`.
+fn each_block(
+    audio: &mut AudioStream,
+    rate: u32,
+    mut each: impl FnMut(&[f64]) -> Result<()>,
+) -> Result<()> {
+    audio.restart()?;
+    let mut resampler = StreamResampler::new(audio.sample_rate_hz(), rate)?;
+    let (mut block, mut resampled) = (Vec::new(), Vec::new());
+    loop {
+        block.clear();
+        let n = audio.read(READ_BLOCK, &mut block)?;
+        resampled.clear();
+        if n == 0 {
+            resampler.finish(&mut resampled)?;
+            return each(&resampled);
+        }
+        resampler.push(&block, &mut resampled)?;
+        each(&resampled)?;
+    }
+}
+
+/// Analysis and synthesis a block at a time: a loudness pass (the voicing gate), a pitch pass
+/// when the pitch controls need the median F0, then the frames straight into the synthesizer.
+fn synthesize_streamed(
+    audio: &mut AudioStream,
+    analysis_config: lpvox::AnalysisConfig,
+    synth: &Synthesizer,
+    sink: &mut OutputSink,
+) -> Result<()> {
+    let rate = analysis_config.sample_rate_hz;
+    let mut analyzer = lpvox::Analyzer::new(analysis_config)?;
+    let loud = {
+        let mut meter = analyzer.loudness_meter();
+        each_block(audio, rate, |b| {
+            meter.push(b);
+            Ok(())
+        })?;
+        meter.finish()
+    };
+    let median = if synth.config().needs_median_f0() {
+        let mut f0s = Vec::new();
+        let mut collect = |f: lpvox::Frame, _: &[f64], _: &[f64]| f0s.extend(f.f0_hz);
+        let mut stream = analyzer.stream(loud);
+        each_block(audio, rate, |b| {
+            stream.push(b, &mut collect);
+            Ok(())
+        })?;
+        stream.finish(&mut collect);
+        lpvox::synth::median_of(f0s)
+    } else {
+        None
+    };
+    let mut synth = synth.stream(&analysis_config, median)?;
+    let mut out = Vec::new();
+    let mut analysis = analyzer.stream(loud);
+    each_block(audio, rate, |b| {
+        analysis.push(b, &mut |f, s, _| synth.push(&f, s, &mut out));
+        sink.push(&out)?;
+        out.clear();
+        Ok(())
+    })?;
+    analysis.finish(&mut |f, s, _| synth.push(&f, s, &mut out));
+    synth.finish(&mut out);
+    sink.push(&out)
+}
+
+/// The note for a 16-bit file that was scaled down to fit.
+fn scaled_note(path: &Path, report: WavWriteReport) -> Option<String> {
+    (report.scaled_by < 1.0).then(|| {
+        format!(
             "{}: the output peaked at {:.3} ({:+.1} dBFS) and was scaled by {:.3} ({:.1} dB) to fit 16-bit PCM; use --float to keep the level",
             path.display(),
             report.peak,
             20.0 * report.peak.log10(),
             report.scaled_by,
             20.0 * report.scaled_by.log10()
-        )));
-    }
-    Ok(None)
+        )
+    })
 }
 
 /// List the built-in voice presets, or print one as JSON (a template for --preset-file)

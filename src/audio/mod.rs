@@ -11,7 +11,9 @@ mod wav;
 pub use decode::{read_audio, read_audio_bytes};
 pub use resample::{StreamResampler, resample};
 pub use stream::AudioStream;
-pub use wav::{WavFormat, WavWriteReport, ensure_not_input, write_atomic, write_wav};
+pub use wav::{
+    WavFormat, WavStreamWriter, WavWriteReport, ensure_not_input, write_atomic, write_wav,
+};
 
 /// The lowest sample rate lpvox accepts from a file.
 pub const MIN_SAMPLE_RATE_HZ: u32 = 1_000;

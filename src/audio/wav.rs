@@ -97,6 +97,256 @@ pub fn write_wav(
     Ok(WavWriteReport { peak, scaled_by })
 }
 
+/// A WAV file written a block at a time, in bounded memory, with the same bytes as
+/// [`write_wav`] on the whole signal.
+///
+/// Samples go to a hidden temporary file beside `path`, renamed over it by
+/// [`finish`](Self::finish): a reader never sees a half-written file, and a failed or abandoned
+/// write (an error, or dropping the writer) removes the temporary files and leaves any existing
+/// file untouched. 32-bit float output is written as it comes. 16-bit output is scaled by the
+/// whole signal's peak when that exceeds full scale, which is known only at the end: the samples
+/// are first kept at full precision in a second temporary file (8 bytes a sample), then
+/// converted in one pass.
+pub struct WavStreamWriter {
+    path: PathBuf,
+    tmp: PathBuf,
+    spill: Option<PathBuf>,
+    sink: Sink,
+    sample_rate_hz: u32,
+    peak: f64,
+}
+
+enum Sink {
+    Float(hound::WavWriter<std::io::BufWriter<std::fs::File>>),
+    Spill(std::io::BufWriter<std::fs::File>),
+    Done,
+}
+
+impl std::fmt::Debug for WavStreamWriter {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("WavStreamWriter")
+            .field("path", &self.path)
+            .field("peak", &self.peak)
+            .finish_non_exhaustive()
+    }
+}
+
+fn hound_error(path: &Path, e: hound::Error) -> Error {
+    match e {
+        hound::Error::IoError(e) => Error::io(path, e),
+        e => Error::io(path, std::io::Error::other(e.to_string())),
+    }
+}
+
+fn spec(sample_rate_hz: u32, format: WavFormat) -> hound::WavSpec {
+    match format {
+        WavFormat::Pcm16 => hound::WavSpec {
+            channels: 1,
+            sample_rate: sample_rate_hz,
+            bits_per_sample: 16,
+            sample_format: hound::SampleFormat::Int,
+        },
+        WavFormat::Float32 => hound::WavSpec {
+            channels: 1,
+            sample_rate: sample_rate_hz,
+            bits_per_sample: 32,
+            sample_format: hound::SampleFormat::Float,
+        },
+    }
+}
+
+/// A hidden temporary sibling of `path`, unique to this process and call.
+fn temp_sibling(path: &Path, suffix: &str) -> Result<PathBuf> {
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    if path.is_dir() {
+        return Err(Error::IsDirectory { path: path.into() });
+    }
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "out".into());
+    let serial = TEMP_SERIAL.fetch_add(1, Ordering::Relaxed);
+    Ok(dir.join(format!(
+        ".{name}.{}-{serial}.{suffix}",
+        std::process::id()
+    )))
+}
+
+impl WavStreamWriter {
+    /// Starts writing mono samples at `sample_rate_hz` to `path` in `format`.
+    pub fn create(path: &Path, sample_rate_hz: u32, format: WavFormat) -> Result<Self> {
+        let tmp = temp_sibling(path, "tmp")?;
+        let open = |p: &Path| {
+            std::fs::File::create_new(p)
+                .map(|f| std::io::BufWriter::with_capacity(1 << 16, f))
+                .map_err(|e| Error::io(path, e))
+        };
+        let (sink, spill) = match format {
+            WavFormat::Float32 => {
+                let file = open(&tmp)?;
+                let writer = hound::WavWriter::new(file, spec(sample_rate_hz, format));
+                match writer {
+                    Ok(w) => (Sink::Float(w), None),
+                    Err(e) => {
+                        let _ = std::fs::remove_file(&tmp);
+                        return Err(hound_error(path, e));
+                    }
+                }
+            }
+            WavFormat::Pcm16 => {
+                let spill = temp_sibling(path, "f64.tmp")?;
+                (Sink::Spill(open(&spill)?), Some(spill))
+            }
+        };
+        Ok(WavStreamWriter {
+            path: path.to_path_buf(),
+            tmp,
+            spill,
+            sink,
+            sample_rate_hz,
+            peak: 0.0,
+        })
+    }
+
+    /// Appends samples. Non-finite samples, and for float output samples beyond the 32-bit
+    /// range, are errors (as in [`write_wav`]); the temporary files are then removed.
+    pub fn write(&mut self, samples: &[f64]) -> Result<()> {
+        let result = self.write_inner(samples);
+        if result.is_err() {
+            self.abandon();
+        }
+        result
+    }
+
+    fn write_inner(&mut self, samples: &[f64]) -> Result<()> {
+        for &s in samples {
+            if !s.is_finite() {
+                return Err(Error::invalid("output signal", s, "samples must be finite"));
+            }
+            self.peak = self.peak.max(s.abs());
+        }
+        match &mut self.sink {
+            Sink::Float(writer) => {
+                if self.peak > f64::from(f32::MAX) {
+                    return Err(Error::invalid(
+                        "output peak",
+                        format!("{:.3e}", self.peak),
+                        "within the 32-bit float range (without --float the output is scaled into 16-bit PCM)",
+                    ));
+                }
+                for &s in samples {
+                    writer
+                        .write_sample(s as f32)
+                        .map_err(|e| hound_error(&self.path, e))?;
+                }
+            }
+            Sink::Spill(file) => {
+                let mut bytes = Vec::with_capacity(samples.len() * 8);
+                for &s in samples {
+                    bytes.extend_from_slice(&s.to_le_bytes());
+                }
+                file.write_all(&bytes).map_err(|e| Error::io(&self.path, e))?;
+            }
+            Sink::Done => unreachable!("written after an error"),
+        }
+        Ok(())
+    }
+
+    /// Completes the file and renames it into place; the report is [`write_wav`]'s.
+    pub fn finish(mut self) -> Result<WavWriteReport> {
+        let result = self.finish_inner();
+        if result.is_err() {
+            self.abandon();
+        }
+        result
+    }
+
+    fn finish_inner(&mut self) -> Result<WavWriteReport> {
+        let path = self.path.clone();
+        let io = |e: std::io::Error| Error::io(&path, e);
+        let mut scaled_by = 1.0;
+        match std::mem::replace(&mut self.sink, Sink::Done) {
+            Sink::Float(writer) => writer.finalize().map_err(|e| hound_error(&path, e))?,
+            Sink::Spill(file) => {
+                let file = file.into_inner().map_err(|e| io(e.into_error()))?;
+                drop(file);
+                if self.peak > 1.0 {
+                    scaled_by = 0.999 / self.peak;
+                }
+                let spill = self.spill.clone().expect("a 16-bit writer spills");
+                let mut reader = std::io::BufReader::with_capacity(
+                    1 << 16,
+                    std::fs::File::open(&spill).map_err(io)?,
+                );
+                let out = std::fs::File::create_new(&self.tmp).map_err(io)?;
+                let mut writer = hound::WavWriter::new(
+                    std::io::BufWriter::with_capacity(1 << 16, out),
+                    spec(self.sample_rate_hz, WavFormat::Pcm16),
+                )
+                .map_err(|e| hound_error(&path, e))?;
+                let mut chunk = vec![0u8; 1 << 16];
+                loop {
+                    let n = read_full(&mut reader, &mut chunk).map_err(io)?;
+                    for b in chunk[..n].chunks_exact(8) {
+                        let s = f64::from_le_bytes(b.try_into().expect("8 bytes"));
+                        let v = (s * scaled_by * 32767.0).round().clamp(-32768.0, 32767.0) as i16;
+                        writer.write_sample(v).map_err(|e| hound_error(&path, e))?;
+                    }
+                    if n < chunk.len() {
+                        break;
+                    }
+                }
+                writer.finalize().map_err(|e| hound_error(&path, e))?;
+                let _ = std::fs::remove_file(&spill);
+                self.spill = None;
+            }
+            Sink::Done => unreachable!("finished twice"),
+        }
+        std::fs::File::open(&self.tmp)
+            .and_then(|f| f.sync_all())
+            .map_err(io)?;
+        std::fs::rename(&self.tmp, &self.path).map_err(io)?;
+        Ok(WavWriteReport {
+            peak: self.peak,
+            scaled_by,
+        })
+    }
+
+    /// Removes the temporary files.
+    fn abandon(&mut self) {
+        self.sink = Sink::Done;
+        let _ = std::fs::remove_file(&self.tmp);
+        if let Some(spill) = self.spill.take() {
+            let _ = std::fs::remove_file(spill);
+        }
+    }
+}
+
+impl Drop for WavStreamWriter {
+    fn drop(&mut self) {
+        if !matches!(self.sink, Sink::Done) || self.spill.is_some() {
+            self.abandon();
+        }
+    }
+}
+
+/// Reads until `buf` is full or the end; returns the bytes read.
+fn read_full(reader: &mut impl std::io::Read, buf: &mut [u8]) -> std::io::Result<usize> {
+    let mut filled = 0;
+    while filled < buf.len() {
+        match reader.read(&mut buf[filled..]) {
+            Ok(0) => break,
+            Ok(n) => filled += n,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(e),
+        }
+    }
+    Ok(filled)
+}
+
 /// Numbers the temporary files of [`write_atomic`] within this process.
 static TEMP_SERIAL: AtomicU64 = AtomicU64::new(0);
 
