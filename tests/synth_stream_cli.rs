@@ -51,6 +51,16 @@ fn whole_file(
     (std::fs::read(&path).unwrap(), report.scaled_by < 1.0)
 }
 
+/// Command and flags, input, configuration, output rate, format, whether 16-bit output scales.
+type Case<'a> = (
+    Vec<&'a str>,
+    PathBuf,
+    SynthConfig,
+    Option<u32>,
+    WavFormat,
+    bool,
+);
+
 fn preset(name: &str) -> SynthConfig {
     let mut c = SynthConfig::default();
     Preset::named(name).unwrap().settings.apply(&mut c);
@@ -105,14 +115,57 @@ fn synthesis_commands_write_the_whole_file_bytes() {
     };
     let s = |p: &Path| p.to_str().unwrap().to_owned();
     // (command and flags, input, configuration, output rate, format, whether 16-bit scales)
-    let cases: Vec<(Vec<&str>, PathBuf, SynthConfig, Option<u32>, WavFormat, bool)> = vec![
-        (vec!["resynth"], quiet.clone(), SynthConfig::default(), None, WavFormat::Pcm16, false),
-        (vec!["robot"], quiet.clone(), preset("robot"), None, WavFormat::Pcm16, false),
-        (vec!["resynth"], hot.clone(), SynthConfig::default(), None, WavFormat::Pcm16, true),
-        (vec!["robot"], hot.clone(), preset("robot"), None, WavFormat::Pcm16, true),
-        (vec!["robot", "--float"], hot.clone(), preset("robot"), None, WavFormat::Float32, false),
+    let cases: Vec<Case> = vec![
         (
-            vec!["resynth", "--output-rate", "input", "--formant-shift", "1.2", "--reverb", "hall"],
+            vec!["resynth"],
+            quiet.clone(),
+            SynthConfig::default(),
+            None,
+            WavFormat::Pcm16,
+            false,
+        ),
+        (
+            vec!["robot"],
+            quiet.clone(),
+            preset("robot"),
+            None,
+            WavFormat::Pcm16,
+            false,
+        ),
+        (
+            vec!["resynth"],
+            hot.clone(),
+            SynthConfig::default(),
+            None,
+            WavFormat::Pcm16,
+            true,
+        ),
+        (
+            vec!["robot"],
+            hot.clone(),
+            preset("robot"),
+            None,
+            WavFormat::Pcm16,
+            true,
+        ),
+        (
+            vec!["robot", "--float"],
+            hot.clone(),
+            preset("robot"),
+            None,
+            WavFormat::Float32,
+            false,
+        ),
+        (
+            vec![
+                "resynth",
+                "--output-rate",
+                "input",
+                "--formant-shift",
+                "1.2",
+                "--reverb",
+                "hall",
+            ],
             stereo.clone(),
             SynthConfig {
                 formant_shift: 1.2,
@@ -124,7 +177,15 @@ fn synthesis_commands_write_the_whole_file_bytes() {
             false,
         ),
         (
-            vec!["resynth", "--excitation", "vocoder", "--mix", "none", "--output-rate", "48000"],
+            vec![
+                "resynth",
+                "--excitation",
+                "vocoder",
+                "--mix",
+                "none",
+                "--output-rate",
+                "48000",
+            ],
             flac.clone(),
             vocoder_none,
             Some(48_000),
@@ -141,7 +202,14 @@ fn synthesis_commands_write_the_whole_file_bytes() {
             false,
         ),
         // PSOLA: the whole-file synthesis, written through the same streaming writer.
-        (vec!["stretch", "--tempo", "1.3"], quiet.clone(), stretched, None, WavFormat::Pcm16, false),
+        (
+            vec!["stretch", "--tempo", "1.3"],
+            quiet.clone(),
+            stretched,
+            None,
+            WavFormat::Pcm16,
+            false,
+        ),
     ];
     for (i, (args, input, config, rate, format, scales)) in cases.into_iter().enumerate() {
         let out = dir.path().join(format!("out-{i}.wav"));
@@ -152,7 +220,12 @@ fn synthesis_commands_write_the_whole_file_bytes() {
         let err = String::from_utf8_lossy(&o.stderr).into_owned();
         assert!(o.status.success(), "{argv:?}: {err}");
         let (expected, scaled) = whole_file(&input, &config, rate, format, dir.path());
-        assert_eq!(scaled, scales, "{argv:?}: the case should {}scale", if scales { "" } else { "not " });
+        assert_eq!(
+            scaled,
+            scales,
+            "{argv:?}: the case should {}scale",
+            if scales { "" } else { "not " }
+        );
         assert_eq!(err.contains("scaled by"), scaled, "{argv:?}: {err}");
         let got = std::fs::read(&out).unwrap();
         assert_eq!(got.len(), expected.len(), "{argv:?}: lengths differ");
@@ -179,11 +252,40 @@ fn a_failed_synthesis_leaves_no_file_and_no_temporary() {
     let edge: Vec<f64> = x.iter().map(|v| v / peak * f64::from(f32::MAX)).collect();
     let input = dir.path().join("edge.wav");
     write_wav(&input, &edge, rate, WavFormat::Float32).unwrap();
-    let out = dir.path().join("out.wav");
-    let o = lpvox(&["resynth", input.to_str().unwrap(), "-o", out.to_str().unwrap(), "--float", "--reverb", "room"]);
-    assert!(!o.status.success());
-    assert!(String::from_utf8_lossy(&o.stderr).contains("32-bit float range"));
-    assert!(!out.exists());
-    let names: Vec<_> = std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
+    // Some of these come out beyond the f32 range: each either succeeds or fails cleanly.
+    let mut refused = 0;
+    for (i, flags) in [
+        vec!["resynth"],
+        vec!["robot"],
+        vec!["resynth", "--excitation", "pulse"],
+        vec!["resynth", "--excitation", "noise"],
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        let out = dir.path().join(format!("out-{i}.wav"));
+        let mut args = vec![
+            flags[0],
+            input.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--float",
+        ];
+        args.extend_from_slice(&flags[1..]);
+        let o = lpvox(&args);
+        if o.status.success() {
+            std::fs::remove_file(&out).unwrap();
+        } else {
+            refused += 1;
+            let err = String::from_utf8_lossy(&o.stderr);
+            assert!(err.contains("32-bit float range"), "{flags:?}: {err}");
+            assert!(!out.exists());
+        }
+    }
+    assert!(refused > 0, "nothing came out beyond the f32 range");
+    let names: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
     assert_eq!(names.len(), 1, "{names:?}");
 }

@@ -169,10 +169,7 @@ fn temp_sibling(path: &Path, suffix: &str) -> Result<PathBuf> {
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_else(|| "out".into());
     let serial = TEMP_SERIAL.fetch_add(1, Ordering::Relaxed);
-    Ok(dir.join(format!(
-        ".{name}.{}-{serial}.{suffix}",
-        std::process::id()
-    )))
+    Ok(dir.join(format!(".{name}.{}-{serial}.{suffix}", std::process::id())))
 }
 
 impl WavStreamWriter {
@@ -248,7 +245,8 @@ impl WavStreamWriter {
                 for &s in samples {
                     bytes.extend_from_slice(&s.to_le_bytes());
                 }
-                file.write_all(&bytes).map_err(|e| Error::io(&self.path, e))?;
+                file.write_all(&bytes)
+                    .map_err(|e| Error::io(&self.path, e))?;
             }
             Sink::Done => unreachable!("written after an error"),
         }

@@ -36,8 +36,8 @@ use lattice::{LatticeInverse, LatticeSynthesis, StageCoefficients};
 pub use preset::{Preset, SynthPatch};
 pub use reverb::ReverbKind;
 pub use stream::SynthStream;
-pub use vocoder::median_of;
 use track::Grid;
+pub use vocoder::median_of;
 
 /// Which excitation drives the vocal-tract filter.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]

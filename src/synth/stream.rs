@@ -386,8 +386,7 @@ impl SynthStream {
             self.frames.pop_front();
             self.frame_base += 1;
         }
-        self.excitation
-            .forget_below(self.block * COEFFICIENT_BLOCK);
+        self.excitation.forget_below(self.block * COEFFICIENT_BLOCK);
     }
 
     /// The lattice residual of the pre-emphasised signal (`FrameTable::residual`).
@@ -431,7 +430,13 @@ impl SynthStream {
         let len = self.known_len();
         let tempo = self.cfg.tempo;
         let finished = self.finished;
-        let clamp = move |n: usize| if finished { n.min(len.saturating_sub(1)) } else { n };
+        let clamp = move |n: usize| {
+            if finished {
+                n.min(len.saturating_sub(1))
+            } else {
+                n
+            }
+        };
         let pulses = self.cfg.excitation != Excitation::Noise;
         if pulses {
             while self.search < len {
@@ -732,7 +737,12 @@ mod tests {
             },
         ] {
             assert!(!cfg.streams());
-            assert!(Synthesizer::new(cfg).unwrap().stream(&config, None).is_err());
+            assert!(
+                Synthesizer::new(cfg)
+                    .unwrap()
+                    .stream(&config, None)
+                    .is_err()
+            );
         }
     }
 }
