@@ -22,6 +22,7 @@ pub mod lattice;
 pub mod preset;
 pub mod psola;
 pub mod reverb;
+pub mod stream;
 mod track;
 mod vocoder;
 
@@ -34,7 +35,9 @@ pub use excitation::PulseShape;
 use lattice::{LatticeInverse, LatticeSynthesis, StageCoefficients};
 pub use preset::{Preset, SynthPatch};
 pub use reverb::ReverbKind;
+pub use stream::SynthStream;
 use track::Grid;
+pub use vocoder::median_of;
 
 /// Which excitation drives the vocal-tract filter.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
