@@ -309,14 +309,8 @@ impl Analyzer {
         let cfg = self.config;
         let mut frames =
             Vec::with_capacity((signal.len() as f64 / cfg.hop_samples()).ceil() as usize);
-        let mut residual = Vec::with_capacity(signal.len());
-        let mut collect = |frame: Frame, _signal: &[f64], hop_residual: &[f64]| {
-            residual.extend_from_slice(hop_residual);
-            frames.push(frame);
-        };
-        let mut stream = self.stream(loud);
-        stream.push(&signal, &mut collect);
-        stream.finish(&mut collect);
+        let mut collect = |frame: Frame, _: &[f64], _: &[f64]| frames.push(frame);
+        let (signal, residual) = self.stream_whole(loud, signal, &mut collect);
         Analysis {
             config: cfg,
             signal,

@@ -181,6 +181,9 @@ pub struct AnalysisStream<'a> {
     to_track: usize,
     f0: F0Path,
     f0s: Vec<Option<f64>>,
+    /// Whether samples no later frame reads are dropped (false: the whole signal and residual
+    /// stay, for [`Analyzer::analyze_signal`]).
+    forget: bool,
 }
 
 impl std::fmt::Debug for AnalysisStream<'_> {
@@ -236,8 +239,25 @@ impl Analyzer {
             to_track: 0,
             f0: F0Path::new(1.0 / cfg.frame_rate_hz, cfg.f0_min_hz),
             f0s: Vec::new(),
+            forget: true,
             analyzer: self,
         }
+    }
+
+    /// The whole-signal analysis as one block of the stream, which keeps everything: the
+    /// signal and residual buffers are the analysis's own, without a copy.
+    pub(super) fn stream_whole(
+        &mut self,
+        loud_level: f64,
+        signal: Vec<f64>,
+        sink: &mut impl FnMut(Frame, &[f64], &[f64]),
+    ) -> (Vec<f64>, Vec<f64>) {
+        let mut stream = self.stream(loud_level);
+        stream.forget = false;
+        stream.signal.data = signal;
+        stream.advance(None, sink);
+        stream.end(sink);
+        (stream.signal.data, stream.residual.data)
     }
 }
 
@@ -251,6 +271,10 @@ impl AnalysisStream<'_> {
 
     /// Ends the signal: the last frames (their windows reach past the end) go to `sink`.
     pub fn finish(mut self, sink: &mut impl FnMut(Frame, &[f64], &[f64])) {
+        self.end(sink);
+    }
+
+    fn end(&mut self, sink: &mut impl FnMut(Frame, &[f64], &[f64])) {
         let len = self.signal.end();
         self.advance(Some(len), sink);
         self.voicing.finish(&mut self.voiced);
@@ -337,6 +361,9 @@ impl AnalysisStream<'_> {
         self.emit(sink);
 
         // Forget what no later frame reads.
+        if !self.forget {
+            return;
+        }
         let mut keep = self
             .clock
             .first_read(self.next_lpc, order)
