@@ -137,34 +137,9 @@ pub fn write_frames(
             let order = analysis.config.order;
             let all: Vec<Option<Vec<Formant>>> = analysis.frames.iter().map(formant_list).collect();
             let columns = all.iter().flatten().map(Vec::len).max().unwrap_or(0);
-            let mut s = String::from("time,gain,error,voicingError,rms,voiced,f0");
-            for i in 1..=order {
-                let _ = write!(s, ",k{i}");
-            }
-            for i in 1..=order {
-                let _ = write!(s, ",a{i}");
-            }
-            for i in 1..=columns {
-                let _ = write!(s, ",F{i},B{i}");
-            }
-            s.push('\n');
+            let mut s = csv_header(order, columns);
             for (f, fm) in analysis.frames.iter().zip(&all) {
-                let _ = write!(
-                    s,
-                    "{},{},{},{},{},{},",
-                    f.time_s,
-                    f.gain,
-                    f.error,
-                    f.voicing_error,
-                    f.rms,
-                    u8::from(f.voiced)
-                );
-                if let Some(f0) = f.f0_hz {
-                    let _ = write!(s, "{f0}");
-                }
-                for v in f.reflection.iter().chain(&f.coefficients) {
-                    let _ = write!(s, ",{v}");
-                }
+                csv_row(&mut s, f);
                 if let Some(fm) = fm {
                     for i in 0..columns {
                         match fm.get(i) {

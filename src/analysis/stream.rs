@@ -443,6 +443,32 @@ impl StreamInfo {
     }
 }
 
+/// Reads `input` to its end through `converter`, handing `each` the converted blocks (the
+/// converter's tail included); `each` returns false to stop early. Returns whether it read to
+/// the end.
+fn each_block(
+    input: &mut AudioStream,
+    mut converter: impl RateConvert,
+    mut each: impl FnMut(&[f64]) -> bool,
+) -> Result<bool> {
+    let mut block = Vec::with_capacity(FILE_BLOCK_SAMPLES);
+    let mut converted = Vec::new();
+    loop {
+        block.clear();
+        if input.read(FILE_BLOCK_SAMPLES, &mut block)? == 0 {
+            break;
+        }
+        converted.clear();
+        converter.push(&block, &mut converted)?;
+        if !each(&converted) {
+            return Ok(false);
+        }
+    }
+    converted.clear();
+    converter.finish(&mut converted)?;
+    Ok(each(&converted))
+}
+
 /// Analyses the file at `path` in bounded memory: decoded and resampled a block at a time,
 /// twice (the loudness pass, then the frames). `start` hears what the first pass found and
 /// makes the state `S` (a writer, say) that `sink` then receives with every frame, in order,
@@ -476,26 +502,14 @@ pub fn analyze_file_with<S, C: RateConvert>(
 ) -> Result<(StreamInfo, S)> {
     let mut input = AudioStream::open(path)?;
     let from = input.sample_rate_hz();
-    let mut block = Vec::with_capacity(FILE_BLOCK_SAMPLES);
-    let mut resampled = Vec::new();
 
-    let mut resampler = converter(from)?;
     let mut meter = analyzer.loudness_meter();
     let mut samples = 0usize;
-    loop {
-        block.clear();
-        if input.read(FILE_BLOCK_SAMPLES, &mut block)? == 0 {
-            break;
-        }
-        resampled.clear();
-        resampler.push(&block, &mut resampled)?;
-        meter.push(&resampled);
-        samples += resampled.len();
-    }
-    resampled.clear();
-    resampler.finish(&mut resampled)?;
-    meter.push(&resampled);
-    samples += resampled.len();
+    each_block(&mut input, converter(from)?, |block| {
+        meter.push(block);
+        samples += block.len();
+        true
+    })?;
     let loud_level = meter.finish();
     let info = StreamInfo {
         input_sample_rate_hz: from,
@@ -508,7 +522,6 @@ pub fn analyze_file_with<S, C: RateConvert>(
     let mut state = start(&info)?;
 
     input.restart()?;
-    let mut resampler = converter(from)?;
     let failure = std::cell::RefCell::new(None);
     let mut deliver = |frame: Frame, signal: &[f64], residual: &[f64]| {
         if failure.borrow().is_none() {
@@ -518,22 +531,11 @@ pub fn analyze_file_with<S, C: RateConvert>(
         }
     };
     let mut stream = analyzer.stream(loud_level);
-    loop {
-        block.clear();
-        if input.read(FILE_BLOCK_SAMPLES, &mut block)? == 0 {
-            break;
-        }
-        resampled.clear();
-        resampler.push(&block, &mut resampled)?;
-        stream.push(&resampled, &mut deliver);
-        if failure.borrow().is_some() {
-            break;
-        }
-    }
-    if failure.borrow().is_none() {
-        resampled.clear();
-        resampler.finish(&mut resampled)?;
-        stream.push(&resampled, &mut deliver);
+    let complete = each_block(&mut input, converter(from)?, |block| {
+        stream.push(block, &mut deliver);
+        failure.borrow().is_none()
+    })?;
+    if complete {
         stream.finish(&mut deliver);
     }
     match failure.into_inner() {

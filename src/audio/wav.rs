@@ -370,21 +370,9 @@ pub struct AtomicFile {
 impl AtomicFile {
     /// Starts writing `path` (refused if it is a directory).
     pub fn create(path: &Path) -> Result<Self> {
-        let dir = match path.parent() {
-            Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-            _ => PathBuf::from("."),
-        };
-        if path.is_dir() {
-            return Err(Error::IsDirectory { path: path.into() });
-        }
-        let name = path
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_else(|| "out".into());
         // Hidden (lpvox skips dot files when it walks folders), and unique to this process and
         // call, so threads writing in parallel never share a temporary file.
-        let serial = TEMP_SERIAL.fetch_add(1, Ordering::Relaxed);
-        let tmp = dir.join(format!(".{name}.{}-{serial}.tmp", std::process::id()));
+        let tmp = temp_sibling(path, "tmp")?;
         let file = std::fs::File::create_new(&tmp).map_err(|e| Error::io(path, e))?;
         Ok(AtomicFile {
             path: path.into(),
