@@ -283,109 +283,205 @@ fn decoded_frame_budget(len: usize) -> usize {
 
 /// Decodes with symphonia, mixed to mono: (samples, source channels, rate).
 fn decode_symphonia(bytes: &[u8], path: &Path) -> Result<(Vec<f64>, usize, u32)> {
-    let decode_err = |reason: String| Error::Decode {
-        path: path.into(),
-        reason,
-    };
-    let mss = MediaSourceStream::new(Box::new(Cursor::new(bytes.to_vec())), Default::default());
-    let mut hint = Hint::new();
-    if let Some(ext) = path.extension().and_then(|e| e.to_str()) {
-        hint.with_extension(ext);
-    }
-    let mut format = symphonia::default::get_probe()
-        .probe(
-            &hint,
-            mss,
-            FormatOptions::default(),
-            MetadataOptions::default(),
-        )
-        .map_err(|_| {
-            decode_err("not an audio file lpvox can read (WAV, FLAC, Ogg Vorbis, MP3)".into())
-        })?;
-    let track = format
-        .default_track(TrackType::Audio)
-        .ok_or_else(|| decode_err("no audio track".into()))?;
-    let track_id = track.id;
-    let params = track
-        .codec_params
-        .as_ref()
-        .and_then(|p| p.audio())
-        .ok_or_else(|| decode_err("no audio codec parameters".into()))?
-        .clone();
-    let mut decoder = symphonia::default::get_codecs()
-        .make_audio_decoder(&params, &AudioDecoderOptions::default())
-        .map_err(|e| decode_err(format!("unsupported codec ({e})")))?;
+    let source = Box::new(Cursor::new(bytes.to_vec()));
+    let mut stream = SymphoniaStream::open(source, bytes.len(), path)?;
+    let mut samples = Vec::new();
+    while stream.decode_next(&mut samples)? {}
+    stream.finish()?;
+    Ok((samples, stream.channels, stream.rate))
+}
 
-    let mut channels = params.channels.as_ref().map_or(0, |c| c.count());
-    let mut rate = params.sample_rate.unwrap_or(0);
-    // Compressed audio can decode to far more than its size (a FLAC frame of a dozen bytes can
-    // hold 65 535 samples of one value), so the output is bounded by the input's size.
-    let budget = decoded_frame_budget(bytes.len());
-    // Mixed to mono packet by packet: one f64 per frame is all that is kept.
-    let mut samples: Vec<f64> = Vec::new();
-    let mut planes: Vec<Vec<f64>> = Vec::new();
-    let mut interleaved_index = 0usize;
-    let mut good_packets = 0usize;
-    let mut bad_packets = 0usize;
-    loop {
-        let packet = match format.next_packet() {
-            Ok(Some(p)) => p,
-            Ok(None) => break,
-            Err(SymError::IoError(e)) if e.kind() == std::io::ErrorKind::UnexpectedEof => break,
-            Err(SymError::ResetRequired) => break,
-            Err(e) => return Err(decode_err(format!("damaged stream ({e})"))),
+/// Symphonia's decoder pulled a packet at a time, mixed to mono: the whole-file decoder is this
+/// stream read to its end, and [`super::AudioStream`] reads long compressed files with it.
+pub(super) struct SymphoniaStream {
+    path: std::path::PathBuf,
+    format: Box<dyn symphonia::core::formats::FormatReader>,
+    decoder: Box<dyn symphonia::core::codecs::audio::AudioDecoder>,
+    track_id: u32,
+    /// Channels (the most any packet had) and the rate (every packet's).
+    pub(super) channels: usize,
+    pub(super) rate: u32,
+    budget: usize,
+    source_len: usize,
+    decoded: usize,
+    interleaved_index: usize,
+    good_packets: usize,
+    bad_packets: usize,
+    planes: Vec<Vec<f64>>,
+    /// The first packet's samples, decoded by `open` to learn the rate.
+    first: Vec<f64>,
+}
+
+impl SymphoniaStream {
+    /// Probes `source` (`source_len` bytes long) and decodes up to its first good packet, so
+    /// the rate is known.
+    pub(super) fn open(
+        source: Box<dyn symphonia::core::io::MediaSource>,
+        source_len: usize,
+        path: &Path,
+    ) -> Result<Self> {
+        let decode_err = |reason: String| Error::Decode {
+            path: path.into(),
+            reason,
         };
-        if packet.track_id != track_id {
-            continue;
+        let mss = MediaSourceStream::new(source, Default::default());
+        let mut hint = Hint::new();
+        if let Some(ext) = path.extension().and_then(|e| e.to_str()) {
+            hint.with_extension(ext);
         }
-        match decoder.decode(&packet) {
-            Ok(buf) => {
-                good_packets += 1;
-                let spec = buf.spec();
-                rate = spec.rate();
-                buf.copy_to_vecs_planar::<f64>(&mut planes);
-                let width = planes.len();
-                channels = channels.max(spec.channels().count()).max(width);
-                let frames = planes.iter().map(Vec::len).min().unwrap_or(0);
-                if samples.len() + frames > budget {
-                    return Err(decode_err(format!(
-                        "decodes to more than {budget} samples per channel from {} bytes \
-                         (damaged, or almost all digital silence); lpvox reads at most \
-                         {DECODED_FRAMES_PER_BYTE} per byte beyond the first {MIN_DECODED_FRAMES}",
-                        bytes.len()
-                    )));
+        let format = symphonia::default::get_probe()
+            .probe(
+                &hint,
+                mss,
+                FormatOptions::default(),
+                MetadataOptions::default(),
+            )
+            .map_err(|_| {
+                decode_err("not an audio file lpvox can read (WAV, FLAC, Ogg Vorbis, MP3)".into())
+            })?;
+        let track = format
+            .default_track(TrackType::Audio)
+            .ok_or_else(|| decode_err("no audio track".into()))?;
+        let track_id = track.id;
+        let params = track
+            .codec_params
+            .as_ref()
+            .and_then(|p| p.audio())
+            .ok_or_else(|| decode_err("no audio codec parameters".into()))?
+            .clone();
+        let decoder = symphonia::default::get_codecs()
+            .make_audio_decoder(&params, &AudioDecoderOptions::default())
+            .map_err(|e| decode_err(format!("unsupported codec ({e})")))?;
+        let mut stream = SymphoniaStream {
+            path: path.into(),
+            format,
+            decoder,
+            track_id,
+            channels: params.channels.as_ref().map_or(0, |c| c.count()),
+            rate: 0,
+            // Compressed audio can decode to far more than its size (a FLAC frame of a dozen
+            // bytes can hold 65 535 samples of one value), so the output is bounded by the
+            // input's size.
+            budget: decoded_frame_budget(source_len),
+            source_len,
+            decoded: 0,
+            interleaved_index: 0,
+            good_packets: 0,
+            bad_packets: 0,
+            planes: Vec::new(),
+            first: Vec::new(),
+        };
+        let mut first = Vec::new();
+        while stream.good_packets == 0 && stream.decode_next(&mut first)? {}
+        if stream.good_packets == 0 {
+            stream.rate = params.sample_rate.unwrap_or(0);
+        }
+        stream.first = first;
+        Ok(stream)
+    }
+
+    fn error(&self, reason: String) -> Error {
+        Error::Decode {
+            path: self.path.clone(),
+            reason,
+        }
+    }
+
+    /// Decodes the next packet of the track, appending its mono samples to `out`; false at the
+    /// end of the stream.
+    pub(super) fn decode_next(&mut self, out: &mut Vec<f64>) -> Result<bool> {
+        if !self.first.is_empty() {
+            out.append(&mut self.first);
+            return Ok(true);
+        }
+        loop {
+            let packet = match self.format.next_packet() {
+                Ok(Some(p)) => p,
+                Ok(None) => return Ok(false),
+                Err(SymError::IoError(e)) if e.kind() == std::io::ErrorKind::UnexpectedEof => {
+                    return Ok(false);
                 }
-                for (c, plane) in planes.iter().enumerate() {
-                    if let Some((i, &value)) = plane[..frames]
-                        .iter()
-                        .enumerate()
-                        .find(|(_, v)| !v.is_finite())
-                    {
-                        return Err(Error::NonFinite {
-                            path: path.into(),
-                            index: interleaved_index + i * width + c,
-                            value,
-                        });
-                    }
-                }
-                let scale = 1.0 / width.max(1) as f64;
-                samples
-                    .extend((0..frames).map(|i| planes.iter().map(|p| p[i]).sum::<f64>() * scale));
-                interleaved_index += frames * width;
+                Err(SymError::ResetRequired) => return Ok(false),
+                Err(e) => return Err(self.error(format!("damaged stream ({e})"))),
+            };
+            if packet.track_id != self.track_id {
+                continue;
             }
-            Err(SymError::DecodeError(_)) | Err(SymError::IoError(_)) => bad_packets += 1,
-            Err(e) => return Err(decode_err(format!("decoding failed ({e})"))),
+            let buf = match self.decoder.decode(&packet) {
+                Ok(buf) => buf,
+                Err(SymError::DecodeError(_)) | Err(SymError::IoError(_)) => {
+                    self.bad_packets += 1;
+                    continue;
+                }
+                Err(e) => return Err(self.error(format!("decoding failed ({e})"))),
+            };
+            self.good_packets += 1;
+            let spec = buf.spec();
+            if self.good_packets == 1 {
+                self.rate = spec.rate();
+            } else if spec.rate() != self.rate {
+                return Err(Error::Decode {
+                    path: self.path.clone(),
+                    reason: format!(
+                        "the sample rate changes from {} Hz to {} Hz within the stream",
+                        self.rate,
+                        spec.rate()
+                    ),
+                });
+            }
+            buf.copy_to_vecs_planar::<f64>(&mut self.planes);
+            let width = self.planes.len();
+            self.channels = self.channels.max(spec.channels().count()).max(width);
+            let frames = self.planes.iter().map(Vec::len).min().unwrap_or(0);
+            if self.decoded + frames > self.budget {
+                return Err(Error::Decode {
+                    path: self.path.clone(),
+                    reason: format!(
+                        "decodes to more than {} samples per channel from {} bytes \
+                         (damaged, or almost all digital silence); lpvox reads at most \
+                         {DECODED_FRAMES_PER_BYTE} per byte beyond the first \
+                         {MIN_DECODED_FRAMES}",
+                        self.budget, self.source_len
+                    ),
+                });
+            }
+            for (c, plane) in self.planes.iter().enumerate() {
+                if let Some((i, &value)) = plane[..frames]
+                    .iter()
+                    .enumerate()
+                    .find(|(_, v)| !v.is_finite())
+                {
+                    return Err(Error::NonFinite {
+                        path: self.path.clone(),
+                        index: self.interleaved_index + i * width + c,
+                        value,
+                    });
+                }
+            }
+            let scale = 1.0 / width.max(1) as f64;
+            let planes = &self.planes;
+            out.extend((0..frames).map(|i| planes.iter().map(|p| p[i]).sum::<f64>() * scale));
+            self.interleaved_index += frames * width;
+            self.decoded += frames;
+            return Ok(true);
         }
     }
-    if good_packets == 0 && bad_packets > 0 {
-        return Err(decode_err(format!(
-            "damaged audio data: none of {bad_packets} packets decoded"
-        )));
+
+    /// The checks only the end can make: some packet decoded, some channel declared.
+    pub(super) fn finish(&self) -> Result<()> {
+        if self.good_packets == 0 && self.bad_packets > 0 {
+            return Err(self.error(format!(
+                "damaged audio data: none of {} packets decoded",
+                self.bad_packets
+            )));
+        }
+        if self.channels == 0 && self.good_packets > 0 {
+            return Err(Error::NoChannels {
+                path: self.path.clone(),
+            });
+        }
+        Ok(())
     }
-    if channels == 0 && good_packets > 0 {
-        return Err(Error::NoChannels { path: path.into() });
-    }
-    Ok((samples, channels, rate))
 }
 
 #[cfg(test)]

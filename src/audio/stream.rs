@@ -10,8 +10,9 @@ use std::fs::File;
 use std::io::{BufReader, Read};
 use std::path::{Path, PathBuf};
 
-use super::decode::{WavError, is_readable_kind, open_wav};
+use super::decode::{SymphoniaStream, WavError, is_readable_kind, open_wav};
 use super::{Audio, mix_to_mono, read_audio};
+use super::{MAX_SAMPLE_RATE_HZ, MIN_SAMPLE_RATE_HZ};
 use crate::error::{Error, Result};
 
 /// Mono samples of a file, block by block.
@@ -35,6 +36,13 @@ enum Source {
     Memory {
         audio: Audio,
         position: usize,
+    },
+    Compressed {
+        decoder: Box<SymphoniaStream>,
+        /// Decoded samples not yet handed out, from `position`.
+        pending: Vec<f64>,
+        position: usize,
+        ended: bool,
     },
 }
 
@@ -71,15 +79,15 @@ impl AudioStream {
             // them (and refuses devices), and the samples are served from memory.
             return Self::from_audio(path, read_audio(path)?);
         }
-        let mut magic = [0u8; 12];
-        let is_riff_wave = File::open(path)
-            .and_then(|mut f| f.read_exact(&mut magic))
-            .is_ok()
-            && &magic[0..4] == b"RIFF"
-            && &magic[8..12] == b"WAVE";
+        // The start of the file: the RIFF magic, and the fmt chunk that names an encoding.
+        let mut head = Vec::new();
+        File::open(path)
+            .and_then(|f| f.take(1 << 16).read_to_end(&mut head))
+            .map_err(|e| Error::io(path, e))?;
+        let is_riff_wave = head.len() >= 12 && &head[0..4] == b"RIFF" && &head[8..12] == b"WAVE";
         if is_riff_wave {
             let file = File::open(path).map_err(|e| Error::io(path, e))?;
-            match open_wav(BufReader::with_capacity(1 << 16, file), None, path) {
+            match open_wav(BufReader::with_capacity(1 << 16, file), Some(&head), path) {
                 Ok(reader) => {
                     let spec = reader.spec();
                     let declared = reader.len() as usize;
@@ -101,11 +109,43 @@ impl AudioStream {
                     });
                 }
                 Err(WavError::Fatal(e)) => return Err(e),
-                // Encodings hound lacks: the whole-file decoder tries symphonia.
-                Err(WavError::Unsupported(_)) => {}
+                // Encodings hound lacks: symphonia may read them, else hound's reason stands.
+                Err(WavError::Unsupported(reason)) => {
+                    return Self::compressed(path, meta.len()).map_err(|_| Error::Decode {
+                        path: path.into(),
+                        reason,
+                    });
+                }
             }
         }
-        Self::from_audio(path, read_audio(path)?)
+        Self::compressed(path, meta.len())
+    }
+
+    /// FLAC, Ogg Vorbis, MP3 and the WAV encodings hound lacks, decoded a packet at a time.
+    fn compressed(path: &Path, len: u64) -> Result<Self> {
+        let file = File::open(path).map_err(|e| Error::io(path, e))?;
+        let len = usize::try_from(len).unwrap_or(usize::MAX);
+        let decoder = SymphoniaStream::open(Box::new(file), len, path)?;
+        if !(MIN_SAMPLE_RATE_HZ..=MAX_SAMPLE_RATE_HZ).contains(&decoder.rate) {
+            return Err(Error::SampleRate {
+                path: path.into(),
+                sample_rate_hz: decoder.rate,
+            });
+        }
+        Ok(AudioStream {
+            path: path.into(),
+            sample_rate_hz: decoder.rate,
+            channels: decoder.channels,
+            source: Source::Compressed {
+                decoder: Box::new(decoder),
+                pending: Vec::new(),
+                position: 0,
+                ended: false,
+            },
+            read: 0,
+            delivered: 0,
+            interleaved: Vec::new(),
+        })
     }
 
     fn from_audio(path: &Path, audio: Audio) -> Result<Self> {
@@ -124,7 +164,7 @@ impl AudioStream {
     pub fn restart(&mut self) -> Result<()> {
         match &mut self.source {
             Source::Memory { position, .. } => *position = 0,
-            Source::Wav { .. } => *self = Self::open(&self.path)?,
+            Source::Wav { .. } | Source::Compressed { .. } => *self = Self::open(&self.path)?,
         }
         self.read = 0;
         self.delivered = 0;
@@ -154,6 +194,29 @@ impl AudioStream {
             Source::Memory { audio, position } => {
                 let end = (*position + max_samples).min(audio.samples.len());
                 out.extend_from_slice(&audio.samples[*position..end]);
+                let n = end - *position;
+                *position = end;
+                n
+            }
+            Source::Compressed {
+                decoder,
+                pending,
+                position,
+                ended,
+            } => {
+                while pending.len() - *position < max_samples && !*ended {
+                    if *position > 0 {
+                        pending.drain(..*position);
+                        *position = 0;
+                    }
+                    if !decoder.decode_next(pending)? {
+                        *ended = true;
+                        decoder.finish()?;
+                    }
+                }
+                self.channels = decoder.channels;
+                let end = (*position + max_samples).min(pending.len());
+                out.extend_from_slice(&pending[*position..end]);
                 let n = end - *position;
                 *position = end;
                 n
@@ -253,6 +316,7 @@ mod tests {
             "slt-fox-44k1-s24-stereo.wav",
             "slt-fox-16k.flac",
             "slt-fox-16k.mp3",
+            "slt-fox-16k.ogg",
         ] {
             let path = samples_dir().join(name);
             let whole = read_audio(&path).unwrap();
