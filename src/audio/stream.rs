@@ -1,10 +1,11 @@
 //! Reading audio a block at a time, for recordings too long to hold in memory.
 //!
-//! WAV (hound's PCM and float encodings) is read straight from the file, so memory stays bounded
-//! whatever the file's length. Other formats (FLAC, Ogg Vorbis, MP3, WAV encodings hound lacks)
-//! are decoded whole by [`read_audio`] and then handed out in blocks. Either way the blocks,
-//! joined, are exactly the samples [`read_audio`] returns, and the same checks apply (a bad
-//! sample or a truncated file is an error when the stream reaches it).
+//! WAV (hound's PCM and float encodings) is read straight from the file; FLAC, Ogg Vorbis, MP3
+//! and the WAV encodings hound lacks are decoded by symphonia a packet at a time; so memory
+//! stays bounded whatever the file's length. Only a pipe (read once) is decoded whole by
+//! [`read_audio`] and then handed out in blocks. Either way the blocks, joined, are exactly the
+//! samples [`read_audio`] returns, and the same checks apply (a bad sample or a truncated file
+//! is an error when the stream reaches it).
 
 use std::fs::File;
 use std::io::{BufReader, Read};
