@@ -344,4 +344,55 @@ proptest! {
         }
         prop_assert!(analysis.residual.iter().all(|x| x.is_finite()));
     }
+
+    /// For any finite signal and any cutting of it into blocks: ⌈len / hop⌉ frames whose hops
+    /// tile the signal, and the streamed analysis gives exactly the whole-signal frames.
+    #[test]
+    fn frames_tile_the_signal_and_streaming_changes_nothing(
+        samples in prop::collection::vec(prop_oneof![
+            -1.0f64..1.0,
+            (-1e6f64..1e6),
+            Just(0.0),
+            (-1e-12f64..1e-12),
+        ], 0..4000),
+        cuts in prop::collection::vec(1usize..1500, 1..8),
+        fps in prop_oneof![Just(60.0), Just(100.0), Just(47.3)],
+    ) {
+        let config = AnalysisConfig { frame_rate_hz: fps, ..AnalysisConfig::default() };
+        let mut analyzer = Analyzer::new(config).unwrap();
+        let whole = analyzer.analyze(&samples);
+        let hop = config.hop_samples();
+        prop_assert_eq!(whole.frames.len(), (samples.len() as f64 / hop).ceil() as usize);
+        let mut end = 0;
+        for f in &whole.frames {
+            prop_assert_eq!(f.start_sample, end);
+            prop_assert!(f.end_sample > f.start_sample);
+            end = f.end_sample;
+        }
+        prop_assert_eq!(end, samples.len());
+        // The same signal in blocks of the sizes `cuts` gives, repeated.
+        let mut meter = analyzer.loudness_meter();
+        let mut blocks = Vec::new();
+        let mut at = 0;
+        for size in cuts.iter().cycle() {
+            if at >= samples.len() {
+                break;
+            }
+            let to = (at + size).min(samples.len());
+            blocks.push(&samples[at..to]);
+            at = to;
+        }
+        for b in &blocks {
+            meter.push(b);
+        }
+        let loud = meter.finish();
+        let mut frames = Vec::new();
+        let mut sink = |f: Frame, _: &[f64], _: &[f64]| frames.push(f);
+        let mut stream = analyzer.stream(loud);
+        for b in &blocks {
+            stream.push(b, &mut sink);
+        }
+        stream.finish(&mut sink);
+        prop_assert_eq!(frames, whole.frames);
+    }
 }
