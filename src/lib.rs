@@ -6,6 +6,7 @@ pub mod audio;
 pub mod error;
 pub mod lipsync;
 pub mod synth;
+mod tail;
 
 pub use analysis::{Analysis, AnalysisConfig, Analyzer, Frame, WindowKind};
 pub use audio::{Audio, read_audio};

@@ -18,13 +18,11 @@ use std::path::Path;
 
 use crate::audio::{AudioStream, RateConvert, StreamResampler};
 use crate::error::Result;
+use crate::tail::Tail;
 
 use super::filter::{inverse_filter, pre_emphasis_coefficient};
 use super::pitch::{F0Path, FramePitch, PrepareStream, VOICING_SWITCH_COST, VoicingPath};
 use super::{Analyzer, Frame, SignalView, emphasis_into_predictor, loud_level};
-
-/// Samples a buffer may hold unused at its front before it is compacted.
-const COMPACT_SAMPLES: usize = 1 << 15;
 
 /// Frame timing shared by the two passes: frame n owns the hop [round(n·hop), round((n+1)·hop))
 /// and is centred at (n + ½)·hop; a signal of `len` samples has ⌈len / hop⌉ frames.
@@ -65,37 +63,13 @@ impl FrameClock {
     }
 }
 
-/// A growing signal buffer that forgets its front: holds samples `base..base + data.len()`.
-#[derive(Clone, Debug, Default)]
-struct Tail {
-    data: Vec<f64>,
-    base: usize,
-}
-
 impl Tail {
-    fn end(&self) -> usize {
-        self.base + self.data.len()
-    }
-
-    /// Forgets the samples below `keep_from` (in large steps, so the copying stays cheap).
-    fn forget_below(&mut self, keep_from: usize) {
-        let drop = keep_from.saturating_sub(self.base).min(self.data.len());
-        if drop >= COMPACT_SAMPLES && drop * 2 >= self.data.len() {
-            self.data.drain(..drop);
-            self.base += drop;
-        }
-    }
-
     fn view(&self, len: usize) -> SignalView<'_> {
         SignalView {
             samples: &self.data,
             base: self.base,
             len,
         }
-    }
-
-    fn slice(&self, from: usize, to: usize) -> &[f64] {
-        &self.data[from - self.base..to - self.base]
     }
 }
 
@@ -710,7 +684,7 @@ mod tests {
         // Buffers stay within a few compaction steps, whatever the signal's length, and frames
         // wait for their decisions a fraction of a second.
         assert!(
-            most_samples < 4 * super::COMPACT_SAMPLES,
+            most_samples < 4 * crate::tail::COMPACT_SAMPLES,
             "{most_samples} samples held"
         );
         assert!(most_frames < 60, "{most_frames} frames undecided");

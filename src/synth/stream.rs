@@ -35,46 +35,11 @@ use super::{
 use crate::analysis::filter::pre_emphasis_coefficient;
 use crate::analysis::{AnalysisConfig, Frame};
 use crate::error::{Error, Result};
+use crate::tail::Tail;
 
 /// Samples before the pulse search's position that a pulse found there can still write to (a
 /// pulse found at sample n starts after n − 1 and reaches back half a sinc kernel).
 pub const PULSE_REACH: usize = 16;
-
-/// Samples a window may hold unused at its front before it is compacted.
-const COMPACT_SAMPLES: usize = 1 << 14;
-
-/// A growing buffer of samples `base..base + data.len()` that forgets its front.
-#[derive(Clone, Debug, Default)]
-struct Window {
-    data: Vec<f64>,
-    base: usize,
-}
-
-impl Window {
-    fn end(&self) -> usize {
-        self.base + self.data.len()
-    }
-
-    /// Extends with zeros to cover samples below `end`.
-    fn cover(&mut self, end: usize) {
-        if end > self.end() {
-            let len = end - self.base;
-            self.data.resize(len, 0.0);
-        }
-    }
-
-    fn at(&mut self, n: usize) -> &mut f64 {
-        &mut self.data[n - self.base]
-    }
-
-    fn forget_below(&mut self, keep_from: usize) {
-        let drop = keep_from.saturating_sub(self.base).min(self.data.len());
-        if drop >= COMPACT_SAMPLES && drop * 2 >= self.data.len() {
-            self.data.drain(..drop);
-            self.base += drop;
-        }
-    }
-}
 
 /// What the synthesis keeps of one frame.
 #[derive(Clone, Debug)]
@@ -123,7 +88,7 @@ pub struct SynthStream {
     inverse_block: usize,
 
     /// The excitation, final below `final_end`.
-    excitation: Window,
+    excitation: Tail,
     final_end: usize,
     /// Synthetic excitation: next sample of the pulse search, its phase, the noise.
     search: usize,
@@ -214,7 +179,7 @@ impl Synthesizer {
             inverse: LatticeInverse::new(order),
             inverse_stages: StageCoefficients::identity(order),
             inverse_block: 0,
-            excitation: Window::default(),
+            excitation: Tail::default(),
             final_end: 0,
             search: 0,
             phase: 0.5,
