@@ -540,16 +540,25 @@ pub fn track_f0(
 }
 
 /// [`track_f0`] a frame at a time: a run's frames are decided when it ends or when every
-/// surviving path through it agrees on them (as [`VoicingPath`]).
+/// surviving path through it agrees on them (as [`VoicingPath`]). A frame's first
+/// [`MAX_CANDIDATES`] candidates are considered (the tracker gives no more).
 #[derive(Clone, Debug)]
 pub struct F0Path {
     jump: f64,
     f0_min_hz: f64,
-    /// Best score into each candidate of the run's last frame.
+    /// Best score into each candidate of the run's last frame, and the next frame's scratch.
     total: Vec<f64>,
+    next_total: Vec<f64>,
     /// The undecided frames of the current run: their candidate F0s and back-pointers.
-    f0s: std::collections::VecDeque<Vec<f64>>,
-    back: std::collections::VecDeque<Vec<usize>>,
+    nodes: std::collections::VecDeque<F0Node>,
+}
+
+/// One undecided frame of an F0 run.
+#[derive(Clone, Copy, Debug)]
+struct F0Node {
+    f0: [f64; MAX_CANDIDATES],
+    back: [u8; MAX_CANDIDATES],
+    len: u8,
 }
 
 impl F0Path {
@@ -558,9 +567,9 @@ impl F0Path {
         F0Path {
             jump: OCTAVE_JUMP_COST * (0.01 / frame_step_s),
             f0_min_hz,
-            total: Vec::new(),
-            f0s: std::collections::VecDeque::new(),
-            back: std::collections::VecDeque::new(),
+            total: Vec::with_capacity(MAX_CANDIDATES),
+            next_total: Vec::with_capacity(MAX_CANDIDATES),
+            nodes: std::collections::VecDeque::new(),
         }
     }
 
@@ -576,43 +585,57 @@ impl F0Path {
             out.push(None);
             return;
         }
-        let f0s: Vec<f64> = pitch.candidates.iter().map(|c| c.f0_hz).collect();
-        match self.f0s.back() {
+        let candidates = &pitch.candidates[..pitch.candidates.len().min(MAX_CANDIDATES)];
+        let mut node = F0Node {
+            f0: [0.0; MAX_CANDIDATES],
+            back: [0; MAX_CANDIDATES],
+            len: candidates.len() as u8,
+        };
+        for (slot, c) in node.f0.iter_mut().zip(candidates) {
+            *slot = c.f0_hz;
+        }
+        match self.nodes.back() {
             None => {
-                self.total = pitch.candidates.iter().map(|c| self.score(c)).collect();
-                self.back.push_back(vec![0; f0s.len()]);
+                self.total.clear();
+                for c in candidates {
+                    self.total.push(self.score(c));
+                }
             }
             Some(prev) => {
-                let mut next_total = Vec::with_capacity(f0s.len());
-                let mut next_back = Vec::with_capacity(f0s.len());
-                for c in &pitch.candidates {
-                    let (arg, val) = prev
+                let prev_f0 = &prev.f0[..usize::from(prev.len)];
+                self.next_total.clear();
+                for (slot, c) in node.back.iter_mut().zip(candidates) {
+                    let (arg, val) = prev_f0
                         .iter()
                         .zip(&self.total)
                         .map(|(p, t)| t - self.jump * (c.f0_hz / p).log2().abs())
                         .enumerate()
                         .max_by(|a, b| a.1.total_cmp(&b.1))
                         .unwrap_or((0, 0.0));
-                    next_total.push(val + self.score(c));
-                    next_back.push(arg);
+                    self.next_total.push(val + self.score(c));
+                    *slot = arg as u8;
                 }
-                self.total = next_total;
-                self.back.push_back(next_back);
+                std::mem::swap(&mut self.total, &mut self.next_total);
             }
         }
-        self.f0s.push_back(f0s);
+        self.nodes.push_back(node);
         // Frames every survivor agrees on are final.
-        let mut states: Vec<usize> = (0..self.total.len()).collect();
-        for j in (1..self.back.len()).rev() {
-            for s in &mut states {
-                *s = self.back[j][*s];
+        let mut states = [0u8; MAX_CANDIDATES];
+        let count = self.total.len();
+        for (i, s) in states.iter_mut().enumerate().take(count) {
+            *s = i as u8;
+        }
+        for j in (1..self.nodes.len()).rev() {
+            let back = &self.nodes[j].back;
+            for s in &mut states[..count] {
+                *s = back[usize::from(*s)];
             }
-            if states.iter().all(|&s| s == states[0]) {
-                self.emit_through(j - 1, states[0], out);
+            if states[..count].iter().all(|&s| s == states[0]) {
+                self.emit_through(j - 1, usize::from(states[0]), out);
                 return;
             }
         }
-        if self.back.len() > MAX_UNDECIDED_FRAMES {
+        if self.nodes.len() > MAX_UNDECIDED_FRAMES {
             self.finish(out);
         }
     }
@@ -622,16 +645,16 @@ impl F0Path {
         let start = out.len();
         out.resize(start + j + 1, None);
         for i in (0..=j).rev() {
-            out[start + i] = Some(self.f0s[i][idx]);
-            idx = self.back[i][idx];
+            let node = &self.nodes[i];
+            out[start + i] = Some(node.f0[idx]);
+            idx = usize::from(node.back[idx]);
         }
-        self.f0s.drain(..=j);
-        self.back.drain(..=j);
+        self.nodes.drain(..=j);
     }
 
     /// Ends the current run (its best final candidate, traced back); appends its F0s to `out`.
     pub fn finish(&mut self, out: &mut Vec<Option<f64>>) {
-        if self.f0s.is_empty() {
+        if self.nodes.is_empty() {
             return;
         }
         let idx = self
@@ -640,7 +663,7 @@ impl F0Path {
             .enumerate()
             .max_by(|a, b| a.1.total_cmp(b.1))
             .map_or(0, |(i, _)| i);
-        let last = self.f0s.len() - 1;
+        let last = self.nodes.len() - 1;
         self.emit_through(last, idx, out);
         self.total.clear();
     }
