@@ -4,7 +4,7 @@
 
 use super::classes::{PhonemeClass, Shape};
 use super::decode::CostMatrix;
-use super::features::{FeatureMatrix, cepstral_features, log_spectra, relative_level_db};
+use super::features::{FeatureMatrix, cepstral_feature_chunks, log_spectra, relative_level_db};
 use super::gmm::{DiagonalGmm, GmmScorer, GmmScratch, fast_exp, fast_ln};
 use super::references::{MixtureModel, TemplateSet};
 use crate::analysis::Frame;
@@ -112,10 +112,55 @@ pub fn classify_mixtures<L: Copy>(
     frame_rate_hz: f64,
     model: &MixtureModel<L>,
 ) -> FrameScores<L> {
-    classify_features(
-        &cepstral_features(frames, frame_rate_hz, &model.features),
-        model,
-    )
+    let mut scores = classify_features(&FeatureMatrix::empty(model.features.dims()), model);
+    cepstral_feature_chunks(
+        frames,
+        frame_rate_hz,
+        &model.features,
+        FEATURE_CHUNK_FRAMES,
+        |_, rows| scores.append(classify_features(rows, model)),
+    );
+    scores
+}
+
+/// Frames of features computed and classified at a time by [`classify_mixtures`] (about 2 MB of
+/// features at the default 36 dimensions).
+pub const FEATURE_CHUNK_FRAMES: usize = 8192;
+
+/// [`classify_mixtures`] for two models over the same features (the phoneme and the shape
+/// model), each chunk of features computed once.
+pub fn classify_mixture_pair<A: Copy, B: Copy>(
+    frames: &[Frame],
+    frame_rate_hz: f64,
+    first: &MixtureModel<A>,
+    second: &MixtureModel<B>,
+) -> (FrameScores<A>, FrameScores<B>) {
+    debug_assert!(first.features == second.features);
+    let empty = FeatureMatrix::empty(first.features.dims());
+    let (mut a, mut b) = (
+        classify_features(&empty, first),
+        classify_features(&empty, second),
+    );
+    cepstral_feature_chunks(
+        frames,
+        frame_rate_hz,
+        &first.features,
+        FEATURE_CHUNK_FRAMES,
+        |_, rows| {
+            a.append(classify_features(rows, first));
+            b.append(classify_features(rows, second));
+        },
+    );
+    (a, b)
+}
+
+impl<L> FrameScores<L> {
+    /// Appends the scores of the frames after these (same labels).
+    pub fn append(&mut self, mut later: FrameScores<L>) {
+        debug_assert_eq!(self.costs.labels, later.costs.labels);
+        self.costs.data.append(&mut later.costs.data);
+        self.candidates.append(&mut later.candidates);
+    }
 }
 
 /// [`classify_mixtures`] on features already computed with the model's feature settings:

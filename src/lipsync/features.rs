@@ -112,6 +112,14 @@ pub struct FeatureMatrix {
 }
 
 impl FeatureMatrix {
+    /// A matrix of no frames.
+    pub fn empty(dims: usize) -> Self {
+        FeatureMatrix {
+            dims,
+            data: Vec::new(),
+        }
+    }
+
     /// Number of frames.
     pub fn frames(&self) -> usize {
         self.data.len().checked_div(self.dims).unwrap_or(0)
@@ -252,6 +260,134 @@ pub fn cepstral_features(
     FeatureMatrix { dims, data }
 }
 
+/// [`cepstral_features`] a chunk at a time, in bounded memory: `each(first, rows)` gets the
+/// features of frames `first..first + rows.frames()` for consecutive chunks of `chunk_frames`,
+/// the same values as the whole matrix. The cepstral mean is summed over the frames first (in
+/// the same order); the deltas are local, so each chunk is computed with a margin of
+/// neighbours.
+pub fn cepstral_feature_chunks(
+    frames: &[Frame],
+    frame_rate_hz: f64,
+    config: &FeatureConfig,
+    chunk_frames: usize,
+    mut each: impl FnMut(usize, &FeatureMatrix),
+) {
+    let n = frames.len();
+    if n == 0 {
+        return;
+    }
+    let dims = config.dims();
+    let stat = config.static_dims();
+    let nc = config.cepstra;
+    let level = relative_level_db(frames);
+    let mut cepstrum = vec![0.0; nc];
+    let mut mean = vec![0.0; nc];
+    if config.mean_normalisation {
+        let speech = level
+            .iter()
+            .filter(|&&l| l > -config.speech_floor_db)
+            .count();
+        let all = speech < 10;
+        let mut members = 0usize;
+        for (t, f) in frames.iter().enumerate() {
+            if all || level[t] > -config.speech_floor_db {
+                lpc_cepstrum(&f.coefficients, &mut cepstrum);
+                for (m, v) in mean.iter_mut().zip(&cepstrum) {
+                    *m += v;
+                }
+                members += 1;
+            }
+        }
+        for m in &mut mean {
+            *m /= members as f64;
+        }
+    }
+    let half = ((config.delta_half_width_s * frame_rate_hz).round() as usize).max(1);
+    let margin = if config.deltas {
+        half * (1 + usize::from(config.accelerations))
+    } else {
+        0
+    };
+    let chunk_frames = chunk_frames.max(1);
+    let mut local = Vec::new();
+    let mut rows = FeatureMatrix {
+        dims,
+        data: Vec::new(),
+    };
+    for first in (0..n).step_by(chunk_frames) {
+        let last = (first + chunk_frames).min(n);
+        let (lo, hi) = (first.saturating_sub(margin), (last + margin).min(n));
+        local.clear();
+        local.resize((hi - lo) * dims, 0.0);
+        for t in lo..hi {
+            let row = &mut local[(t - lo) * dims..(t - lo) * dims + stat];
+            lpc_cepstrum(&frames[t].coefficients, &mut row[..nc]);
+            let mut j = nc;
+            if config.energy {
+                row[j] = level[t].max(-80.0) / 20.0;
+                j += 1;
+            }
+            if config.voicing {
+                row[j] = frames[t].voicing_error;
+            }
+            if config.mean_normalisation {
+                for (v, m) in row[..nc].iter_mut().zip(&mean) {
+                    *v -= m;
+                }
+            }
+        }
+        if config.deltas {
+            let span = (lo, hi, n);
+            deltas_within(&mut local, dims, 0, stat, stat, half, frame_rate_hz, span);
+            if config.accelerations {
+                deltas_within(
+                    &mut local,
+                    dims,
+                    stat,
+                    2 * stat,
+                    stat,
+                    half,
+                    frame_rate_hz,
+                    span,
+                );
+            }
+        }
+        rows.data.clear();
+        rows.data
+            .extend_from_slice(&local[(first - lo) * dims..(last - lo) * dims]);
+        each(first, &rows);
+    }
+}
+
+/// [`deltas`] on the rows `lo..hi` of a signal of `n` frames: neighbours past the signal's ends
+/// repeat its end frames, as in the whole matrix; rows whose neighbours lie outside `lo..hi`
+/// (but inside the signal) come out wrong and must not be used.
+#[allow(clippy::too_many_arguments)]
+fn deltas_within(
+    data: &mut [f64],
+    stride: usize,
+    src: usize,
+    dst: usize,
+    count: usize,
+    half: usize,
+    frame_rate_hz: f64,
+    (lo, hi, n): (usize, usize, usize),
+) {
+    let norm: f64 = 2.0 * (1..=half).map(|k| (k * k) as f64).sum::<f64>();
+    let scale = frame_rate_hz / norm;
+    for t in lo..hi {
+        for j in 0..count {
+            let mut acc = 0.0;
+            for k in 1..=half {
+                let next = (t + k).min(n - 1).min(hi - 1) - lo;
+                let prev = t.saturating_sub(k).max(lo) - lo;
+                acc += k as f64 * (data[next * stride + src + j] - data[prev * stride + src + j]);
+            }
+            data[(t - lo) * stride + dst + j] = acc * scale;
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -370,5 +506,49 @@ mod tests {
         let stat = config.static_dims();
         let energy_delta = fr.row(15)[stat + 6];
         assert!((energy_delta - 3.0).abs() < 1e-9, "{energy_delta}");
+    }
+
+    #[test]
+    fn chunked_features_equal_the_whole_matrix() {
+        let mut rng = rand::rngs::ChaCha8Rng::seed_from_u64(21);
+        let frames: Vec<Frame> = (0..230)
+            .map(|t| {
+                let k: Vec<f64> = (0..12).map(|_| rng.random_range(-0.9..0.9)).collect();
+                let mut a = vec![0.0; 12];
+                reflection_to_lpc(&k, &mut a);
+                let loud = if (t / 40) % 2 == 0 { 0.3 } else { 1e-4 };
+                frame(
+                    a,
+                    loud * rng.random_range(0.5..1.0),
+                    rng.random_range(0.0..1.0),
+                )
+            })
+            .collect();
+        for config in [
+            FeatureConfig::default(),
+            FeatureConfig {
+                accelerations: true,
+                ..FeatureConfig::default()
+            },
+            FeatureConfig {
+                deltas: false,
+                mean_normalisation: false,
+                ..FeatureConfig::default()
+            },
+        ] {
+            for n in [0, 1, 5, 230] {
+                let whole = cepstral_features(&frames[..n], 60.0, &config);
+                for chunk in [1, 3, 7, 64, 1000] {
+                    let mut got = Vec::new();
+                    let mut next = 0;
+                    cepstral_feature_chunks(&frames[..n], 60.0, &config, chunk, |first, rows| {
+                        assert_eq!(first, next);
+                        next += rows.frames();
+                        got.extend_from_slice(&rows.data);
+                    });
+                    assert_eq!(got, whole.data, "{config:?}, {n} frames, chunks of {chunk}");
+                }
+            }
+        }
     }
 }

@@ -262,12 +262,14 @@ pub fn lipsync_frames(
         ClassifierKind::Mixture => {
             let pm = refs.phoneme_model.as_ref().expect("checked");
             let sm = refs.shape_model.as_ref().expect("checked");
-            let raw = features::cepstral_features(frames, rate, &pm.features);
-            let ps = classify::classify_features(&raw, pm);
-            let ss = if sm.features == pm.features {
-                classify::classify_features(&raw, sm)
+            // Features a chunk at a time: the whole matrix is never held.
+            let (ps, ss) = if sm.features == pm.features {
+                classify::classify_mixture_pair(frames, rate, pm, sm)
             } else {
-                classify_mixtures(frames, rate, sm)
+                (
+                    classify_mixtures(frames, rate, pm),
+                    classify_mixtures(frames, rate, sm),
+                )
             };
             // Shape model columns in Shape order (missing shapes unavailable).
             let mut costs = decode::CostMatrix::zeros(frames.len(), Shape::ALL.len());
