@@ -184,19 +184,16 @@ fn deltas(
     frame_rate_hz: f64,
 ) {
     let frames = data.len() / stride;
-    let norm: f64 = 2.0 * (1..=half).map(|k| (k * k) as f64).sum::<f64>();
-    let scale = frame_rate_hz / norm;
-    for t in 0..frames {
-        for j in 0..count {
-            let mut acc = 0.0;
-            for k in 1..=half {
-                let next = (t + k).min(frames - 1);
-                let prev = t.saturating_sub(k);
-                acc += k as f64 * (data[next * stride + src + j] - data[prev * stride + src + j]);
-            }
-            data[t * stride + dst + j] = acc * scale;
-        }
-    }
+    deltas_within(
+        data,
+        stride,
+        src,
+        dst,
+        count,
+        half,
+        frame_rate_hz,
+        (0, frames, frames),
+    );
 }
 
 /// Computes the mixture-model features of an utterance's frames analysed at `frame_rate_hz`.
