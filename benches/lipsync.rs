@@ -1,7 +1,7 @@
 //! Lip-sync speed, end to end: `cargo bench --bench lipsync`.
 //!
 //! A 60 s WAV (the bundled samples, repeated) is written to a temporary file; each timed run
-//! reads it, analyses it with the built-in reference set's settings at twice 30 fps,
+//! streams it in (`lipsync_file`), analyses it with the built-in reference set's settings at twice 30 fps,
 //! classifies, decodes, builds cues and tracks, renders lpvox JSON and writes it atomically
 //! (as `lpvox lipsync -o` does). Also reported: the stages on their own, and the paper's
 //! template classifier. Medians of 9 runs, × real time, on one core. Besides wall time, the
@@ -14,7 +14,9 @@ mod common;
 
 use lpvox::lipsync::decimate::to_rate;
 use lpvox::lipsync::export::{Format, OutputInfo, render};
-use lpvox::lipsync::{ClassifierKind, LipSyncConfig, ReferenceSet, lipsync_frames};
+use lpvox::lipsync::{
+    ClassifierKind, LipSyncConfig, ReferenceSet, lipsync_audio, lipsync_file, lipsync_frames,
+};
 use lpvox::{Analyzer, read_audio};
 
 /// CPU time this thread has run, if the kernel reports it.
@@ -57,36 +59,15 @@ fn main() {
         sound_file: wav.to_string_lossy().into_owned(),
         absolute_sound_file: wav.to_string_lossy().into_owned(),
     };
-    let mut analyzer = Analyzer::new(analysis_config).unwrap();
+    // As `lpvox lipsync -o` runs: the file streamed in, the JSON written atomically.
     let mut run = || {
-        let audio = read_audio(&wav).unwrap();
-        let at_rate = to_rate(&audio, analysis_config.sample_rate_hz).unwrap();
-        let analysis = analyzer.analyze(&at_rate.samples);
-        let result = lipsync_frames(
-            &analysis.frames,
-            &analysis.config,
-            audio.duration_s(),
-            refs,
-            &config,
-        )
-        .unwrap();
+        let result = lipsync_file(&wav, analysis_config, refs, &config).unwrap();
         let text = render(&result, &info, Format::Json);
         lpvox::audio::write_atomic(&out, text.as_bytes()).unwrap();
     };
     let mut in_memory = || {
         let audio = read_audio(&wav).unwrap();
-        let at_rate = to_rate(&audio, analysis_config.sample_rate_hz).unwrap();
-        let analysis = Analyzer::new(analysis_config)
-            .unwrap()
-            .analyze(&at_rate.samples);
-        let result = lipsync_frames(
-            &analysis.frames,
-            &analysis.config,
-            audio.duration_s(),
-            refs,
-            &config,
-        )
-        .unwrap();
+        let result = lipsync_audio(&audio, refs, &config).unwrap();
         render(&result, &info, Format::Json)
     };
     let t = common::median_time(9, &mut in_memory);
@@ -102,6 +83,7 @@ fn main() {
     }
 
     // Stages.
+    let mut analyzer = Analyzer::new(analysis_config).unwrap();
     let audio = read_audio(&wav).unwrap();
     let t = common::median_time(9, || read_audio(&wav).unwrap());
     common::report("  read WAV", t, seconds);

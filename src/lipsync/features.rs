@@ -171,90 +171,18 @@ pub fn log_spectra(frames: &[Frame]) -> FeatureMatrix {
     }
 }
 
-/// Regression delta d_t = Σ_k k (x_{t+k} − x_{t−k}) / (2 Σ k²) per frame, times the frame
-/// rate (units per second), frames past the ends repeated. `src` and `dst` are column slices
-/// given by `stride` and offsets.
-fn deltas(
-    data: &mut [f64],
-    stride: usize,
-    src: usize,
-    dst: usize,
-    count: usize,
-    half: usize,
-    frame_rate_hz: f64,
-) {
-    let frames = data.len() / stride;
-    deltas_within(
-        data,
-        stride,
-        src,
-        dst,
-        count,
-        half,
-        frame_rate_hz,
-        (0, frames, frames),
-    );
-}
-
-/// Computes the mixture-model features of an utterance's frames analysed at `frame_rate_hz`.
+/// Computes the mixture-model features of an utterance's frames analysed at `frame_rate_hz`:
+/// [`cepstral_feature_chunks`] with the whole utterance as one chunk.
 pub fn cepstral_features(
     frames: &[Frame],
     frame_rate_hz: f64,
     config: &FeatureConfig,
 ) -> FeatureMatrix {
-    let n = frames.len();
-    let dims = config.dims();
-    let stat = config.static_dims();
-    let nc = config.cepstra;
-    let mut data = vec![0.0; n * dims];
-    let level = relative_level_db(frames);
-    for (t, f) in frames.iter().enumerate() {
-        let row = &mut data[t * dims..t * dims + stat];
-        lpc_cepstrum(&f.coefficients, &mut row[..nc]);
-        let mut j = nc;
-        if config.energy {
-            // Level re the loud level in units of 20 dB, so its spread is like the cepstra's.
-            row[j] = level[t].max(-80.0) / 20.0;
-            j += 1;
-        }
-        if config.voicing {
-            row[j] = f.voicing_error;
-        }
-    }
-    if config.mean_normalisation && n > 0 {
-        let speech: Vec<usize> = (0..n)
-            .filter(|&t| level[t] > -config.speech_floor_db)
-            .collect();
-        let members: Vec<usize> = if speech.len() >= 10 {
-            speech
-        } else {
-            (0..n).collect()
-        };
-        let mut mean = vec![0.0; nc];
-        for &t in &members {
-            for (m, v) in mean.iter_mut().zip(&data[t * dims..t * dims + nc]) {
-                *m += v;
-            }
-        }
-        for m in &mut mean {
-            *m /= members.len() as f64;
-        }
-        for t in 0..n {
-            for (v, m) in data[t * dims..t * dims + nc].iter_mut().zip(&mean) {
-                *v -= m;
-            }
-        }
-    }
-    if n > 0 {
-        let half = ((config.delta_half_width_s * frame_rate_hz).round() as usize).max(1);
-        if config.deltas {
-            deltas(&mut data, dims, 0, stat, stat, half, frame_rate_hz);
-            if config.accelerations {
-                deltas(&mut data, dims, stat, 2 * stat, stat, half, frame_rate_hz);
-            }
-        }
-    }
-    FeatureMatrix { dims, data }
+    let mut out = FeatureMatrix::empty(config.dims());
+    cepstral_feature_chunks(frames, frame_rate_hz, config, frames.len(), |_, rows| {
+        out.data.extend_from_slice(&rows.data);
+    });
+    out
 }
 
 /// [`cepstral_features`] a chunk at a time, in bounded memory: `each(first, rows)` gets the
@@ -356,9 +284,11 @@ pub fn cepstral_feature_chunks(
     }
 }
 
-/// [`deltas`] on the rows `lo..hi` of a signal of `n` frames: neighbours past the signal's ends
-/// repeat its end frames, as in the whole matrix; rows whose neighbours lie outside `lo..hi`
-/// (but inside the signal) come out wrong and must not be used.
+/// Regression deltas d_t = Σ_k k (x_{t+k} − x_{t−k}) / (2 Σ k²), times the frame rate (units per
+/// second), of the columns `src..src + count` into `dst..`, for the rows `lo..hi` (held in
+/// `data`, `stride` values a row) of a signal of `n` frames. Neighbours past the signal's ends
+/// repeat its end frames; rows whose neighbours lie outside `lo..hi` (but inside the signal)
+/// come out wrong and must not be used.
 #[allow(clippy::too_many_arguments)]
 fn deltas_within(
     data: &mut [f64],
@@ -506,7 +436,7 @@ mod tests {
     }
 
     #[test]
-    fn chunked_features_equal_the_whole_matrix() {
+    fn features_are_the_same_whatever_the_chunk_size() {
         let mut rng = rand::rngs::ChaCha8Rng::seed_from_u64(21);
         let frames: Vec<Frame> = (0..230)
             .map(|t| {
