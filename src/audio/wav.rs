@@ -60,20 +60,7 @@ pub fn write_wav(
     } else {
         1.0
     };
-    let spec = match format {
-        WavFormat::Pcm16 => hound::WavSpec {
-            channels: 1,
-            sample_rate: sample_rate_hz,
-            bits_per_sample: 16,
-            sample_format: hound::SampleFormat::Int,
-        },
-        WavFormat::Float32 => hound::WavSpec {
-            channels: 1,
-            sample_rate: sample_rate_hz,
-            bits_per_sample: 32,
-            sample_format: hound::SampleFormat::Float,
-        },
-    };
+    let spec = spec(sample_rate_hz, format);
     let mut bytes = std::io::Cursor::new(Vec::with_capacity(44 + samples.len() * 4));
     {
         let hound_err = |e: hound::Error| Error::io(path, std::io::Error::other(e.to_string()));

@@ -260,26 +260,12 @@ impl EvalReport {
 
     /// Recall of each class (`None` without frames).
     pub fn class_recall(&self) -> Vec<Option<f64>> {
-        self.class_confusion
-            .iter()
-            .enumerate()
-            .map(|(i, row)| {
-                let total: usize = row.iter().sum();
-                (total > 0).then(|| row[i] as f64 / total as f64)
-            })
-            .collect()
+        recall(&self.class_confusion)
     }
 
     /// Recall of each shape.
     pub fn shape_recall(&self) -> Vec<Option<f64>> {
-        self.shape_confusion
-            .iter()
-            .enumerate()
-            .map(|(i, row)| {
-                let total: usize = row.iter().sum();
-                (total > 0).then(|| row[i] as f64 / total as f64)
-            })
-            .collect()
+        recall(&self.shape_confusion)
     }
 
     /// The human-readable report.
@@ -370,6 +356,19 @@ impl EvalReport {
         );
         s
     }
+}
+
+/// Each label's recall from a confusion table (rows = label, column `i` of row `i` = correct);
+/// `None` for a label with no frames.
+fn recall<const N: usize>(confusion: &[[usize; N]]) -> Vec<Option<f64>> {
+    confusion
+        .iter()
+        .enumerate()
+        .map(|(i, row)| {
+            let total: usize = row.iter().sum();
+            (total > 0).then(|| row[i] as f64 / total as f64)
+        })
+        .collect()
 }
 
 /// A confusion table under `title`: a header row of `names` and `-` (no prediction), then one

@@ -10,7 +10,7 @@
 use std::fmt::Write as _;
 
 use super::{OutputInfo, number, push_number};
-use crate::lipsync::LipSyncResult;
+use crate::lipsync::{LipSyncResult, Segment};
 
 fn quoted(s: &str) -> String {
     serde_json::to_string(s).expect("strings serialise")
@@ -61,35 +61,9 @@ pub fn write(r: &LipSyncResult, info: &OutputInfo) -> String {
         s.push_str(if i + 1 < r.frames.len() { ",\n" } else { "\n" });
     }
     s.push_str("  ],\n  \"phonemes\": [\n");
-    for (i, p) in r.phonemes.iter().enumerate() {
-        let _ = write!(
-            s,
-            "    {{\"start\": {}, \"end\": {}, \"phoneme\": \"{}\"}}",
-            number(p.start_s, 6),
-            number(p.end_s, 6),
-            p.value
-        );
-        s.push_str(if i + 1 < r.phonemes.len() {
-            ",\n"
-        } else {
-            "\n"
-        });
-    }
+    segments(&mut s, &r.phonemes, "phoneme");
     s.push_str("  ],\n  \"mouthCues\": [\n");
-    for (i, c) in r.mouth_cues.iter().enumerate() {
-        let _ = write!(
-            s,
-            "    {{\"start\": {}, \"end\": {}, \"value\": \"{}\"}}",
-            number(c.start_s, 6),
-            number(c.end_s, 6),
-            c.value
-        );
-        s.push_str(if i + 1 < r.mouth_cues.len() {
-            ",\n"
-        } else {
-            "\n"
-        });
-    }
+    segments(&mut s, &r.mouth_cues, "value");
     s.push_str("  ],\n  \"tracks\": {\n");
     let _ = writeln!(s, "    \"fps\": {},", number(r.fps, 6));
     let t = &r.tracks;
@@ -103,6 +77,20 @@ pub fn write(r: &LipSyncResult, info: &OutputInfo) -> String {
 }
 
 /// Six significant digits (gains span many decades).
+/// One line per segment, `{"start": …, "end": …, "<key>": "<label>"}`, comma-separated.
+fn segments<L: std::fmt::Display>(s: &mut String, items: &[Segment<L>], key: &str) {
+    for (i, item) in items.iter().enumerate() {
+        let _ = write!(
+            s,
+            "    {{\"start\": {}, \"end\": {}, \"{key}\": \"{}\"}}",
+            number(item.start_s, 6),
+            number(item.end_s, 6),
+            item.value
+        );
+        s.push_str(if i + 1 < items.len() { ",\n" } else { "\n" });
+    }
+}
+
 fn number_sig(x: f64) -> String {
     if x == 0.0 || !x.is_finite() {
         return "0".into();
