@@ -2,18 +2,13 @@
 //! random bytes behind real headers, and truncation at random points. Each case must give
 //! either audio or an error (this is the hound-style fuzz check run as an ordinary test).
 
+#[path = "support/cli.rs"]
+mod cli;
+use cli::sample_bytes as sample;
+
 use std::path::Path;
 
 use proptest::prelude::*;
-
-fn sample(name: &str) -> Vec<u8> {
-    std::fs::read(
-        Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("samples")
-            .join(name),
-    )
-    .unwrap()
-}
 
 const FORMATS: [&str; 5] = [
     "slt-fox-16k-s16.wav",

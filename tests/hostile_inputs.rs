@@ -4,6 +4,10 @@
 //! stderr that names the file, a non-zero exit status that is not a panic's, and nothing left
 //! in the output folder. Then the same files as one batch.
 
+#[path = "support/cli.rs"]
+mod cli;
+use cli::sample_bytes as sample;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -389,14 +393,6 @@ fn every_command_survives_every_hostile_input() {
 }
 
 /// A copy of a bundled sample.
-fn sample(name: &str) -> Vec<u8> {
-    std::fs::read(
-        Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("samples")
-            .join(name),
-    )
-    .unwrap()
-}
 
 #[test]
 fn float_output_never_holds_infinities() {

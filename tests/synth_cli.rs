@@ -1,20 +1,11 @@
 //! End-to-end tests of `lpvox resynth`, `stretch`, `robot` and `presets`.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+#[path = "support/cli.rs"]
+mod cli;
+use cli::{lpvox, sample};
 
-fn lpvox(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_lpvox"))
-        .args(args)
-        .output()
-        .expect("run lpvox")
-}
-
-fn sample(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("samples")
-        .join(name)
-}
+use std::path::Path;
+use std::process::Output;
 
 fn stderr(o: &Output) -> String {
     String::from_utf8_lossy(&o.stderr).into_owned()

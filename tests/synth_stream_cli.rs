@@ -1,25 +1,15 @@
 //! The synthesis commands stream (analysis, synthesis and writing a block at a time): their
 //! files must be byte for byte what the whole-file library path writes.
 
+#[path = "support/cli.rs"]
+mod cli;
+use cli::{lpvox, sample};
+
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
 use lpvox::audio::{WavFormat, resample, write_wav};
 use lpvox::synth::{Preset, SynthConfig, Synthesizer};
 use lpvox::{AnalysisConfig, Analyzer, Audio};
-
-fn lpvox(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_lpvox"))
-        .args(args)
-        .output()
-        .expect("run lpvox")
-}
-
-fn sample(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("samples")
-        .join(name)
-}
 
 /// What the command wrote before it streamed: decode, analyse, synthesize, resample, write.
 fn whole_file(
