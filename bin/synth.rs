@@ -5,6 +5,7 @@ use std::process::ExitCode;
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
+use lpvox::analysis::{measure_file, stream_file};
 use lpvox::audio::{
     AudioStream, StreamResampler, WavFormat, WavStreamWriter, WavWriteReport, ensure_not_input,
 };
@@ -248,9 +249,6 @@ pub fn run(args: SynthArgs, mode: Mode) -> Result<ExitCode> {
     }))
 }
 
-/// Samples read from the input per block.
-const READ_BLOCK: usize = 1 << 16;
-
 /// The synthesis output on its way to the file: resampled to the output rate, written as it
 /// comes.
 struct OutputSink {
@@ -283,28 +281,6 @@ impl OutputSink {
     }
 }
 
-/// Feeds every block of `audio`, resampled to the analysis rate, to `each`.
-fn each_block(
-    audio: &mut AudioStream,
-    rate: u32,
-    mut each: impl FnMut(&[f64]) -> Result<()>,
-) -> Result<()> {
-    audio.restart()?;
-    let mut resampler = StreamResampler::new(audio.sample_rate_hz(), rate)?;
-    let (mut block, mut resampled) = (Vec::new(), Vec::new());
-    loop {
-        block.clear();
-        let n = audio.read(READ_BLOCK, &mut block)?;
-        resampled.clear();
-        if n == 0 {
-            resampler.finish(&mut resampled)?;
-            return each(&resampled);
-        }
-        resampler.push(&block, &mut resampled)?;
-        each(&resampled)?;
-    }
-}
-
 /// Analysis and synthesis a block at a time: a loudness pass (the voicing gate), a pitch pass
 /// when the pitch controls need the median F0, then the frames straight into the synthesizer.
 fn synthesize_streamed(
@@ -314,38 +290,28 @@ fn synthesize_streamed(
     sink: &mut OutputSink,
 ) -> Result<()> {
     let rate = analysis_config.sample_rate_hz;
+    let from = audio.sample_rate_hz();
+    let resampler = || StreamResampler::new(from, rate);
     let mut analyzer = lpvox::Analyzer::new(analysis_config)?;
-    let loud = {
-        let mut meter = analyzer.loudness_meter();
-        each_block(audio, rate, |b| {
-            meter.push(b);
-            Ok(())
-        })?;
-        meter.finish()
-    };
+    let loud = measure_file(audio, &analyzer, resampler()?)?.loud_level;
     let median = if synth.config().needs_median_f0() {
         let mut f0s = Vec::new();
-        let mut collect = |f: lpvox::Frame, _: &[f64], _: &[f64]| f0s.extend(f.f0_hz);
-        let mut stream = analyzer.stream(loud);
-        each_block(audio, rate, |b| {
-            stream.push(b, &mut collect);
-            Ok(())
+        stream_file(audio, &mut analyzer, resampler()?, loud, |f, _, _| {
+            f0s.extend(f.f0_hz);
+            Ok::<(), lpvox::Error>(())
         })?;
-        stream.finish(&mut collect);
         lpvox::synth::median_of(f0s)
     } else {
         None
     };
     let mut synth = synth.stream(&analysis_config, median)?;
     let mut out = Vec::new();
-    let mut analysis = analyzer.stream(loud);
-    each_block(audio, rate, |b| {
-        analysis.push(b, &mut |f, s, _| synth.push(&f, s, &mut out));
+    stream_file(audio, &mut analyzer, resampler()?, loud, |f, s, _| {
+        synth.push(&f, s, &mut out);
         sink.push(&out)?;
         out.clear();
-        Ok(())
+        anyhow::Ok(())
     })?;
-    analysis.finish(&mut |f, s, _| synth.push(&f, s, &mut out));
     synth.finish(&mut out);
     sink.push(&out)
 }

@@ -21,7 +21,10 @@ use serde::{Deserialize, Serialize};
 
 pub use formants::{Formant, formants};
 pub use spectrum::LpcSpectrum;
-pub use stream::{AnalysisStream, LoudnessMeter, StreamInfo, analyze_file, analyze_file_with};
+pub use stream::{
+    AnalysisStream, LoudnessMeter, StreamInfo, analyze_file, analyze_file_with, measure_file,
+    stream_file,
+};
 pub use window::WindowKind;
 
 use crate::audio::{Audio, resample};

@@ -417,14 +417,17 @@ impl StreamInfo {
     }
 }
 
-/// Reads `input` to its end through `converter`, handing `each` the converted blocks (the
-/// converter's tail included); `each` returns false to stop early. Returns whether it read to
-/// the end.
+/// Reads `input` from its start to its end through `converter`, handing `each` the converted
+/// blocks (the converter's tail included); `each` returns false to stop early. Returns whether
+/// it read to the end.
 fn each_block(
     input: &mut AudioStream,
     mut converter: impl RateConvert,
     mut each: impl FnMut(&[f64]) -> bool,
 ) -> Result<bool> {
+    if input.samples_read() > 0 {
+        input.restart()?;
+    }
     let mut block = Vec::with_capacity(FILE_BLOCK_SAMPLES);
     let mut converted = Vec::new();
     loop {
@@ -443,8 +446,65 @@ fn each_block(
     Ok(each(&converted))
 }
 
+/// The first pass of a streamed analysis: reads `input` from its start through `converter`
+/// (to the analysis rate) and measures the loud level the silence gate is set from.
+pub fn measure_file(
+    input: &mut AudioStream,
+    analyzer: &Analyzer,
+    converter: impl RateConvert,
+) -> Result<StreamInfo> {
+    let mut meter = analyzer.loudness_meter();
+    let mut samples = 0usize;
+    each_block(input, converter, |block| {
+        meter.push(block);
+        samples += block.len();
+        true
+    })?;
+    Ok(StreamInfo {
+        input_sample_rate_hz: input.sample_rate_hz(),
+        source_channels: input.source_channels(),
+        input_samples: input.samples_read(),
+        samples,
+        frames: analyzer.clock().count(samples),
+        loud_level: meter.finish(),
+    })
+}
+
+/// A frame pass of a streamed analysis: reads `input` from its start through `converter` and
+/// hands `sink` every frame, in order, with its hop of the signal and of the residual, given
+/// the loud level from [`measure_file`]. The first error from `sink` stops the pass and is
+/// returned.
+pub fn stream_file<E: From<crate::error::Error>>(
+    input: &mut AudioStream,
+    analyzer: &mut Analyzer,
+    converter: impl RateConvert,
+    loud_level: f64,
+    mut sink: impl FnMut(Frame, &[f64], &[f64]) -> std::result::Result<(), E>,
+) -> std::result::Result<(), E> {
+    let failure = std::cell::RefCell::new(None);
+    let mut deliver = |frame: Frame, signal: &[f64], residual: &[f64]| {
+        if failure.borrow().is_none() {
+            if let Err(e) = sink(frame, signal, residual) {
+                *failure.borrow_mut() = Some(e);
+            }
+        }
+    };
+    let mut stream = analyzer.stream(loud_level);
+    let complete = each_block(input, converter, |block| {
+        stream.push(block, &mut deliver);
+        failure.borrow().is_none()
+    })?;
+    if complete {
+        stream.finish(&mut deliver);
+    }
+    match failure.into_inner() {
+        Some(e) => Err(e),
+        None => Ok(()),
+    }
+}
+
 /// Analyses the file at `path` in bounded memory: decoded and resampled a block at a time,
-/// twice (the loudness pass, then the frames). `start` hears what the first pass found and
+/// twice ([`measure_file`], then [`stream_file`]). `start` hears what the first pass found and
 /// makes the state `S` (a writer, say) that `sink` then receives with every frame, in order,
 /// and the frame's hop of the signal and of the residual. The frames are those of
 /// [`Analyzer::analyze_audio`] on the whole file. The first error from `start` or `sink` stops
@@ -476,46 +536,16 @@ pub fn analyze_file_with<S, C: RateConvert>(
 ) -> Result<(StreamInfo, S)> {
     let mut input = AudioStream::open(path)?;
     let from = input.sample_rate_hz();
-
-    let mut meter = analyzer.loudness_meter();
-    let mut samples = 0usize;
-    each_block(&mut input, converter(from)?, |block| {
-        meter.push(block);
-        samples += block.len();
-        true
-    })?;
-    let loud_level = meter.finish();
-    let info = StreamInfo {
-        input_sample_rate_hz: from,
-        source_channels: input.source_channels(),
-        input_samples: input.samples_read(),
-        samples,
-        frames: analyzer.clock().count(samples),
-        loud_level,
-    };
+    let info = measure_file(&mut input, analyzer, converter(from)?)?;
     let mut state = start(&info)?;
-
-    input.restart()?;
-    let failure = std::cell::RefCell::new(None);
-    let mut deliver = |frame: Frame, signal: &[f64], residual: &[f64]| {
-        if failure.borrow().is_none() {
-            if let Err(e) = sink(&mut state, frame, signal, residual) {
-                *failure.borrow_mut() = Some(e);
-            }
-        }
-    };
-    let mut stream = analyzer.stream(loud_level);
-    let complete = each_block(&mut input, converter(from)?, |block| {
-        stream.push(block, &mut deliver);
-        failure.borrow().is_none()
-    })?;
-    if complete {
-        stream.finish(&mut deliver);
-    }
-    match failure.into_inner() {
-        Some(e) => Err(e),
-        None => Ok((info, state)),
-    }
+    stream_file(
+        &mut input,
+        analyzer,
+        converter(from)?,
+        info.loud_level,
+        |frame, signal, residual| sink(&mut state, frame, signal, residual),
+    )?;
+    Ok((info, state))
 }
 
 #[cfg(test)]
