@@ -249,7 +249,24 @@ pub struct LipsyncArgs {
 }
 
 /// `lpvox lipsync`: every input's lip-sync, one output per input.
+/// The lip-sync of a long file frees its frames' coefficients a 2 MiB block at a time as it
+/// classifies them (src/lipsync/frames.rs) while its outputs grow. glibc maps such blocks on
+/// their own only below its mmap threshold, which rises to the size of any large block freed
+/// before (rubato's and the decimator's buffers), so the freed blocks stayed in its heap and
+/// the process kept them. Fixing the threshold at 1 MiB makes every larger block its own
+/// mapping, given back when freed: 3 hours at 48 kHz peak 121 MB instead of 189 MB, a 60 s
+/// file as fast (README, "Long recordings"). Other allocators give large blocks back anyway.
+fn return_freed_blocks_to_the_os() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: mallopt takes two integers and only changes glibc's allocation policy; a failure
+    // (return value 0) leaves the default policy, which is merely less frugal.
+    unsafe {
+        libc::mallopt(libc::M_MMAP_THRESHOLD, 1 << 20);
+    }
+}
+
 pub fn run_lipsync(args: LipsyncArgs) -> Result<ExitCode> {
+    return_freed_blocks_to_the_os();
     let refs = load_refs(args.lipsync.refs.as_deref())?;
     let config = args.lipsync.config(&refs)?;
     let analysis_config = overlay(&args.analysis, config.analysis_for(&refs))?;

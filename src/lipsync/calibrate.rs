@@ -146,7 +146,7 @@ pub fn calibrate(
             ),
         ));
     }
-    let spectra = log_spectra(frames);
+    let spectra = log_spectra(frames.as_slice());
     let mut classes = Vec::new();
     for (span, &(_, class)) in words.iter().zip(&CALIBRATION_WORDS) {
         let chosen = steady_frames(frames, *span, class, config.steady_fraction);
@@ -175,7 +175,7 @@ pub fn calibrate(
             templates: templates_of(&spectra.data, &pause, 2, 99),
         });
     }
-    let level = relative_level_db(frames);
+    let level = relative_level_db(frames.as_slice());
     let mut sorted = level.clone();
     sorted.sort_by(f64::total_cmp);
     let floor = sorted[(sorted.len() - 1) / 10];

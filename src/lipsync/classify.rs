@@ -4,10 +4,11 @@
 
 use super::classes::{PhonemeClass, Shape};
 use super::decode::CostMatrix;
-use super::features::{FeatureMatrix, cepstral_feature_chunks, log_spectra, relative_level_db};
+use super::features::{FeatureMatrix, SPECTRUM_POINTS, cepstral_feature_chunks, relative_level_db};
+use super::frames::FrameView;
 use super::gmm::{DiagonalGmm, GmmScorer, GmmScratch, fast_exp, fast_ln};
 use super::references::{MixtureModel, TemplateSet};
-use crate::analysis::Frame;
+use crate::analysis::LpcSpectrum;
 
 /// Cost given to a label a classifier cannot produce (no templates, or a silent frame's
 /// non-silence classes): large but finite so sums stay ordered.
@@ -41,61 +42,55 @@ pub struct FrameScores<L> {
 /// The paper's classifier: Euclidean distance from the frame's 32-point gain-normalised log
 /// LPC spectrum to every template; a class's cost is its nearest template's distance. Frames
 /// more than `silence_db` below the file's loud level are silence by level.
-pub fn classify_templates(frames: &[Frame], templates: &TemplateSet) -> FrameScores<PhonemeClass> {
-    let spectra = log_spectra(frames);
+pub fn classify_templates<F: FrameView + ?Sized>(
+    frames: &F,
+    templates: &TemplateSet,
+) -> FrameScores<PhonemeClass> {
+    let mut scores = FrameScores {
+        labels: PhonemeClass::ALL.to_vec(),
+        costs: CostMatrix::zeros(0, PhonemeClass::ALL.len()),
+        candidates: Vec::new(),
+    };
+    classify_template_chunks(frames, templates, frames.len(), |_, chunk| {
+        scores.append(chunk)
+    });
+    scores
+}
+
+/// [`classify_templates`] a chunk of `chunk_frames` frames at a time: `each(first, scores)`
+/// gets the scores of frames `first..first + scores.candidates.len()`, in order.
+pub fn classify_template_chunks<F: FrameView + ?Sized>(
+    frames: &F,
+    templates: &TemplateSet,
+    chunk_frames: usize,
+    mut each: impl FnMut(usize, FrameScores<PhonemeClass>),
+) {
     let level = relative_level_db(frames);
+    for first in (0..frames.len()).step_by(chunk_frames.max(1)) {
+        let last = (first + chunk_frames.max(1)).min(frames.len());
+        each(
+            first,
+            classify_template_range(frames, templates, &level, first..last),
+        );
+    }
+}
+
+/// [`classify_templates`] of the frames `range`, given every frame's level re the loud level
+/// ([`relative_level_db`]).
+pub fn classify_template_range<F: FrameView + ?Sized>(
+    frames: &F,
+    templates: &TemplateSet,
+    level_db: &[f64],
+    range: std::ops::Range<usize>,
+) -> FrameScores<PhonemeClass> {
     let labels = PhonemeClass::ALL.to_vec();
-    let mut costs = CostMatrix::zeros(frames.len(), labels.len());
-    let mut candidates = Vec::with_capacity(frames.len());
-    for (t, &frame_level) in level.iter().enumerate() {
-        let x = spectra.row(t);
-        let row = costs.row_mut(t);
-        row.fill(UNAVAILABLE);
-        let mut first = (PhonemeClass::Sil, f64::INFINITY);
-        let mut second = (PhonemeClass::Sil, f64::INFINITY);
-        for class in &templates.classes {
-            for tpl in &class.templates {
-                let d = x
-                    .iter()
-                    .zip(tpl)
-                    .map(|(a, b)| (a - b) * (a - b))
-                    .sum::<f64>()
-                    .sqrt();
-                let slot = &mut row[class.class.index()];
-                *slot = slot.min(d);
-                if d < first.1 {
-                    second = first;
-                    first = (class.class, d);
-                } else if d < second.1 {
-                    second = (class.class, d);
-                }
-            }
-        }
-        if frame_level < -templates.silence_db {
-            // Silence by level: the rule wins whatever the spectrum says.
-            second = if first.0 == PhonemeClass::Sil {
-                second
-            } else {
-                first
-            };
-            first = (PhonemeClass::Sil, 0.0);
-            for (i, v) in row.iter_mut().enumerate() {
-                *v = if i == PhonemeClass::Sil.index() {
-                    0.0
-                } else {
-                    UNAVAILABLE
-                };
-            }
-        }
-        if !second.1.is_finite() {
-            second = first;
-        }
-        candidates.push(Candidates {
-            best: first.0,
-            best_distance: first.1,
-            second: second.0,
-            second_distance: second.1,
-        });
+    let mut spectrum = LpcSpectrum::new(SPECTRUM_POINTS);
+    let mut x = vec![0.0; SPECTRUM_POINTS];
+    let mut costs = CostMatrix::zeros(range.len(), labels.len());
+    let mut candidates = Vec::with_capacity(range.len());
+    for (i, t) in range.enumerate() {
+        spectrum.log_shape(frames.coefficients(t), &mut x);
+        candidates.push(template_frame(&x, level_db[t], templates, costs.row_mut(i)));
     }
     FrameScores {
         labels,
@@ -104,54 +99,96 @@ pub fn classify_templates(frames: &[Frame], templates: &TemplateSet) -> FrameSco
     }
 }
 
+/// One frame of the template classifier: its log spectrum `x` and level, the class costs
+/// written into `row`.
+fn template_frame(
+    x: &[f64],
+    frame_level: f64,
+    templates: &TemplateSet,
+    row: &mut [f64],
+) -> Candidates<PhonemeClass> {
+    row.fill(UNAVAILABLE);
+    let mut first = (PhonemeClass::Sil, f64::INFINITY);
+    let mut second = (PhonemeClass::Sil, f64::INFINITY);
+    for class in &templates.classes {
+        for tpl in &class.templates {
+            let d = x
+                .iter()
+                .zip(tpl)
+                .map(|(a, b)| (a - b) * (a - b))
+                .sum::<f64>()
+                .sqrt();
+            let slot = &mut row[class.class.index()];
+            *slot = slot.min(d);
+            if d < first.1 {
+                second = first;
+                first = (class.class, d);
+            } else if d < second.1 {
+                second = (class.class, d);
+            }
+        }
+    }
+    if frame_level < -templates.silence_db {
+        // Silence by level: the rule wins whatever the spectrum says.
+        second = if first.0 == PhonemeClass::Sil {
+            second
+        } else {
+            first
+        };
+        first = (PhonemeClass::Sil, 0.0);
+        for (i, v) in row.iter_mut().enumerate() {
+            *v = if i == PhonemeClass::Sil.index() {
+                0.0
+            } else {
+                UNAVAILABLE
+            };
+        }
+    }
+    if !second.1.is_finite() {
+        second = first;
+    }
+    Candidates {
+        best: first.0,
+        best_distance: first.1,
+        second: second.0,
+        second_distance: second.1,
+    }
+}
+
 /// The mixture classifier: per frame, ln p(x | class) + w ln prior for every class, turned
 /// into a posterior; the decoder cost is −scale × that log score (per-frame constants do not
 /// change a decode), the reported distance −ln posterior.
-pub fn classify_mixtures<L: Copy>(
-    frames: &[Frame],
+pub fn classify_mixtures<F: FrameView + ?Sized, L: Copy>(
+    frames: &F,
     frame_rate_hz: f64,
     model: &MixtureModel<L>,
 ) -> FrameScores<L> {
     let mut scores = classify_features(&FeatureMatrix::empty(model.features.dims()), model);
+    classify_mixture_chunks(frames, frame_rate_hz, model, |_, chunk| {
+        scores.append(chunk)
+    });
+    scores
+}
+
+/// Frames of features computed and classified at a time by [`classify_mixtures`] (about 2 MB of
+/// features at the default 36 dimensions; 16 in unit tests, so short files span many chunks).
+pub const FEATURE_CHUNK_FRAMES: usize = if cfg!(test) { 16 } else { 8192 };
+
+/// [`classify_mixtures`] a chunk of [`FEATURE_CHUNK_FRAMES`] at a time: `each(first, scores)`
+/// gets the scores of frames `first..`, in order; the whole matrix is never held.
+pub fn classify_mixture_chunks<F: FrameView + ?Sized, L: Copy>(
+    frames: &F,
+    frame_rate_hz: f64,
+    model: &MixtureModel<L>,
+    mut each: impl FnMut(usize, FrameScores<L>),
+) {
     cepstral_feature_chunks(
         frames,
         frame_rate_hz,
         &model.features,
         FEATURE_CHUNK_FRAMES,
-        |_, rows| scores.append(classify_features(rows, model)),
+        |first, rows| each(first, classify_features(rows, model)),
     );
-    scores
-}
-
-/// Frames of features computed and classified at a time by [`classify_mixtures`] (about 2 MB of
-/// features at the default 36 dimensions).
-pub const FEATURE_CHUNK_FRAMES: usize = 8192;
-
-/// [`classify_mixtures`] for two models over the same features (the phoneme and the shape
-/// model), each chunk of features computed once.
-pub fn classify_mixture_pair<A: Copy, B: Copy>(
-    frames: &[Frame],
-    frame_rate_hz: f64,
-    first: &MixtureModel<A>,
-    second: &MixtureModel<B>,
-) -> (FrameScores<A>, FrameScores<B>) {
-    debug_assert!(first.features == second.features);
-    let empty = FeatureMatrix::empty(first.features.dims());
-    let (mut a, mut b) = (
-        classify_features(&empty, first),
-        classify_features(&empty, second),
-    );
-    cepstral_feature_chunks(
-        frames,
-        frame_rate_hz,
-        &first.features,
-        FEATURE_CHUNK_FRAMES,
-        |_, rows| {
-            a.append(classify_features(rows, first));
-            b.append(classify_features(rows, second));
-        },
-    );
-    (a, b)
 }
 
 impl<L> FrameScores<L> {
@@ -230,30 +267,40 @@ pub fn classify_features<L: Copy>(
 /// model was trained on) lands here.
 pub const SILENCE_BY_LEVEL_DB: f64 = 60.0;
 
-/// Sets frames at least `below_db` under the loud level to silence (class `sil`, shape X):
-/// their other labels become unavailable and the script shows `sil` at distance 0.
-pub fn silence_by_level(
+/// Sets frames at least `below_db` under the loud level to silence (class `sil`): their other
+/// classes become unavailable and the script shows `sil` at distance 0. `level_db` has a value
+/// per frame of `classes`.
+pub fn silence_classes_by_level(
     classes: &mut FrameScores<PhonemeClass>,
-    shapes: &mut CostMatrix,
     level_db: &[f64],
     below_db: f64,
 ) {
-    let sil = classes.labels.iter().position(|c| *c == PhonemeClass::Sil);
+    let Some(sil) = classes.labels.iter().position(|c| *c == PhonemeClass::Sil) else {
+        return;
+    };
     for (t, &l) in level_db.iter().enumerate() {
         if l > -below_db {
             continue;
         }
-        if let Some(sil) = sil {
-            for (i, v) in classes.costs.row_mut(t).iter_mut().enumerate() {
-                *v = if i == sil { 0.0 } else { UNAVAILABLE };
-            }
-            let c = &mut classes.candidates[t];
-            if c.best != PhonemeClass::Sil {
-                c.second = c.best;
-                c.second_distance = c.best_distance;
-            }
-            c.best = PhonemeClass::Sil;
-            c.best_distance = 0.0;
+        for (i, v) in classes.costs.row_mut(t).iter_mut().enumerate() {
+            *v = if i == sil { 0.0 } else { UNAVAILABLE };
+        }
+        let c = &mut classes.candidates[t];
+        if c.best != PhonemeClass::Sil {
+            c.second = c.best;
+            c.second_distance = c.best_distance;
+        }
+        c.best = PhonemeClass::Sil;
+        c.best_distance = 0.0;
+    }
+}
+
+/// The shape half of [`silence_classes_by_level`]: frames at least `below_db` under the loud
+/// level can only be shape X. `level_db` has a value per row of `shapes` (in [`Shape`] order).
+pub fn silence_shapes_by_level(shapes: &mut CostMatrix, level_db: &[f64], below_db: f64) {
+    for (t, &l) in level_db.iter().enumerate() {
+        if l > -below_db {
+            continue;
         }
         for (i, v) in shapes.row_mut(t).iter_mut().enumerate() {
             *v = if i == Shape::X.index() {
@@ -285,6 +332,8 @@ pub fn shape_costs_from_classes(scores: &FrameScores<PhonemeClass>) -> CostMatri
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::analysis::Frame;
+    use crate::lipsync::features::log_spectra;
     use crate::lipsync::references::ClassTemplates;
 
     fn frame(coefficients: Vec<f64>, rms: f64) -> Frame {
@@ -314,7 +363,7 @@ mod tests {
             frame(resonance(1.2), 1.0),
             frame(resonance(1.2), 1e-3), // 60 dB down
         ];
-        let spectra = log_spectra(&frames);
+        let spectra = log_spectra(frames.as_slice());
         let templates = TemplateSet {
             points: 32,
             spectrum: "logShape".into(),
@@ -333,7 +382,7 @@ mod tests {
                 },
             ],
         };
-        let s = classify_templates(&frames, &templates);
+        let s = classify_templates(frames.as_slice(), &templates);
         assert_eq!(s.candidates[0].best, PhonemeClass::Hot);
         let expected = (0.1f64 * 0.1 * 32.0).sqrt();
         assert!((s.candidates[0].best_distance - expected).abs() < 1e-12);

@@ -11,7 +11,7 @@ use serde::Serialize;
 
 use super::classes::{Shape, ShapeSet};
 use super::decode::CostMatrix;
-use crate::analysis::Frame;
+use super::frames::FrameView;
 
 /// A labelled time span `[start_s, end_s)`.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -46,9 +46,9 @@ fn merge<L: Copy + PartialEq>(labels: &[L], bounds: &[f64]) -> Vec<Segment<L>> {
 /// Segments from one label per analysis frame: frame n spans the hop it owns,
 /// [start_sample, end_sample) at `sample_rate_hz`; the first starts at 0 and the last ends at
 /// `duration_s`, so the segments cover the file without gaps or overlaps.
-pub fn frame_segments<L: Copy + PartialEq>(
+pub fn frame_segments<L: Copy + PartialEq, F: FrameView + ?Sized>(
     labels: &[L],
-    frames: &[Frame],
+    frames: &F,
     sample_rate_hz: u32,
     duration_s: f64,
 ) -> Vec<Segment<L>> {
@@ -58,7 +58,7 @@ pub fn frame_segments<L: Copy + PartialEq>(
     }
     let rate = f64::from(sample_rate_hz);
     let mut bounds: Vec<f64> = std::iter::once(0.0)
-        .chain(frames[1..].iter().map(|f| f.start_sample as f64 / rate))
+        .chain((1..frames.len()).map(|t| frames.start_sample(t) as f64 / rate))
         .collect();
     bounds.push(duration_s);
     // Frames whose hop starts past the end (rounding) collapse onto it.
@@ -79,9 +79,9 @@ pub fn animation_frames(duration_s: f64, fps: f64) -> usize {
 /// Costs per animation frame: the overlap-weighted sum of the analysis frames' costs over the
 /// animation frame, in units of a 1/60 s frame (so the weight of the evidence per second does
 /// not depend on the analysis or animation rate).
-pub fn animation_costs(
+pub fn animation_costs<F: FrameView + ?Sized>(
     costs: &CostMatrix,
-    frames: &[Frame],
+    frames: &F,
     sample_rate_hz: u32,
     duration_s: f64,
     fps: f64,
@@ -93,12 +93,12 @@ pub fn animation_costs(
         let start = if n == 0 {
             0.0
         } else {
-            frames[n].start_sample as f64 / rate
+            frames.start_sample(n) as f64 / rate
         };
         let end = if n + 1 == frames.len() {
             duration_s.max(start)
         } else {
-            frames[n].end_sample as f64 / rate
+            frames.end_sample(n) as f64 / rate
         };
         (start, end)
     };
@@ -202,6 +202,7 @@ pub fn build_cues(path: &[Shape], duration_s: f64, timing: &CueTiming) -> Vec<Se
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::analysis::Frame;
 
     fn frames(count: usize, hop: usize) -> Vec<Frame> {
         (0..count)
@@ -224,7 +225,7 @@ mod tests {
     #[test]
     fn frame_segments_cover_the_file_exactly() {
         let f = frames(5, 100); // 1000 Hz, 0.1 s hops, duration 0.47 s
-        let segs = frame_segments(&[1, 1, 2, 2, 3], &f, 1000, 0.47);
+        let segs = frame_segments(&[1, 1, 2, 2, 3], f.as_slice(), 1000, 0.47);
         assert_eq!(segs.len(), 3);
         assert_eq!(segs[0].start_s, 0.0);
         assert_eq!((segs[0].end_s, segs[1].start_s), (0.2, 0.2));
@@ -239,7 +240,7 @@ mod tests {
             labels: 2,
             data: vec![0.0, 1.0, 1.0, 0.0, 2.0, 2.0, 4.0, 0.0, 1.0, 1.0, 3.0, 5.0],
         };
-        let anim = animation_costs(&costs, &f, 6000, 0.1, 30.0);
+        let anim = animation_costs(&costs, f.as_slice(), 6000, 0.1, 30.0);
         assert_eq!(anim.frames(), 3);
         let expect = [[1.0, 1.0], [6.0, 2.0], [4.0, 6.0]];
         for (j, e) in expect.iter().enumerate() {

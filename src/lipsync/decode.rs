@@ -68,22 +68,82 @@ fn argmin(row: &[f64]) -> usize {
 /// The minimum-cost label path with a switching cost and a minimum segment length.
 pub fn viterbi(costs: &CostMatrix, settings: &ViterbiSettings) -> Vec<usize> {
     let n = costs.frames();
-    let c = costs.labels;
-    if n == 0 || c == 0 {
-        return Vec::new();
+    let mut decoder = ViterbiStream::new(costs.labels, n, settings);
+    for t in 0..n {
+        decoder.push(costs.row(t));
     }
-    let l = settings.min_frames.max(1).min(n);
-    let states = c * l;
-    let idx = |label: usize, held: usize| label * l + (held - 1);
-    // Back pointers: predecessor state of every (frame, state).
-    let mut back = vec![0u32; n * states];
-    let mut score = vec![f64::INFINITY; states];
-    let mut next = vec![f64::INFINITY; states];
-    for label in 0..c {
-        score[idx(label, 1)] = costs.row(0)[label];
+    decoder.finish()
+}
+
+/// [`viterbi`] a frame at a time: the forward pass takes each frame's costs as they are
+/// computed, so the cost matrix is never held; the back-trace runs at the end.
+///
+/// Every state has at most two predecessors, so instead of a back pointer per (frame, state)
+/// (4 × labels × L bytes a frame) each frame keeps the two best labels held L frames (the only
+/// switch sources) and one bit per label: 8 + ⌈labels / 8⌉ bytes a frame, the same path.
+#[derive(Clone, Debug)]
+pub struct ViterbiStream {
+    labels: usize,
+    frames: usize,
+    /// The minimum length L, capped at the frame count.
+    hold: usize,
+    switch_cost: f64,
+    pushed: usize,
+    score: Vec<f64>,
+    next: Vec<f64>,
+    /// Per frame after the first: the best and second-best label held L frames
+    /// (`u32::MAX`: none).
+    sources: Vec<[u32; 2]>,
+    /// Per frame after the first, a bit per label: the (label, L) state came up from
+    /// (label, L − 1) rather than staying (L > 1), or (label, 1) switched (L = 1).
+    bits: Vec<u8>,
+}
+
+const NONE: u32 = u32::MAX;
+
+impl ViterbiStream {
+    /// A decoder for `frames` frames of `labels` costs each (the frame count sets the
+    /// effective minimum length, as in [`viterbi`]).
+    pub fn new(labels: usize, frames: usize, settings: &ViterbiSettings) -> Self {
+        let hold = settings.min_frames.max(1).min(frames.max(1));
+        let states = labels * hold;
+        let row_bytes = labels.div_ceil(8);
+        ViterbiStream {
+            labels,
+            frames,
+            hold,
+            switch_cost: settings.switch_cost,
+            pushed: 0,
+            score: vec![f64::INFINITY; states],
+            next: vec![f64::INFINITY; states],
+            sources: Vec::with_capacity(frames.saturating_sub(1)),
+            bits: Vec::with_capacity(frames.saturating_sub(1) * row_bytes),
+        }
     }
-    for t in 1..n {
-        let row = costs.row(t);
+
+    fn idx(&self, label: usize, held: usize) -> usize {
+        label * self.hold + (held - 1)
+    }
+
+    /// The forward step over the next frame's costs (`labels` values).
+    pub fn push(&mut self, row: &[f64]) {
+        debug_assert_eq!(row.len(), self.labels);
+        debug_assert!(self.pushed < self.frames, "more frames than announced");
+        let (c, l) = (self.labels, self.hold);
+        if c == 0 {
+            self.pushed += 1;
+            return;
+        }
+        if self.pushed == 0 {
+            for (label, &cost) in row.iter().enumerate() {
+                let s = self.idx(label, 1);
+                self.score[s] = cost;
+            }
+            self.pushed = 1;
+            return;
+        }
+        let (score, next) = (&self.score, &mut self.next);
+        let idx = |label: usize, held: usize| label * l + (held - 1);
         // Best and second-best label among states held L frames, for the switches.
         let (mut b1, mut b2) = (usize::MAX, usize::MAX);
         for label in 0..c {
@@ -95,8 +155,12 @@ pub fn viterbi(costs: &CostMatrix, settings: &ViterbiSettings) -> Vec<usize> {
                 b2 = label;
             }
         }
-        let bp = &mut back[t * states..(t + 1) * states];
-        for label in 0..c {
+        let as_u32 = |b: usize| if b == usize::MAX { NONE } else { b as u32 };
+        self.sources.push([as_u32(b1), as_u32(b2)]);
+        let bits_at = self.bits.len();
+        self.bits.resize(bits_at + c.div_ceil(8), 0);
+        let bits = &mut self.bits[bits_at..];
+        for (label, &cost) in row.iter().enumerate() {
             // Enter (label, 1) by switching from another label held L frames.
             let from = if label == b1 { b2 } else { b1 };
             let s1 = idx(label, 1);
@@ -106,56 +170,79 @@ pub fn viterbi(costs: &CostMatrix, settings: &ViterbiSettings) -> Vec<usize> {
                 let switch = if from == usize::MAX {
                     f64::INFINITY
                 } else {
-                    score[idx(from, 1)] + settings.switch_cost
+                    score[idx(from, 1)] + self.switch_cost
                 };
                 if stay <= switch {
-                    next[s1] = stay + row[label];
-                    bp[s1] = s1 as u32;
+                    next[s1] = stay + cost;
                 } else {
-                    next[s1] = switch + row[label];
-                    bp[s1] = idx(from, 1) as u32;
+                    next[s1] = switch + cost;
+                    bits[label / 8] |= 1 << (label % 8);
                 }
                 continue;
             }
-            if from == usize::MAX {
-                next[s1] = f64::INFINITY;
-                bp[s1] = s1 as u32;
+            next[s1] = if from == usize::MAX {
+                f64::INFINITY
             } else {
-                next[s1] = score[idx(from, l)] + settings.switch_cost + row[label];
-                bp[s1] = idx(from, l) as u32;
-            }
+                score[idx(from, l)] + self.switch_cost + cost
+            };
             // Advance the hold counter.
             for held in 2..l {
-                let s = idx(label, held);
-                next[s] = score[idx(label, held - 1)] + row[label];
-                bp[s] = idx(label, held - 1) as u32;
+                next[idx(label, held)] = score[idx(label, held - 1)] + cost;
             }
             // (label, L): from (label, L − 1) or staying in (label, L).
             let sl = idx(label, l);
             let (stay, up) = (score[sl], score[idx(label, l - 1)]);
             if stay <= up {
-                next[sl] = stay + row[label];
-                bp[sl] = sl as u32;
+                next[sl] = stay + cost;
             } else {
-                next[sl] = up + row[label];
-                bp[sl] = idx(label, l - 1) as u32;
+                next[sl] = up + cost;
+                bits[label / 8] |= 1 << (label % 8);
             }
         }
-        std::mem::swap(&mut score, &mut next);
+        std::mem::swap(&mut self.score, &mut self.next);
+        self.pushed += 1;
     }
-    // End in a state held L frames (the last segment obeys the minimum too).
-    let mut state = (0..c)
-        .map(|label| idx(label, l))
-        .min_by(|&a, &b| score[a].total_cmp(&score[b]))
-        .unwrap_or(0);
-    let mut path = vec![0usize; n];
-    for t in (0..n).rev() {
-        path[t] = state / l;
-        if t > 0 {
-            state = back[t * states + state] as usize;
+
+    /// The predecessor of `state` at frame `t` ≥ 1.
+    fn predecessor(&self, t: usize, state: usize) -> usize {
+        let l = self.hold;
+        let (label, held) = (state / l, state % l + 1);
+        let [b1, b2] = self.sources[t - 1];
+        let bit = self.bits[(t - 1) * self.labels.div_ceil(8) + label / 8] >> (label % 8) & 1 == 1;
+        let from = if label as u32 == b1 { b2 } else { b1 };
+        if l == 1 {
+            return if bit { from as usize } else { state };
+        }
+        match held {
+            1 if from == NONE => state,
+            1 => self.idx(from as usize, l),
+            h if h < l => self.idx(label, h - 1),
+            _ if bit => self.idx(label, l - 1),
+            _ => state,
         }
     }
-    path
+
+    /// The best path over the frames pushed, ending in a state held L frames (the last segment
+    /// obeys the minimum too).
+    pub fn finish(self) -> Vec<usize> {
+        let (n, c, l) = (self.pushed, self.labels, self.hold);
+        debug_assert_eq!(n, self.frames, "fewer frames than announced");
+        if n == 0 || c == 0 {
+            return Vec::new();
+        }
+        let mut state = (0..c)
+            .map(|label| self.idx(label, l))
+            .min_by(|&a, &b| self.score[a].total_cmp(&self.score[b]))
+            .unwrap_or(0);
+        let mut path = vec![0usize; n];
+        for t in (0..n).rev() {
+            path[t] = state / l;
+            if t > 0 {
+                state = self.predecessor(t, state);
+            }
+        }
+        path
+    }
 }
 
 /// Runs of equal labels: (first frame, one past the last frame, label).
@@ -180,6 +267,99 @@ mod tests {
             labels: rows[0].len(),
             data: rows.iter().flat_map(|r| r.iter().copied()).collect(),
         }
+    }
+
+    /// The full-back-pointer Viterbi the compact one replaced: the reference it must match.
+    fn viterbi_reference(costs: &CostMatrix, settings: &ViterbiSettings) -> Vec<usize> {
+        let n = costs.frames();
+        let c = costs.labels;
+        if n == 0 || c == 0 {
+            return Vec::new();
+        }
+        let l = settings.min_frames.max(1).min(n);
+        let states = c * l;
+        let idx = |label: usize, held: usize| label * l + (held - 1);
+        // Back pointers: predecessor state of every (frame, state).
+        let mut back = vec![0u32; n * states];
+        let mut score = vec![f64::INFINITY; states];
+        let mut next = vec![f64::INFINITY; states];
+        for label in 0..c {
+            score[idx(label, 1)] = costs.row(0)[label];
+        }
+        for t in 1..n {
+            let row = costs.row(t);
+            // Best and second-best label among states held L frames, for the switches.
+            let (mut b1, mut b2) = (usize::MAX, usize::MAX);
+            for label in 0..c {
+                let v = score[idx(label, l)];
+                if b1 == usize::MAX || v < score[idx(b1, l)] {
+                    b2 = b1;
+                    b1 = label;
+                } else if b2 == usize::MAX || v < score[idx(b2, l)] {
+                    b2 = label;
+                }
+            }
+            let bp = &mut back[t * states..(t + 1) * states];
+            for label in 0..c {
+                // Enter (label, 1) by switching from another label held L frames.
+                let from = if label == b1 { b2 } else { b1 };
+                let s1 = idx(label, 1);
+                if l == 1 {
+                    // (label, 1) is also the "held" state: stay or switch.
+                    let stay = score[s1];
+                    let switch = if from == usize::MAX {
+                        f64::INFINITY
+                    } else {
+                        score[idx(from, 1)] + settings.switch_cost
+                    };
+                    if stay <= switch {
+                        next[s1] = stay + row[label];
+                        bp[s1] = s1 as u32;
+                    } else {
+                        next[s1] = switch + row[label];
+                        bp[s1] = idx(from, 1) as u32;
+                    }
+                    continue;
+                }
+                if from == usize::MAX {
+                    next[s1] = f64::INFINITY;
+                    bp[s1] = s1 as u32;
+                } else {
+                    next[s1] = score[idx(from, l)] + settings.switch_cost + row[label];
+                    bp[s1] = idx(from, l) as u32;
+                }
+                // Advance the hold counter.
+                for held in 2..l {
+                    let s = idx(label, held);
+                    next[s] = score[idx(label, held - 1)] + row[label];
+                    bp[s] = idx(label, held - 1) as u32;
+                }
+                // (label, L): from (label, L − 1) or staying in (label, L).
+                let sl = idx(label, l);
+                let (stay, up) = (score[sl], score[idx(label, l - 1)]);
+                if stay <= up {
+                    next[sl] = stay + row[label];
+                    bp[sl] = sl as u32;
+                } else {
+                    next[sl] = up + row[label];
+                    bp[sl] = idx(label, l - 1) as u32;
+                }
+            }
+            std::mem::swap(&mut score, &mut next);
+        }
+        // End in a state held L frames (the last segment obeys the minimum too).
+        let mut state = (0..c)
+            .map(|label| idx(label, l))
+            .min_by(|&a, &b| score[a].total_cmp(&score[b]))
+            .unwrap_or(0);
+        let mut path = vec![0usize; n];
+        for t in (0..n).rev() {
+            path[t] = state / l;
+            if t > 0 {
+                state = back[t * states + state] as usize;
+            }
+        }
+        path
     }
 
     /// Exhaustive minimum over all paths obeying the constraints (small cases only).
@@ -261,6 +441,34 @@ mod tests {
             runs(&three).iter().all(|&(a, b, _)| b - a >= 3),
             "{three:?}"
         );
+    }
+
+    proptest! {
+        #![proptest_config(crate::test_support::proptest_config(256))]
+        /// The compact back-trace takes the same path as a back pointer per state, ties and
+        /// unavailable labels included (small integer costs make ties common).
+        #[test]
+        fn the_compact_viterbi_takes_the_full_back_pointer_path(
+            n in 0usize..80,
+            c in 1usize..20,
+            l in 1usize..6,
+            switch in 0u8..4,
+            seed in any::<u64>(),
+        ) {
+            use rand::{RngExt, SeedableRng};
+            let mut rng = rand::rngs::ChaCha8Rng::seed_from_u64(seed);
+            let costs = CostMatrix {
+                labels: c,
+                data: (0..n * c)
+                    .map(|_| match rng.random_range(0..10u8) {
+                        0 => crate::lipsync::classify::UNAVAILABLE,
+                        v => f64::from(v % 4),
+                    })
+                    .collect(),
+            };
+            let s = ViterbiSettings { switch_cost: f64::from(switch) * 0.5, min_frames: l };
+            prop_assert_eq!(viterbi(&costs, &s), viterbi_reference(&costs, &s));
+        }
     }
 
     proptest! {

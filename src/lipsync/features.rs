@@ -9,7 +9,8 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::analysis::{Frame, LpcSpectrum};
+use super::frames::FrameView;
+use crate::analysis::LpcSpectrum;
 use crate::error::{Error, Result};
 
 /// Points of the template spectrum (the paper's 32).
@@ -132,11 +133,11 @@ impl FeatureMatrix {
 }
 
 /// The file's loud level: the 99th-percentile frame RMS (as the analysis core's silence gate).
-pub fn loud_level(frames: &[Frame]) -> f64 {
+pub fn loud_level<F: FrameView + ?Sized>(frames: &F) -> f64 {
     if frames.is_empty() {
         return 0.0;
     }
-    let mut rms: Vec<f64> = frames.iter().map(|f| f.rms).collect();
+    let mut rms: Vec<f64> = (0..frames.len()).map(|t| frames.rms(t)).collect();
     rms.sort_by(f64::total_cmp);
     rms[((rms.len() - 1) as f64 * 0.99).round() as usize]
 }
@@ -144,26 +145,26 @@ pub fn loud_level(frames: &[Frame]) -> f64 {
 /// Frame level in dB relative to the file's loud level, floored at −100 dB (and −100 dB for
 /// frames of digital silence). The loud level is taken as at least 1e−9 (−180 dBFS), so a file
 /// of digital silence is silence throughout rather than "as loud as itself".
-pub fn relative_level_db(frames: &[Frame]) -> Vec<f64> {
+pub fn relative_level_db<F: FrameView + ?Sized>(frames: &F) -> Vec<f64> {
     let loud = loud_level(frames).max(1e-9);
-    frames
-        .iter()
-        .map(|f| {
-            if f.rms <= 1e-12 {
+    (0..frames.len())
+        .map(|t| {
+            let rms = frames.rms(t);
+            if rms <= 1e-12 {
                 -100.0 // digital silence
             } else {
-                (20.0 * (f.rms / loud).log10()).max(-100.0)
+                (20.0 * (rms / loud).log10()).max(-100.0)
             }
         })
         .collect()
 }
 
 /// The 32-point log spectra ln 1/|A| of every frame (the template feature), row-major.
-pub fn log_spectra(frames: &[Frame]) -> FeatureMatrix {
+pub fn log_spectra<F: FrameView + ?Sized>(frames: &F) -> FeatureMatrix {
     let mut spectrum = LpcSpectrum::new(SPECTRUM_POINTS);
     let mut data = vec![0.0; frames.len() * SPECTRUM_POINTS];
-    for (f, out) in frames.iter().zip(data.chunks_exact_mut(SPECTRUM_POINTS)) {
-        spectrum.log_shape(&f.coefficients, out);
+    for (t, out) in data.chunks_exact_mut(SPECTRUM_POINTS).enumerate() {
+        spectrum.log_shape(frames.coefficients(t), out);
     }
     FeatureMatrix {
         dims: SPECTRUM_POINTS,
@@ -173,8 +174,8 @@ pub fn log_spectra(frames: &[Frame]) -> FeatureMatrix {
 
 /// Computes the mixture-model features of an utterance's frames analysed at `frame_rate_hz`:
 /// [`cepstral_feature_chunks`] with the whole utterance as one chunk.
-pub fn cepstral_features(
-    frames: &[Frame],
+pub fn cepstral_features<F: FrameView + ?Sized>(
+    frames: &F,
     frame_rate_hz: f64,
     config: &FeatureConfig,
 ) -> FeatureMatrix {
@@ -187,100 +188,150 @@ pub fn cepstral_features(
 
 /// [`cepstral_features`] a chunk at a time, in bounded memory: `each(first, rows)` gets the
 /// features of frames `first..first + rows.frames()` for consecutive chunks of `chunk_frames`,
-/// the same values as the whole matrix. The cepstral mean is summed over the frames first (in
-/// the same order); the deltas are local, so each chunk is computed with a margin of
-/// neighbours.
-pub fn cepstral_feature_chunks(
-    frames: &[Frame],
+/// the same values as the whole matrix (see [`CepstralChunks`]).
+pub fn cepstral_feature_chunks<F: FrameView + ?Sized>(
+    frames: &F,
     frame_rate_hz: f64,
     config: &FeatureConfig,
     chunk_frames: usize,
     mut each: impl FnMut(usize, &FeatureMatrix),
 ) {
-    let n = frames.len();
-    if n == 0 {
-        return;
+    let mut chunks = CepstralChunks::new(frames, frame_rate_hz, config, chunk_frames);
+    let mut rows = FeatureMatrix::empty(config.dims());
+    while let Some(first) = chunks.next_chunk(frames, &mut rows) {
+        each(first, &rows);
     }
-    let dims = config.dims();
-    let stat = config.static_dims();
-    let nc = config.cepstra;
-    let level = relative_level_db(frames);
-    let mut cepstrum = vec![0.0; nc];
-    let mut mean = vec![0.0; nc];
-    if config.mean_normalisation {
-        let speech = level
-            .iter()
-            .filter(|&&l| l > -config.speech_floor_db)
-            .count();
-        let all = speech < 10;
-        let mut members = 0usize;
-        for (t, f) in frames.iter().enumerate() {
-            if all || level[t] > -config.speech_floor_db {
-                lpc_cepstrum(&f.coefficients, &mut cepstrum);
-                for (m, v) in mean.iter_mut().zip(&cepstrum) {
-                    *m += v;
+}
+
+/// The cepstral features of an utterance computed a chunk of frames at a time. The cepstral
+/// mean is summed over all the frames first (in the same order as the whole-matrix features);
+/// the deltas are local, so each chunk is computed with a margin of neighbours. It holds no
+/// borrow of the frames between chunks: a caller may let go of the frames before
+/// [`CepstralChunks::needed_from`] once a chunk is out.
+#[derive(Clone, Debug)]
+pub struct CepstralChunks {
+    config: FeatureConfig,
+    frame_rate_hz: f64,
+    frames: usize,
+    chunk_frames: usize,
+    level_db: Vec<f64>,
+    mean: Vec<f64>,
+    half: usize,
+    margin: usize,
+    next: usize,
+    local: Vec<f64>,
+}
+
+impl CepstralChunks {
+    /// Prepares the features of `frames` (the level and cepstral mean pass).
+    pub fn new<F: FrameView + ?Sized>(
+        frames: &F,
+        frame_rate_hz: f64,
+        config: &FeatureConfig,
+        chunk_frames: usize,
+    ) -> Self {
+        let nc = config.cepstra;
+        let level_db = relative_level_db(frames);
+        let mut cepstrum = vec![0.0; nc];
+        let mut mean = vec![0.0; nc];
+        if config.mean_normalisation && !frames.is_empty() {
+            let speech = level_db
+                .iter()
+                .filter(|&&l| l > -config.speech_floor_db)
+                .count();
+            let all = speech < 10;
+            let mut members = 0usize;
+            for (t, &frame_level) in level_db.iter().enumerate() {
+                if all || frame_level > -config.speech_floor_db {
+                    lpc_cepstrum(frames.coefficients(t), &mut cepstrum);
+                    for (m, v) in mean.iter_mut().zip(&cepstrum) {
+                        *m += v;
+                    }
+                    members += 1;
                 }
-                members += 1;
+            }
+            for m in &mut mean {
+                *m /= members as f64;
             }
         }
-        for m in &mut mean {
-            *m /= members as f64;
+        let half = ((config.delta_half_width_s * frame_rate_hz).round() as usize).max(1);
+        let margin = if config.deltas {
+            half * (1 + usize::from(config.accelerations))
+        } else {
+            0
+        };
+        CepstralChunks {
+            config: *config,
+            frame_rate_hz,
+            frames: frames.len(),
+            chunk_frames: chunk_frames.max(1),
+            level_db,
+            mean,
+            half,
+            margin,
+            next: 0,
+            local: Vec::new(),
         }
     }
-    let half = ((config.delta_half_width_s * frame_rate_hz).round() as usize).max(1);
-    let margin = if config.deltas {
-        half * (1 + usize::from(config.accelerations))
-    } else {
-        0
-    };
-    let chunk_frames = chunk_frames.max(1);
-    let mut local = Vec::new();
-    let mut rows = FeatureMatrix {
-        dims,
-        data: Vec::new(),
-    };
-    for first in (0..n).step_by(chunk_frames) {
-        let last = (first + chunk_frames).min(n);
-        let (lo, hi) = (first.saturating_sub(margin), (last + margin).min(n));
+
+    /// The first frame whose coefficients the chunks still to come read.
+    pub fn needed_from(&self) -> usize {
+        self.next.saturating_sub(self.margin)
+    }
+
+    /// Writes the next chunk's features into `rows` and returns its first frame, or `None`
+    /// after the last chunk.
+    pub fn next_chunk<F: FrameView + ?Sized>(
+        &mut self,
+        frames: &F,
+        rows: &mut FeatureMatrix,
+    ) -> Option<usize> {
+        let (n, first) = (self.frames, self.next);
+        if first >= n {
+            return None;
+        }
+        let config = &self.config;
+        let dims = config.dims();
+        let stat = config.static_dims();
+        let nc = config.cepstra;
+        let last = (first + self.chunk_frames).min(n);
+        let (lo, hi) = (
+            first.saturating_sub(self.margin),
+            (last + self.margin).min(n),
+        );
+        let local = &mut self.local;
         local.clear();
         local.resize((hi - lo) * dims, 0.0);
         for t in lo..hi {
             let row = &mut local[(t - lo) * dims..(t - lo) * dims + stat];
-            lpc_cepstrum(&frames[t].coefficients, &mut row[..nc]);
+            lpc_cepstrum(frames.coefficients(t), &mut row[..nc]);
             let mut j = nc;
             if config.energy {
-                row[j] = level[t].max(-80.0) / 20.0;
+                row[j] = self.level_db[t].max(-80.0) / 20.0;
                 j += 1;
             }
             if config.voicing {
-                row[j] = frames[t].voicing_error;
+                row[j] = frames.voicing_error(t);
             }
             if config.mean_normalisation {
-                for (v, m) in row[..nc].iter_mut().zip(&mean) {
+                for (v, m) in row[..nc].iter_mut().zip(&self.mean) {
                     *v -= m;
                 }
             }
         }
         if config.deltas {
-            let span = (lo, hi, n);
-            deltas_within(&mut local, dims, 0, stat, stat, half, frame_rate_hz, span);
+            let (half, rate, span) = (self.half, self.frame_rate_hz, (lo, hi, n));
+            deltas_within(local, dims, 0, stat, stat, half, rate, span);
             if config.accelerations {
-                deltas_within(
-                    &mut local,
-                    dims,
-                    stat,
-                    2 * stat,
-                    stat,
-                    half,
-                    frame_rate_hz,
-                    span,
-                );
+                deltas_within(local, dims, stat, 2 * stat, stat, half, rate, span);
             }
         }
+        rows.dims = dims;
         rows.data.clear();
         rows.data
             .extend_from_slice(&local[(first - lo) * dims..(last - lo) * dims]);
-        each(first, &rows);
+        self.next = last;
+        Some(first)
     }
 }
 
@@ -318,6 +369,7 @@ fn deltas_within(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::analysis::Frame;
     use crate::analysis::levinson::reflection_to_lpc;
     use rand::{RngExt, SeedableRng};
 
@@ -402,7 +454,7 @@ mod tests {
             ..FeatureConfig::default()
         };
         let frames_a: Vec<Frame> = base.iter().map(|a| frame(a.clone(), 0.5, 0.1)).collect();
-        let fa = cepstral_features(&frames_a, 60.0, &config);
+        let fa = cepstral_features(frames_a.as_slice(), 60.0, &config);
         // Cascade with 1/(1 − 0.4 z^−1): cepstra add r^n/n.
         let frames_b: Vec<Frame> = base
             .iter()
@@ -412,7 +464,7 @@ mod tests {
                 frame(b, 0.5, 0.1)
             })
             .collect();
-        let fb = cepstral_features(&frames_b, 60.0, &config);
+        let fb = cepstral_features(frames_b.as_slice(), 60.0, &config);
         assert_eq!(fa.dims, config.dims());
         for t in 0..40 {
             for j in 0..6 {
@@ -429,7 +481,7 @@ mod tests {
         let rising: Vec<Frame> = (0..30)
             .map(|t| frame(vec![0.1], 10f64.powf((t as f64 - 29.0) / 20.0), 0.1))
             .collect();
-        let fr = cepstral_features(&rising, 60.0, &config);
+        let fr = cepstral_features(rising.as_slice(), 60.0, &config);
         let stat = config.static_dims();
         let energy_delta = fr.row(15)[stat + 6];
         assert!((energy_delta - 3.0).abs() < 1e-9, "{energy_delta}");

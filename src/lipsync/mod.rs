@@ -33,6 +33,7 @@ pub mod decode;
 pub mod eval;
 pub mod export;
 pub mod features;
+pub mod frames;
 pub mod gmm;
 pub mod noise;
 pub mod references;
@@ -44,11 +45,10 @@ pub use cues::Segment;
 pub use references::ReferenceSet;
 pub use tracks::FaceTracks;
 
-use classify::{
-    Candidates, FrameScores, classify_mixtures, classify_templates, shape_costs_from_classes,
-};
+use classify::{Candidates, FrameScores, shape_costs_from_classes};
 use cues::{CueTiming, animation_costs, animation_frames, build_cues, frame_segments};
 use decode::{ViterbiSettings, frame_decode, viterbi};
+use frames::{FrameTable, FrameView};
 use references::DecoderSettings;
 
 use crate::analysis::{Analysis, AnalysisConfig, Analyzer, Frame};
@@ -230,6 +230,68 @@ pub fn lipsync_frames(
     refs: &ReferenceSet,
     config: &LipSyncConfig,
 ) -> Result<LipSyncResult> {
+    let classified = classify_frames(&mut { frames }, analysis, refs, config)?;
+    Ok(decode_frames(
+        frames, classified, analysis, duration_s, config,
+    ))
+}
+
+/// What the classification of every frame leaves for the decoders.
+struct Classified {
+    classifier: ClassifierKind,
+    /// Per analysis frame: the Fig. 5 candidates, the decoded class, the level re the loud level.
+    candidates: Vec<Candidates<PhonemeClass>>,
+    phonemes: Vec<PhonemeClass>,
+    level_db: Vec<f64>,
+    /// Mouth-shape costs per analysis frame, in [`Shape`] order.
+    shape_costs: decode::CostMatrix,
+    shape_decoder: DecoderSettings,
+}
+
+/// A decoder fed a frame of costs at a time.
+enum PathDecoder {
+    Viterbi(decode::ViterbiStream),
+    Frame(Vec<usize>),
+}
+
+impl PathDecoder {
+    fn new(kind: DecoderKind, labels: usize, frames: usize, settings: &ViterbiSettings) -> Self {
+        match kind {
+            DecoderKind::Viterbi => {
+                PathDecoder::Viterbi(decode::ViterbiStream::new(labels, frames, settings))
+            }
+            DecoderKind::Frame => PathDecoder::Frame(Vec::with_capacity(frames)),
+        }
+    }
+
+    fn push(&mut self, row: &[f64]) {
+        match self {
+            PathDecoder::Viterbi(v) => v.push(row),
+            PathDecoder::Frame(path) => path.extend(frame_decode(&decode::CostMatrix {
+                labels: row.len(),
+                data: row.to_vec(),
+            })),
+        }
+    }
+
+    fn finish(self) -> Vec<usize> {
+        match self {
+            PathDecoder::Viterbi(v) => v.finish(),
+            PathDecoder::Frame(path) => path,
+        }
+    }
+}
+
+/// The first half of [`lipsync_frames`]: every frame classified a chunk at a time, each chunk's
+/// class scores handed straight to the phonetic-script decoder (the class score matrix is never
+/// held) and its shape scores kept for the animation-rate decoder. The frames' coefficients
+/// are released as the chunks pass ([`FrameView::release_coefficients_before`]).
+fn classify_frames<F: FrameView>(
+    frames: &mut F,
+    analysis: &AnalysisConfig,
+    refs: &ReferenceSet,
+    config: &LipSyncConfig,
+) -> Result<Classified> {
     config.validate()?;
     if analysis.sample_rate_hz != refs.analysis.sample_rate_hz {
         return Err(Error::invalid(
@@ -252,76 +314,135 @@ pub fn lipsync_frames(
             ));
         }
     };
+    let n = frames.len();
     let rate = analysis.frame_rate_hz;
-    let (phoneme_scores, shape_costs, phoneme_dec, shape_dec): (
-        FrameScores<PhonemeClass>,
-        _,
-        _,
-        _,
-    ) = match classifier {
+    let level_db = features::relative_level_db(&*frames);
+    let mut candidates = Vec::with_capacity(n);
+    let mut shape_costs = decode::CostMatrix {
+        labels: Shape::ALL.len(),
+        data: Vec::with_capacity(n * Shape::ALL.len()),
+    };
+    let decoder_for = |labels: usize, d: DecoderSettings| {
+        let d = config.phoneme_decoder.unwrap_or(d);
+        PathDecoder::new(config.decoder, labels, n, &settings(&d, 1))
+    };
+    let chunk = classify::FEATURE_CHUNK_FRAMES;
+    let (labels, phoneme_path, shape_decoder) = match classifier {
         ClassifierKind::Mixture => {
             let pm = refs.phoneme_model.as_ref().expect("checked");
             let sm = refs.shape_model.as_ref().expect("checked");
-            // Features a chunk at a time: the whole matrix is never held.
-            let (ps, ss) = if sm.features == pm.features {
-                classify::classify_mixture_pair(frames, rate, pm, sm)
-            } else {
-                (
-                    classify_mixtures(frames, rate, pm),
-                    classify_mixtures(frames, rate, sm),
-                )
+            let mut decoder = decoder_for(pm.classes.len(), pm.decoder);
+            let mut on_classes = |first: usize, mut ps: FrameScores<PhonemeClass>| {
+                let level = &level_db[first..first + ps.candidates.len()];
+                classify::silence_classes_by_level(&mut ps, level, classify::SILENCE_BY_LEVEL_DB);
+                for t in 0..ps.candidates.len() {
+                    decoder.push(ps.costs.row(t));
+                }
+                candidates.extend_from_slice(&ps.candidates);
             };
-            // Shape model columns in Shape order (missing shapes unavailable).
-            let mut costs = decode::CostMatrix::zeros(frames.len(), Shape::ALL.len());
-            for t in 0..frames.len() {
-                let row = costs.row_mut(t);
-                row.fill(classify::UNAVAILABLE);
-                for (i, s) in ss.labels.iter().enumerate() {
-                    row[s.index()] = ss.costs.row(t)[i];
+            let mut on_shapes = |first: usize, ss: FrameScores<Shape>| {
+                // Shape model columns in Shape order (missing shapes unavailable).
+                let rows = ss.candidates.len();
+                let mut costs = decode::CostMatrix::zeros(rows, Shape::ALL.len());
+                for t in 0..rows {
+                    let row = costs.row_mut(t);
+                    row.fill(classify::UNAVAILABLE);
+                    for (i, s) in ss.labels.iter().enumerate() {
+                        row[s.index()] = ss.costs.row(t)[i];
+                    }
+                }
+                let level = &level_db[first..first + rows];
+                classify::silence_shapes_by_level(&mut costs, level, classify::SILENCE_BY_LEVEL_DB);
+                shape_costs.data.extend_from_slice(&costs.data);
+            };
+            // Features a chunk at a time (the whole matrix is never held), and each chunk's
+            // coefficients let go once no later chunk reads them.
+            let mut rows = features::FeatureMatrix::empty(pm.features.dims());
+            if sm.features == pm.features {
+                let mut chunks = features::CepstralChunks::new(&*frames, rate, &pm.features, chunk);
+                while let Some(first) = chunks.next_chunk(&*frames, &mut rows) {
+                    on_classes(first, classify::classify_features(&rows, pm));
+                    on_shapes(first, classify::classify_features(&rows, sm));
+                    frames.release_coefficients_before(chunks.needed_from());
+                }
+            } else {
+                classify::classify_mixture_chunks(&*frames, rate, pm, &mut on_classes);
+                let mut chunks = features::CepstralChunks::new(&*frames, rate, &sm.features, chunk);
+                while let Some(first) = chunks.next_chunk(&*frames, &mut rows) {
+                    on_shapes(first, classify::classify_features(&rows, sm));
+                    frames.release_coefficients_before(chunks.needed_from());
                 }
             }
-            let mut ps = ps;
-            classify::silence_by_level(
-                &mut ps,
-                &mut costs,
-                &features::relative_level_db(frames),
-                classify::SILENCE_BY_LEVEL_DB,
-            );
-            (ps, costs, pm.decoder, sm.decoder)
+            let labels: Vec<PhonemeClass> = pm.classes.iter().map(|c| c.label).collect();
+            (labels, decoder.finish(), sm.decoder)
         }
         _ => {
-            let ps = classify_templates(frames, &refs.templates);
-            let costs = shape_costs_from_classes(&ps);
-            (ps, costs, TEMPLATE_DECODER, TEMPLATE_DECODER)
+            let mut decoder = decoder_for(PhonemeClass::ALL.len(), TEMPLATE_DECODER);
+            for first in (0..n).step_by(chunk) {
+                let range = first..(first + chunk).min(n);
+                let ps = classify::classify_template_range(
+                    &*frames,
+                    &refs.templates,
+                    &level_db,
+                    range.clone(),
+                );
+                for t in 0..ps.candidates.len() {
+                    decoder.push(ps.costs.row(t));
+                }
+                candidates.extend_from_slice(&ps.candidates);
+                shape_costs
+                    .data
+                    .extend_from_slice(&shape_costs_from_classes(&ps).data);
+                frames.release_coefficients_before(range.end);
+            }
+            (
+                PhonemeClass::ALL.to_vec(),
+                decoder.finish(),
+                TEMPLATE_DECODER,
+            )
         }
     };
-    let phoneme_dec = config.phoneme_decoder.unwrap_or(phoneme_dec);
-    let shape_dec = config.shape_decoder.unwrap_or(shape_dec);
+    Ok(Classified {
+        classifier,
+        candidates,
+        phonemes: phoneme_path.iter().map(|&i| labels[i]).collect(),
+        level_db,
+        shape_costs,
+        shape_decoder: config.shape_decoder.unwrap_or(shape_decoder),
+    })
+}
+
+/// The second half of [`lipsync_frames`]: the phonetic script, the mouth shapes decoded at the
+/// animation rate, the cues and tracks. Reads only the frames' timing and script values.
+fn decode_frames<F: FrameView + ?Sized>(
+    frames: &F,
+    classified: Classified,
+    analysis: &AnalysisConfig,
+    duration_s: f64,
+    config: &LipSyncConfig,
+) -> LipSyncResult {
+    let Classified {
+        classifier,
+        candidates,
+        phonemes,
+        level_db,
+        shape_costs,
+        shape_decoder,
+    } = classified;
+    let rate_hz = analysis.sample_rate_hz;
     // The phonetic script, at the analysis rate.
-    let phoneme_path = match config.decoder {
-        DecoderKind::Viterbi => viterbi(&phoneme_scores.costs, &settings(&phoneme_dec, 1)),
-        DecoderKind::Frame => frame_decode(&phoneme_scores.costs),
-    };
-    let phoneme_labels: Vec<PhonemeClass> = phoneme_path
-        .iter()
-        .map(|&i| phoneme_scores.labels[i])
-        .collect();
-    let phonemes = frame_segments(&phoneme_labels, frames, analysis.sample_rate_hz, duration_s);
+    let phonemes = frame_segments(&phonemes, frames, rate_hz, duration_s);
     // Mouth shapes, decoded at the animation rate.
-    let anim = animation_costs(
-        &shape_costs,
-        frames,
-        analysis.sample_rate_hz,
-        duration_s,
-        config.fps,
-    );
+    let anim = animation_costs(&shape_costs, frames, rate_hz, duration_s, config.fps);
+    drop(shape_costs);
     let (shape_path, anticipation) = match config.decoder {
         DecoderKind::Viterbi => (
-            viterbi(&anim, &settings(&shape_dec, config.min_hold_frames)),
+            viterbi(&anim, &settings(&shape_decoder, config.min_hold_frames)),
             (config.anticipation_s * config.fps).round() as usize,
         ),
         DecoderKind::Frame => (frame_decode(&anim), 0),
     };
+    drop(anim);
     let shape_labels: Vec<Shape> = shape_path.iter().map(|&i| Shape::ALL[i]).collect();
     let mouth_cues = build_cues(
         &shape_labels,
@@ -333,23 +454,23 @@ pub fn lipsync_frames(
             shapes: config.shapes,
         },
     );
-    let level = animation_levels(frames, analysis.sample_rate_hz, duration_s, config.fps);
+    let level = animation_levels(frames, level_db, rate_hz, duration_s, config.fps);
     let tracks = tracks::face_tracks(&mouth_cues, &level, config.fps);
-    let frames_out = frames
-        .iter()
-        .zip(&phoneme_scores.candidates)
-        .map(|(f, c)| FrameResult {
-            time_s: f.time_s,
-            gain: f.gain,
-            error: f.error,
-            voiced: f.voiced,
-            candidates: *c,
+    let frames_out = candidates
+        .into_iter()
+        .enumerate()
+        .map(|(t, c)| FrameResult {
+            time_s: frames.time_s(t),
+            gain: frames.gain(t),
+            error: frames.error(t),
+            voiced: frames.voiced(t),
+            candidates: c,
         })
         .collect();
-    Ok(LipSyncResult {
+    LipSyncResult {
         duration_s,
-        sample_rate_hz: analysis.sample_rate_hz,
-        frame_rate_hz: rate,
+        sample_rate_hz: rate_hz,
+        frame_rate_hz: analysis.frame_rate_hz,
         fps: config.fps,
         classifier,
         shapes: config.shapes,
@@ -357,15 +478,20 @@ pub fn lipsync_frames(
         phonemes,
         mouth_cues,
         tracks,
-    })
+    }
 }
 
 /// Each animation frame's level in dB re the file's loud level (mean over its analysis frames).
-fn animation_levels(frames: &[Frame], sample_rate_hz: u32, duration_s: f64, fps: f64) -> Vec<f64> {
-    let level = features::relative_level_db(frames);
+fn animation_levels<F: FrameView + ?Sized>(
+    frames: &F,
+    level_db: Vec<f64>,
+    sample_rate_hz: u32,
+    duration_s: f64,
+    fps: f64,
+) -> Vec<f64> {
     let m = decode::CostMatrix {
         labels: 1,
-        data: level,
+        data: level_db,
     };
     let count = animation_frames(duration_s, fps);
     let sums = animation_costs(&m, frames, sample_rate_hz, duration_s, fps);
@@ -417,18 +543,54 @@ pub fn lipsync_file(
     config.validate()?;
     let mut analyzer = Analyzer::new(analysis)?;
     let rate = analysis.sample_rate_hz;
-    let (info, frames) = crate::analysis::analyze_file_with(
+    let (info, mut frames) = crate::analysis::analyze_file_with(
         path,
         &mut analyzer,
         |from| decimate::RateStream::new(from, rate),
-        |info| Ok(Vec::with_capacity(info.frames)),
-        |frames: &mut Vec<Frame>, mut frame, _, _| {
-            // The lip-sync reads the predictor, not the reflection coefficients.
-            frame.reflection = Vec::new();
-            frames.push(frame);
+        |info| Ok(FrameTable::with_capacity(analysis.order, info.frames)),
+        |frames: &mut FrameTable, frame, _, _| {
+            frames.push(&frame);
             Ok(())
         },
     )?;
     let duration_s = info.input_samples as f64 / f64::from(info.input_sample_rate_hz);
-    lipsync_frames(&frames, &analysis, duration_s, refs, config)
+    let classified = classify_frames(&mut frames, &analysis, refs, config)?;
+    // The decoders read the frames' timing and script values only.
+    frames.release_coefficients();
+    Ok(decode_frames(
+        &frames, classified, &analysis, duration_s, config,
+    ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The streamed front end (a compact frame table whose coefficients are released block by
+    /// block as the chunks are classified; in unit tests 16-frame chunks and 48-frame blocks,
+    /// so this file spans several of each) gives the result of the whole-file analysis, for
+    /// both classifiers and both decoders.
+    #[test]
+    fn lipsync_file_equals_the_whole_file_lipsync() {
+        let path = std::path::Path::new(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/samples/slt-fox-16k-s16.wav"
+        ));
+        let audio = crate::read_audio(path).unwrap();
+        let refs = ReferenceSet::builtin();
+        for classifier in [ClassifierKind::Auto, ClassifierKind::Template] {
+            for decoder in [DecoderKind::Viterbi, DecoderKind::Frame] {
+                let config = LipSyncConfig {
+                    classifier,
+                    decoder,
+                    ..LipSyncConfig::default()
+                };
+                let whole = lipsync_audio(&audio, refs, &config).unwrap();
+                let streamed =
+                    lipsync_file(path, config.analysis_for(refs), refs, &config).unwrap();
+                assert!(whole.frames.len() > 150, "{} frames", whole.frames.len());
+                assert_eq!(streamed, whole, "{classifier:?} {decoder:?}");
+            }
+        }
+    }
 }

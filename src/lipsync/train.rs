@@ -214,9 +214,9 @@ pub fn train(
             seconds += u.duration_s;
         }
         frames_total += u.frames.len();
-        let spectra: FeatureMatrix = log_spectra(&u.frames);
-        let feats = cepstral_features(&u.frames, rate, &config.features);
-        let level = relative_level_db(&u.frames);
+        let spectra: FeatureMatrix = log_spectra(u.frames.as_slice());
+        let feats = cepstral_features(u.frames.as_slice(), rate, &config.features);
+        let level = relative_level_db(u.frames.as_slice());
         for (t, &frame_level) in level.iter().enumerate() {
             let phone = u.phones[t].as_str();
             let shape = Shape::from_arpabet(phone);

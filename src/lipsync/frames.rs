@@ -1,0 +1,319 @@
+//! What the lip-sync reads of the analysis frames, and a compact store of it for long files.
+//!
+//! The lip-sync reads the predictor coefficients (features and spectra), the RMS and voicing
+//! error (level and features), the hop each frame owns (segment and animation timing) and the
+//! values the Fig. 5 script prints (time, gain, error, voicing). [`FrameView`] is that reading;
+//! it is implemented by a slice of [`Frame`]s and by [`FrameTable`], which keeps the same values
+//! a column each (≈ 150 bytes a frame at order 12, against a [`Frame`]'s 128 bytes plus its
+//! coefficient and reflection blocks) and can let go of the coefficients once the frames are
+//! classified.
+
+use crate::analysis::Frame;
+
+/// Read access to a sequence of analysis frames, by index.
+pub trait FrameView {
+    /// Number of frames.
+    fn len(&self) -> usize;
+    /// True when there are no frames.
+    fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+    /// Predictor coefficients a_1..a_P of frame `t`.
+    fn coefficients(&self, t: usize) -> &[f64];
+    /// Centre time of frame `t`, seconds.
+    fn time_s(&self, t: usize) -> f64;
+    /// First sample of the hop frame `t` owns (analysis rate).
+    fn start_sample(&self, t: usize) -> usize;
+    /// One past the last sample of the hop frame `t` owns.
+    fn end_sample(&self, t: usize) -> usize;
+    /// LPC gain of frame `t`.
+    fn gain(&self, t: usize) -> f64;
+    /// Normalised prediction error of frame `t`.
+    fn error(&self, t: usize) -> f64;
+    /// Voicing error 1 − ρ of frame `t`.
+    fn voicing_error(&self, t: usize) -> f64;
+    /// Window-weighted RMS of frame `t`.
+    fn rms(&self, t: usize) -> f64;
+    /// Voicing decision of frame `t`.
+    fn voiced(&self, t: usize) -> bool;
+    /// A promise that the coefficients of frames before `t` will not be read again: a store
+    /// may free them (a [`FrameTable`] does, a block at a time; a slice keeps them).
+    fn release_coefficients_before(&mut self, t: usize) {
+        let _ = t;
+    }
+}
+
+/// A borrowed view reads through; it frees nothing.
+impl<T: FrameView + ?Sized> FrameView for &T {
+    fn len(&self) -> usize {
+        (**self).len()
+    }
+    fn coefficients(&self, t: usize) -> &[f64] {
+        (**self).coefficients(t)
+    }
+    fn time_s(&self, t: usize) -> f64 {
+        (**self).time_s(t)
+    }
+    fn start_sample(&self, t: usize) -> usize {
+        (**self).start_sample(t)
+    }
+    fn end_sample(&self, t: usize) -> usize {
+        (**self).end_sample(t)
+    }
+    fn gain(&self, t: usize) -> f64 {
+        (**self).gain(t)
+    }
+    fn error(&self, t: usize) -> f64 {
+        (**self).error(t)
+    }
+    fn voicing_error(&self, t: usize) -> f64 {
+        (**self).voicing_error(t)
+    }
+    fn rms(&self, t: usize) -> f64 {
+        (**self).rms(t)
+    }
+    fn voiced(&self, t: usize) -> bool {
+        (**self).voiced(t)
+    }
+}
+
+impl FrameView for [Frame] {
+    fn len(&self) -> usize {
+        <[Frame]>::len(self)
+    }
+    fn coefficients(&self, t: usize) -> &[f64] {
+        &self[t].coefficients
+    }
+    fn time_s(&self, t: usize) -> f64 {
+        self[t].time_s
+    }
+    fn start_sample(&self, t: usize) -> usize {
+        self[t].start_sample
+    }
+    fn end_sample(&self, t: usize) -> usize {
+        self[t].end_sample
+    }
+    fn gain(&self, t: usize) -> f64 {
+        self[t].gain
+    }
+    fn error(&self, t: usize) -> f64 {
+        self[t].error
+    }
+    fn voicing_error(&self, t: usize) -> f64 {
+        self[t].voicing_error
+    }
+    fn rms(&self, t: usize) -> f64 {
+        self[t].rms
+    }
+    fn voiced(&self, t: usize) -> bool {
+        self[t].voiced
+    }
+}
+
+/// Bytes of coefficients per block of a [`FrameTable`], the unit in which they are freed
+/// (large enough that an allocator maps each block on its own and unmaps it when freed).
+/// (Unit tests use blocks of 48 frames at order 12, a multiple of their 16-frame feature
+/// chunks, so a short file spans several and a chunk's margin reaches back into the block
+/// before.)
+pub const COEFFICIENT_BLOCK_BYTES: usize = if cfg!(test) { 48 * 96 } else { 2 << 20 };
+
+/// The lip-sync's columns of a file's analysis frames (see the module docs).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct FrameTable {
+    order: usize,
+    /// Frames per block of coefficients.
+    block_frames: usize,
+    /// Blocks of `block_frames` frames' coefficients; freed blocks are empty.
+    coefficients: Vec<Vec<f64>>,
+    /// Blocks before this one are freed.
+    released_blocks: usize,
+    time_s: Vec<f64>,
+    start_sample: Vec<usize>,
+    end_sample: Vec<usize>,
+    gain: Vec<f64>,
+    error: Vec<f64>,
+    voicing_error: Vec<f64>,
+    rms: Vec<f64>,
+    voiced: Vec<bool>,
+}
+
+impl FrameTable {
+    /// An empty table for frames of LPC order `order`, with room for `frames` frames.
+    pub fn with_capacity(order: usize, frames: usize) -> Self {
+        let block_frames = (COEFFICIENT_BLOCK_BYTES / (8 * order.max(1))).max(1);
+        FrameTable {
+            order,
+            block_frames,
+            coefficients: Vec::with_capacity(frames.div_ceil(block_frames)),
+            released_blocks: 0,
+            time_s: Vec::with_capacity(frames),
+            start_sample: Vec::with_capacity(frames),
+            end_sample: Vec::with_capacity(frames),
+            gain: Vec::with_capacity(frames),
+            error: Vec::with_capacity(frames),
+            voicing_error: Vec::with_capacity(frames),
+            rms: Vec::with_capacity(frames),
+            voiced: Vec::with_capacity(frames),
+        }
+    }
+
+    /// The table of `frames` (all of one order, as an analysis makes them).
+    pub fn from_frames(frames: &[Frame]) -> Self {
+        let order = frames.first().map_or(0, |f| f.coefficients.len());
+        let mut table = FrameTable::with_capacity(order, frames.len());
+        for f in frames {
+            table.push(f);
+        }
+        table
+    }
+
+    /// Appends a frame. Its coefficients must number the table's order.
+    pub fn push(&mut self, frame: &Frame) {
+        assert_eq!(
+            frame.coefficients.len(),
+            self.order,
+            "an analysis makes frames of one order"
+        );
+        let block_values = self.block_frames * self.order;
+        match self.coefficients.last_mut() {
+            Some(block) if block.len() < block_values => {
+                block.extend_from_slice(&frame.coefficients)
+            }
+            _ => {
+                let mut block = Vec::with_capacity(block_values);
+                block.extend_from_slice(&frame.coefficients);
+                self.coefficients.push(block);
+            }
+        }
+        self.time_s.push(frame.time_s);
+        self.start_sample.push(frame.start_sample);
+        self.end_sample.push(frame.end_sample);
+        self.gain.push(frame.gain);
+        self.error.push(frame.error);
+        self.voicing_error.push(frame.voicing_error);
+        self.rms.push(frame.rms);
+        self.voiced.push(frame.voiced);
+    }
+
+    /// Frees all the coefficients (the largest column); [`FrameView::coefficients`] panics
+    /// after.
+    pub fn release_coefficients(&mut self) {
+        self.coefficients = Vec::new();
+    }
+}
+
+impl FrameView for FrameTable {
+    fn len(&self) -> usize {
+        self.time_s.len()
+    }
+    fn coefficients(&self, t: usize) -> &[f64] {
+        let (block, i) = (t / self.block_frames, t % self.block_frames);
+        &self.coefficients[block][i * self.order..(i + 1) * self.order]
+    }
+    fn time_s(&self, t: usize) -> f64 {
+        self.time_s[t]
+    }
+    fn start_sample(&self, t: usize) -> usize {
+        self.start_sample[t]
+    }
+    fn end_sample(&self, t: usize) -> usize {
+        self.end_sample[t]
+    }
+    fn gain(&self, t: usize) -> f64 {
+        self.gain[t]
+    }
+    fn error(&self, t: usize) -> f64 {
+        self.error[t]
+    }
+    fn voicing_error(&self, t: usize) -> f64 {
+        self.voicing_error[t]
+    }
+    fn rms(&self, t: usize) -> f64 {
+        self.rms[t]
+    }
+    fn voiced(&self, t: usize) -> bool {
+        self.voiced[t]
+    }
+    fn release_coefficients_before(&mut self, t: usize) {
+        let whole = (t / self.block_frames).min(self.coefficients.len());
+        for block in &mut self.coefficients[self.released_blocks.min(whole)..whole] {
+            *block = Vec::new();
+        }
+        self.released_blocks = self.released_blocks.max(whole);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_table_reads_back_every_column_of_the_frames() {
+        let frames: Vec<Frame> = (0..5)
+            .map(|n| Frame {
+                time_s: n as f64 * 0.01 + 0.005,
+                start_sample: n * 80,
+                end_sample: n * 80 + 80,
+                gain: 0.1 * n as f64,
+                error: 0.2 + 0.01 * n as f64,
+                voicing_error: 0.5 - 0.01 * n as f64,
+                rms: 0.3 * n as f64,
+                voiced: n % 2 == 0,
+                f0_hz: None,
+                reflection: vec![0.1; 3],
+                coefficients: vec![n as f64, -(n as f64), 0.5 * n as f64],
+            })
+            .collect();
+        let table = FrameTable::from_frames(&frames);
+        let view: &[Frame] = &frames;
+        assert_eq!(FrameView::len(&table), 5);
+        for t in 0..5 {
+            assert_eq!(table.coefficients(t), view.coefficients(t));
+            assert_eq!(table.time_s(t), view.time_s(t));
+            assert_eq!(table.start_sample(t), view.start_sample(t));
+            assert_eq!(table.end_sample(t), view.end_sample(t));
+            assert_eq!(table.gain(t), view.gain(t));
+            assert_eq!(table.error(t), view.error(t));
+            assert_eq!(table.voicing_error(t), view.voicing_error(t));
+            assert_eq!(table.rms(t), view.rms(t));
+            assert_eq!(table.voiced(t), view.voiced(t));
+        }
+    }
+
+    #[test]
+    fn releasing_frees_whole_blocks_before_the_frame_and_keeps_the_rest() {
+        let block = COEFFICIENT_BLOCK_BYTES / 16;
+        let n = 2 * block + 10;
+        let mut table = FrameTable::with_capacity(2, n);
+        for t in 0..n {
+            table.push(&Frame {
+                time_s: t as f64,
+                start_sample: t,
+                end_sample: t + 1,
+                gain: 1.0,
+                error: 0.5,
+                voicing_error: 0.5,
+                rms: 1.0,
+                voiced: false,
+                f0_hz: None,
+                reflection: Vec::new(),
+                coefficients: vec![t as f64, 1.0],
+            });
+        }
+        assert_eq!(table.coefficients.len(), 3);
+        // A frame inside the second block: only the first block can go.
+        table.release_coefficients_before(block + 5);
+        assert!(table.coefficients[0].is_empty());
+        assert_eq!(table.coefficients[1].len(), 2 * block);
+        let t = block;
+        assert_eq!(table.coefficients(t), [t as f64, 1.0]);
+        assert_eq!(table.coefficients(n - 1), [(n - 1) as f64, 1.0]);
+        // Releasing less than before frees nothing more and breaks nothing.
+        table.release_coefficients_before(3);
+        assert_eq!(table.coefficients(t + 1), [(t + 1) as f64, 1.0]);
+        table.release_coefficients_before(n);
+        assert!(table.coefficients[1].is_empty());
+        assert_eq!(table.coefficients(n - 1), [(n - 1) as f64, 1.0]);
+        assert_eq!(table.time_s(0), 0.0, "the other columns stay");
+    }
+}
