@@ -73,14 +73,25 @@ impl AnalysisArgs {
 
 /// Writes `text` to `output` atomically (refusing to replace any of `inputs`), or to stdout.
 pub fn emit(output: Option<&Path>, inputs: &[&Path], text: &[u8]) -> Result<()> {
+    emit_with(output, inputs, |out| out.write_all(text))
+}
+
+/// [`emit`] of what `write` writes, as it writes it (no whole text in memory).
+pub fn emit_with(
+    output: Option<&Path>,
+    inputs: &[&Path],
+    write: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
+) -> Result<()> {
     match output {
         Some(path) => {
             lpvox::audio::ensure_not_input(path, inputs)?;
-            lpvox::audio::write_atomic(path, text)?;
+            let mut file = lpvox::audio::AtomicFile::create(path)?;
+            write(&mut file).map_err(|e| lpvox::Error::io(path, e))?;
+            file.commit()?;
         }
         None => {
-            let mut out = std::io::stdout().lock();
-            match out.write_all(text).and_then(|()| out.flush()) {
+            let mut out = std::io::BufWriter::with_capacity(1 << 16, std::io::stdout().lock());
+            match write(&mut out).and_then(|()| out.flush()) {
                 Ok(()) => {}
                 // `lpvox analyze x.wav | head` is fine: stop quietly.
                 Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => {}

@@ -9,7 +9,7 @@ use lpvox::AnalysisConfig;
 use lpvox::lipsync::calibrate::{CalibrationConfig, calibrate};
 use lpvox::lipsync::data::read_labelled;
 use lpvox::lipsync::eval::EvalReport;
-use lpvox::lipsync::export::{Format, OutputInfo, render};
+use lpvox::lipsync::export::{Format, OutputInfo, render, render_to};
 use lpvox::lipsync::references::DecoderSettings;
 use lpvox::lipsync::train::{
     PreparedUtterance, TrainingConfig, prepare_all, prepare_augmented, to_rounded_json, train,
@@ -20,7 +20,7 @@ use lpvox::lipsync::{
 };
 
 use crate::batch::{BATCH_HELP, BatchArgs, Outputs};
-use crate::common::{AnalysisArgs, emit, extension};
+use crate::common::{AnalysisArgs, emit, emit_with, extension};
 
 /// Output formats of `lipsync`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -297,8 +297,9 @@ pub fn run_lipsync(args: LipsyncArgs) -> Result<ExitCode> {
             sound_file: input.to_string_lossy().into_owned(),
             absolute_sound_file: absolute.to_string_lossy().into_owned(),
         };
-        let text = render(&result, &info, format);
-        emit(output, &[input], text.as_bytes())?;
+        emit_with(output, &[input], |out| {
+            render_to(&result, &info, format, out)
+        })?;
         Ok(None)
     }))
 }

@@ -8,6 +8,7 @@
 //! segments print identically, so the segments tile the file).
 
 use std::fmt::Write as _;
+use std::io::{self, Write};
 
 use super::{OutputInfo, number, push_number};
 use crate::lipsync::{LipSyncResult, Segment};
@@ -29,7 +30,15 @@ fn array(s: &mut String, name: &str, values: &[f64], last: bool) {
 
 /// The JSON text.
 pub fn write(r: &LipSyncResult, info: &OutputInfo) -> String {
-    let mut s = String::with_capacity(200 + r.frames.len() * 140 + r.tracks.len() * 40);
+    let mut out = Vec::with_capacity(200 + r.frames.len() * 140 + r.tracks.len() * 40);
+    write_to(r, info, &mut out).expect("writing to memory");
+    String::from_utf8(out).expect("the writer writes UTF-8")
+}
+
+/// Writes the JSON to `out` a piece at a time (the frames are the bulk of it: about 180
+/// bytes each), never holding the whole text.
+pub fn write_to(r: &LipSyncResult, info: &OutputInfo, out: &mut dyn Write) -> io::Result<()> {
+    let mut s = String::with_capacity(FLUSH_BYTES + 1024);
     s.push_str("{\n  \"metadata\": {\n");
     let _ = writeln!(s, "    \"soundFile\": {},", quoted(&info.sound_file));
     let _ = writeln!(s, "    \"duration\": {},", number(r.duration_s, 6));
@@ -59,11 +68,14 @@ pub fn write(r: &LipSyncResult, info: &OutputInfo) -> String {
         push_number(&mut s, c.second_distance, 4);
         s.push('}');
         s.push_str(if i + 1 < r.frames.len() { ",\n" } else { "\n" });
+        flush_if_full(&mut s, out)?;
     }
     s.push_str("  ],\n  \"phonemes\": [\n");
     segments(&mut s, &r.phonemes, "phoneme");
+    flush_if_full(&mut s, out)?;
     s.push_str("  ],\n  \"mouthCues\": [\n");
     segments(&mut s, &r.mouth_cues, "value");
+    flush_if_full(&mut s, out)?;
     s.push_str("  ],\n  \"tracks\": {\n");
     let _ = writeln!(s, "    \"fps\": {},", number(r.fps, 6));
     let t = &r.tracks;
@@ -73,7 +85,19 @@ pub fn write(r: &LipSyncResult, info: &OutputInfo) -> String {
     array(&mut s, "lowerLipTuck", &t.lower_lip_tuck, false);
     array(&mut s, "lipClosure", &t.lip_closure, true);
     s.push_str("  }\n}\n");
-    s
+    out.write_all(s.as_bytes())
+}
+
+/// Bytes of text gathered before they are handed to the writer.
+const FLUSH_BYTES: usize = 1 << 16;
+
+/// Hands `s` to `out` once it holds [`FLUSH_BYTES`].
+pub(super) fn flush_if_full(s: &mut String, out: &mut dyn Write) -> io::Result<()> {
+    if s.len() >= FLUSH_BYTES {
+        out.write_all(s.as_bytes())?;
+        s.clear();
+    }
+    Ok(())
 }
 
 /// Six significant digits (gains span many decades).

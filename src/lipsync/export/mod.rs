@@ -99,9 +99,22 @@ pub struct OutputInfo {
 
 /// Renders `result` in `format`.
 pub fn render(result: &LipSyncResult, info: &OutputInfo, format: Format) -> String {
-    match format {
-        Format::Json => json::write(result, info),
-        Format::Script => script::write(&result.frames),
+    let mut out = Vec::new();
+    render_to(result, info, format, &mut out).expect("writing to memory");
+    String::from_utf8(out).expect("the writers write UTF-8")
+}
+
+/// Writes `result` in `format` to `out`; the layouts of a line per analysis frame (lpvox
+/// JSON, the script) are written a piece at a time, never whole in memory.
+pub fn render_to(
+    result: &LipSyncResult,
+    info: &OutputInfo,
+    format: Format,
+    out: &mut dyn std::io::Write,
+) -> std::io::Result<()> {
+    let text = match format {
+        Format::Json => return json::write_to(result, info, out),
+        Format::Script => return script::write_to(&result.frames, out),
         Format::RhubarbTsv => {
             rhubarb::tsv(&result.mouth_cues, result.duration_s, shape_set(result))
         }
@@ -133,7 +146,8 @@ pub fn render(result: &LipSyncResult, info: &OutputInfo, format: Format) -> Stri
         ),
         Format::TextGrid => textgrid::write(result),
         Format::Csv => csv::write(&result.tracks, &result.mouth_cues),
-    }
+    };
+    out.write_all(text.as_bytes())
 }
 
 fn shape_set(result: &LipSyncResult) -> super::ShapeSet {

@@ -3,6 +3,7 @@
 //! class and its distance, the second-best and its distance.
 
 use std::fmt::Write as _;
+use std::io;
 
 use crate::lipsync::FrameResult;
 
@@ -17,11 +18,19 @@ pub fn line(f: &FrameResult) -> String {
 
 /// The whole script.
 pub fn write(frames: &[FrameResult]) -> String {
-    let mut s = String::with_capacity(frames.len() * 48);
+    let mut out = Vec::with_capacity(frames.len() * 48);
+    write_to(frames, &mut out).expect("writing to memory");
+    String::from_utf8(out).expect("the writer writes UTF-8")
+}
+
+/// Writes the script to `out` a piece at a time.
+pub fn write_to(frames: &[FrameResult], out: &mut dyn io::Write) -> io::Result<()> {
+    let mut s = String::new();
     for f in frames {
         let _ = writeln!(s, "{}", line(f));
+        super::json::flush_if_full(&mut s, out)?;
     }
-    s
+    out.write_all(s.as_bytes())
 }
 
 #[cfg(test)]
