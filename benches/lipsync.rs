@@ -13,7 +13,7 @@
 mod common;
 
 use lpvox::lipsync::decimate::to_rate;
-use lpvox::lipsync::export::{Format, OutputInfo, render};
+use lpvox::lipsync::export::{Format, OutputInfo, render, render_to};
 use lpvox::lipsync::{
     ClassifierKind, LipSyncConfig, ReferenceSet, lipsync_audio, lipsync_file, lipsync_frames,
 };
@@ -59,11 +59,12 @@ fn main() {
         sound_file: wav.to_string_lossy().into_owned(),
         absolute_sound_file: wav.to_string_lossy().into_owned(),
     };
-    // As `lpvox lipsync -o` runs: the file streamed in, the JSON written atomically.
+    // As `lpvox lipsync -o` runs: the file streamed in, the JSON streamed to an atomic file.
     let mut run = || {
         let result = lipsync_file(&wav, analysis_config, refs, &config).unwrap();
-        let text = render(&result, &info, Format::Json);
-        lpvox::audio::write_atomic(&out, text.as_bytes()).unwrap();
+        let mut file = lpvox::audio::AtomicFile::create(&out).unwrap();
+        render_to(&result, &info, Format::Json, &mut file).unwrap();
+        file.commit().unwrap();
     };
     let mut in_memory = || {
         let audio = read_audio(&wav).unwrap();
