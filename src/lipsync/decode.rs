@@ -55,7 +55,8 @@ pub fn frame_decode(costs: &CostMatrix) -> Vec<usize> {
     (0..costs.frames()).map(|t| argmin(costs.row(t))).collect()
 }
 
-fn argmin(row: &[f64]) -> usize {
+/// The index of the smallest value (ties to the lower index; 0 for an empty row).
+pub fn argmin(row: &[f64]) -> usize {
     let mut best = 0;
     for (i, v) in row.iter().enumerate() {
         if *v < row[best] {

@@ -267,10 +267,7 @@ impl PathDecoder {
     fn push(&mut self, row: &[f64]) {
         match self {
             PathDecoder::Viterbi(v) => v.push(row),
-            PathDecoder::Frame(path) => path.extend(frame_decode(&decode::CostMatrix {
-                labels: row.len(),
-                data: row.to_vec(),
-            })),
+            PathDecoder::Frame(path) => path.push(decode::argmin(row)),
         }
     }
 
