@@ -590,4 +590,51 @@ mod tests {
             }
         }
     }
+
+    proptest::proptest! {
+        #![proptest_config(crate::test_support::proptest_config(24))]
+        /// For any short file — silence, tones, noise bursts, clipped or near-silent, of any
+        /// length down to a few samples — the streamed lip-sync is the whole-file one (the
+        /// unit-test chunk and block sizes make even these span several).
+        #[test]
+        fn the_streamed_lipsync_is_the_whole_file_lipsync_for_any_file(
+            len in 1usize..40_000,
+            pieces in proptest::collection::vec((0u8..4, 0.0f64..1.0, 50.0f64..3000.0), 1..6),
+            template in proptest::bool::ANY,
+            frame_decoder in proptest::bool::ANY,
+            seed in proptest::prelude::any::<u64>(),
+        ) {
+            use rand::{RngExt, SeedableRng};
+            let rate = 16_000;
+            let mut rng = rand::rngs::ChaCha8Rng::seed_from_u64(seed);
+            let piece_len = len.div_ceil(pieces.len());
+            let samples: Vec<f64> = (0..len)
+                .map(|i| {
+                    let (kind, amplitude, hz) = pieces[i / piece_len];
+                    let phase = std::f64::consts::TAU * hz * i as f64 / f64::from(rate);
+                    match kind {
+                        0 => 0.0,
+                        1 => amplitude * phase.sin(),
+                        2 => amplitude * (rng.random::<f64>() * 2.0 - 1.0),
+                        _ => (4.0 * amplitude * phase.sin()).clamp(-1.0, 1.0),
+                    }
+                })
+                .collect();
+            let dir = tempfile::tempdir().unwrap();
+            let path = dir.path().join("x.wav");
+            crate::audio::write_wav(&path, &samples, rate, crate::audio::WavFormat::Pcm16).unwrap();
+            let audio = crate::read_audio(&path).unwrap();
+            let refs = ReferenceSet::builtin();
+            let config = LipSyncConfig {
+                classifier: if template { ClassifierKind::Template } else { ClassifierKind::Auto },
+                decoder: if frame_decoder { DecoderKind::Frame } else { DecoderKind::Viterbi },
+                ..LipSyncConfig::default()
+            };
+            let whole = lipsync_audio(&audio, refs, &config);
+            let streamed = lipsync_file(&path, config.analysis_for(refs), refs, &config);
+            let whole = whole.map_err(|e| e.to_string());
+            proptest::prop_assert!(whole.is_ok(), "{:?}", whole);
+            proptest::prop_assert_eq!(streamed.map_err(|e| e.to_string()), whole);
+        }
+    }
 }
