@@ -152,8 +152,20 @@ fn correlation(x: &[f32], centre: usize, len: usize, lag: usize) -> f64 {
         xx += sxx.iter().map(|&v| f64::from(v)).sum::<f64>();
         yy += syy.iter().map(|&v| f64::from(v)).sum::<f64>();
     }
-    if xx > 0.0 && yy > 0.0 {
-        xy / (xx * yy).sqrt()
+    if !(xy.is_finite() && xx.is_finite() && yy.is_finite()) {
+        // Single-precision squares overflow above ~1.8e19 (a float file of huge samples, which
+        // the decoder passes on as finite): the same sums in double precision.
+        (xy, xx, yy) = a
+            .iter()
+            .zip(b)
+            .fold((0.0, 0.0, 0.0), |(xy, xx, yy), (&p, &q)| {
+                let (p, q) = (f64::from(p), f64::from(q));
+                (xy + p * q, xx + p * p, yy + q * q)
+            });
+    }
+    let r = xy / (xx * yy).sqrt();
+    if xx > 0.0 && yy > 0.0 && r.is_finite() {
+        r
     } else {
         0.0
     }
