@@ -304,10 +304,10 @@ fn synthesize_streamed(
     } else {
         None
     };
-    let mut synth = synth.stream(&analysis_config, median)?;
+    let mut synth = synth.stream(&analysis_config, median, loud)?;
     let mut out = Vec::new();
-    stream_file(audio, &mut analyzer, resampler()?, loud, |f, s, _| {
-        synth.push(&f, s, &mut out);
+    stream_file(audio, &mut analyzer, resampler()?, loud, |f, s, r| {
+        synth.push(&f, s, r, &mut out);
         sink.push(&out)?;
         out.clear();
         anyhow::Ok(())

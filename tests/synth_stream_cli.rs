@@ -94,6 +94,10 @@ fn synthesis_commands_write_the_whole_file_bytes() {
         mix: lpvox::synth::Mix::None,
         ..SynthConfig::default()
     };
+    let vocoder_bands = SynthConfig {
+        excitation: lpvox::synth::Excitation::Vocoder,
+        ..SynthConfig::default()
+    };
     let monotone_pulse = SynthConfig {
         excitation: lpvox::synth::Excitation::Pulse,
         intonation: 0.0,
@@ -188,6 +192,32 @@ fn synthesis_commands_write_the_whole_file_bytes() {
             quiet.clone(),
             monotone_pulse,
             None,
+            WavFormat::Pcm16,
+            false,
+        ),
+        // The band-mixed vocoder (the default mix): band voicing from the streamed residual.
+        (
+            vec!["resynth", "--excitation", "vocoder"],
+            quiet.clone(),
+            vocoder_bands,
+            None,
+            WavFormat::Pcm16,
+            false,
+        ),
+        // Band mixing with the median F0 pass, a formant shift and a plate.
+        (
+            vec!["resynth", "--preset", "android"],
+            hot.clone(),
+            preset("android"),
+            None,
+            WavFormat::Pcm16,
+            true,
+        ),
+        (
+            vec!["resynth", "--preset", "monotone", "--output-rate", "input"],
+            flac.clone(),
+            preset("monotone"),
+            Some(16_000),
             WavFormat::Pcm16,
             false,
         ),

@@ -117,16 +117,22 @@ fn tick(section: &Biquad, z: &mut [f64; 2], x: f64) -> f64 {
 type Track = Vec<f32>;
 
 /// Normalized correlation Σ x[n] x[n+τ] / √(Σ x[n]² Σ x[n+τ]²) over a window of `len` samples
-/// centred on `centre − τ/2` (0 where the window does not fit or is silent).
-fn correlation(x: &[f32], centre: usize, len: usize, lag: usize) -> f64 {
-    let Some(lo) = (centre + len / 2)
-        .checked_sub(len)
+/// centred on `centre − τ/2`, in a track holding samples `base..base + x.len()` of a signal that
+/// ends there (0 where the window does not fit in the signal, reaches below `base`, or is
+/// silent).
+fn correlation(x: &[f32], base: usize, centre: usize, len: usize, lag: usize) -> f64 {
+    let Some(lo) = centre
+        .checked_add(len / 2)
+        .and_then(|v| v.checked_sub(len))
         .and_then(|v| v.checked_sub(lag / 2))
     else {
         return 0.0;
     };
-    let hi = lo + len;
-    if lag == 0 || hi + lag > x.len() {
+    let (Some(hi), Some(lo)) = (lo.checked_add(len), lo.checked_sub(base)) else {
+        return 0.0;
+    };
+    let hi = hi - base;
+    if lag == 0 || hi.saturating_add(lag) > x.len() {
         return 0.0;
     }
     let (a, b) = (&x[lo..hi], &x[lo + lag..hi + lag]);
@@ -159,25 +165,39 @@ fn correlation(x: &[f32], centre: usize, len: usize, lag: usize) -> f64 {
     }
 }
 
-/// The residual prepared for band voicing: each band's signal and (upper bands) envelope.
+/// The lags the lowest band's search may try for an expected period of `period` samples:
+/// (expected, lowest, highest). The bands up to 4 kHz also read one sample either side.
+fn lag_range(period: f64) -> (usize, usize, usize) {
+    let span = (period * LAG_SEARCH_FRACTION).ceil().max(1.0) as usize;
+    let expected = period.round().max(3.0) as usize;
+    (
+        expected,
+        expected.saturating_sub(span).max(2),
+        expected.saturating_add(span),
+    )
+}
+
+/// The band-pass and envelope filters of [`BandVoicing`], run causally a sample at a time with
+/// their state carried over (the same arithmetic however the residual is cut).
 #[derive(Clone, Debug)]
-pub struct BandVoicing {
-    bands: Vec<Track>,
-    envelopes: Vec<Track>,
+struct BandFilters {
+    used: usize,
+    hb: [[f64; BANDS]; 3],
+    ha: [[f64; BANDS]; 2],
+    lb: [[f64; BANDS]; 3],
+    la: [[f64; BANDS]; 2],
+    smooth: f64,
+    dc: f64,
+    h1: [f64; BANDS],
+    h2: [f64; BANDS],
+    l1: [f64; BANDS],
+    l2: [f64; BANDS],
+    e_prev: [f64; BANDS],
+    out_prev: [f64; BANDS],
 }
 
-/// What [`BandVoicing::frame`] finds.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct FrameBands {
-    /// Normalized correlation per band, in [0, 1].
-    pub strength: [f64; BANDS],
-    /// The pitch period found in the lowest band, samples.
-    pub period: f64,
-}
-
-impl BandVoicing {
-    /// Splits `residual` into bands and envelopes, all filters in one pass over the signal.
-    pub fn new(residual: &[f64], sample_rate_hz: f64) -> Self {
+impl BandFilters {
+    fn new(sample_rate_hz: f64) -> Self {
         let edges = edges(sample_rate_hz);
         let used = edges.len() + 1;
         // Every band's high-pass and low-pass section as lanes of fixed-size arrays, so one
@@ -197,42 +217,64 @@ impl BandVoicing {
                 low[b] = Biquad::new(edges[b], sample_rate_hz, false);
             }
         }
-        let lanes = |sections: &[Biquad; BANDS], f: fn(&Biquad) -> f64| -> [f64; BANDS] {
+        let lanes = |sections: &[Biquad; BANDS], f: &dyn Fn(&Biquad) -> f64| -> [f64; BANDS] {
             std::array::from_fn(|b| f(&sections[b]))
         };
-        let (hb0, hb1, hb2) = (
-            lanes(&high, |s| s.b[0]),
-            lanes(&high, |s| s.b[1]),
-            lanes(&high, |s| s.b[2]),
-        );
-        let (ha0, ha1) = (lanes(&high, |s| s.a[0]), lanes(&high, |s| s.a[1]));
-        let (lb0, lb1, lb2) = (
-            lanes(&low, |s| s.b[0]),
-            lanes(&low, |s| s.b[1]),
-            lanes(&low, |s| s.b[2]),
-        );
-        let (la0, la1) = (lanes(&low, |s| s.a[0]), lanes(&low, |s| s.a[1]));
-        let smooth = (-std::f64::consts::TAU * ENVELOPE_SMOOTHING_HZ / sample_rate_hz).exp();
-        let dc = (-std::f64::consts::TAU * ENVELOPE_DC_HZ / sample_rate_hz).exp();
-        let n = residual.len();
-        let mut bands: Vec<Track> = (0..BANDS)
-            .map(|b| if b < used { vec![0.0; n] } else { Vec::new() })
-            .collect();
-        let mut envelopes: Vec<Track> = (0..BANDS)
+        BandFilters {
+            used,
+            hb: std::array::from_fn(|i| lanes(&high, &|s| s.b[i])),
+            ha: std::array::from_fn(|i| lanes(&high, &|s| s.a[i])),
+            lb: std::array::from_fn(|i| lanes(&low, &|s| s.b[i])),
+            la: std::array::from_fn(|i| lanes(&low, &|s| s.a[i])),
+            smooth: (-std::f64::consts::TAU * ENVELOPE_SMOOTHING_HZ / sample_rate_hz).exp(),
+            dc: (-std::f64::consts::TAU * ENVELOPE_DC_HZ / sample_rate_hz).exp(),
+            h1: [0.0; BANDS],
+            h2: [0.0; BANDS],
+            l1: [0.0; BANDS],
+            l2: [0.0; BANDS],
+            e_prev: [0.0; BANDS],
+            out_prev: [0.0; BANDS],
+        }
+    }
+
+    /// Empty tracks for the bands and envelopes these filters fill, with room for `capacity`
+    /// samples each.
+    fn tracks(&self, capacity: usize) -> (Vec<Track>, Vec<Track>) {
+        let bands = (0..BANDS)
             .map(|b| {
-                if b < used && b >= FIRST_ENVELOPE_BAND {
-                    vec![0.0; n]
+                if b < self.used {
+                    Vec::with_capacity(capacity)
                 } else {
                     Vec::new()
                 }
             })
             .collect();
-        let (mut h1, mut h2, mut l1, mut l2) =
-            ([0.0; BANDS], [0.0; BANDS], [0.0; BANDS], [0.0; BANDS]);
-        let (mut e_prev, mut out_prev) = ([0.0; BANDS], [0.0; BANDS]);
+        let envelopes = (0..BANDS)
+            .map(|b| {
+                if b < self.used && b >= FIRST_ENVELOPE_BAND {
+                    Vec::with_capacity(capacity)
+                } else {
+                    Vec::new()
+                }
+            })
+            .collect();
+        (bands, envelopes)
+    }
+
+    /// Filters the next residual samples, appending each band's signal and (upper bands)
+    /// envelope to the tracks.
+    fn process(&mut self, residual: &[f64], bands: &mut [Track], envelopes: &mut [Track]) {
+        let used = self.used;
+        let [hb0, hb1, hb2] = self.hb;
+        let [ha0, ha1] = self.ha;
+        let [lb0, lb1, lb2] = self.lb;
+        let [la0, la1] = self.la;
+        let (smooth, dc) = (self.smooth, self.dc);
+        let (mut h1, mut h2, mut l1, mut l2) = (self.h1, self.h2, self.l1, self.l2);
+        let (mut e_prev, mut out_prev) = (self.e_prev, self.out_prev);
         let mut y = [0.0; BANDS];
         let mut env = [0.0; BANDS];
-        for (i, &x) in residual.iter().enumerate() {
+        for &x in residual {
             for b in 0..BANDS {
                 let u = hb0[b] * x + h1[b];
                 h1[b] = hb1[b] * x - ha0[b] * u + h2[b];
@@ -248,13 +290,62 @@ impl BandVoicing {
                 env[b] = o;
             }
             for b in 0..used {
-                bands[b][i] = y[b] as f32;
+                bands[b].push(y[b] as f32);
             }
             for b in FIRST_ENVELOPE_BAND..used {
-                envelopes[b][i] = env[b] as f32;
+                envelopes[b].push(env[b] as f32);
             }
         }
-        BandVoicing { bands, envelopes }
+        (self.h1, self.h2, self.l1, self.l2) = (h1, h2, l1, l2);
+        (self.e_prev, self.out_prev) = (e_prev, out_prev);
+    }
+}
+
+/// The residual prepared for band voicing: each band's signal and (upper bands) envelope,
+/// samples `base..` of them (the whole residual, or what a [`BandStream`] still holds).
+#[derive(Clone, Debug)]
+pub struct BandVoicing {
+    bands: Vec<Track>,
+    envelopes: Vec<Track>,
+    base: usize,
+}
+
+/// What [`BandVoicing::frame`] finds.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FrameBands {
+    /// Normalized correlation per band, in [0, 1].
+    pub strength: [f64; BANDS],
+    /// The pitch period found in the lowest band, samples.
+    pub period: f64,
+}
+
+impl BandVoicing {
+    /// Splits `residual` into bands and envelopes, all filters in one pass over the signal.
+    pub fn new(residual: &[f64], sample_rate_hz: f64) -> Self {
+        let mut filters = BandFilters::new(sample_rate_hz);
+        let (mut bands, mut envelopes) = filters.tracks(residual.len());
+        filters.process(residual, &mut bands, &mut envelopes);
+        BandVoicing {
+            bands,
+            envelopes,
+            base: 0,
+        }
+    }
+
+    /// One past the last sample held (the signal's end as the correlations see it).
+    fn end(&self) -> usize {
+        self.base + self.bands[0].len()
+    }
+
+    /// The samples `first..end` that [`Self::frame`] may read for these arguments: a frame can
+    /// be decided once the tracks hold them (and the signal's end is known if it comes before
+    /// `end`). `first` saturates at 0.
+    pub fn reads(centre: usize, len: usize, period: f64) -> (usize, usize) {
+        let (_, _, hi) = lag_range(period);
+        let widest = hi.saturating_add(1);
+        let half = centre.saturating_add(len / 2);
+        let first = half.saturating_sub(len).saturating_sub(widest / 2);
+        (first, half.saturating_add(widest - widest / 2))
     }
 
     /// Voicing strengths of the window of `len` samples centred on `centre`, for an expected
@@ -262,19 +353,18 @@ impl BandVoicing {
     /// expected period (within ±3 %); the bands up to 4 kHz refine it by a sample either way,
     /// the upper bands' waveforms and envelopes are read at it.
     pub fn frame(&self, centre: usize, len: usize, period: f64) -> FrameBands {
-        let span = (period * LAG_SEARCH_FRACTION).ceil().max(1.0) as usize;
-        let expected = period.round().max(3.0) as usize;
-        let (lo, hi) = (expected.saturating_sub(span).max(2), expected + span);
+        let (expected, lo, hi) = lag_range(period);
+        let base = self.base;
         let low = &self.bands[0];
         let mut lag = expected;
-        let mut best = correlation(low, centre, len, lag);
+        let mut best = correlation(low, base, centre, len, lag);
         for direction in [1isize, -1] {
             loop {
                 let next = lag as isize + direction;
                 if next < lo as isize || next > hi as isize {
                     break;
                 }
-                let r = correlation(low, centre, len, next as usize);
+                let r = correlation(low, base, centre, len, next as usize);
                 if r <= best {
                     break;
                 }
@@ -289,19 +379,87 @@ impl BandVoicing {
             }
             let mut r = if b < REFINED_BANDS {
                 (lag - 1..=lag + 1)
-                    .map(|l| correlation(band, centre, len, l))
+                    .map(|l| correlation(band, base, centre, len, l))
                     .fold(f64::MIN, f64::max)
             } else {
-                correlation(band, centre, len, lag)
+                correlation(band, base, centre, len, lag)
             };
             if !envelope.is_empty() {
-                r = r.max(correlation(envelope, centre, len, lag) - ENVELOPE_PENALTY);
+                r = r.max(correlation(envelope, base, centre, len, lag) - ENVELOPE_PENALTY);
             }
             strength[b] = r.clamp(0.0, 1.0);
         }
         FrameBands {
             strength,
             period: lag as f64,
+        }
+    }
+}
+
+/// [`BandVoicing`] over a residual that arrives a block at a time: the band filters run
+/// causally as it comes (state carried over, the same operations in the same order as the
+/// whole-signal pass), and the tracks keep a sliding window of it, so a frame's band voicing
+/// can be read once its correlation window ([`BandVoicing::reads`]) has arrived. The values
+/// are those of [`BandVoicing::new`] on the whole residual.
+#[derive(Clone, Debug)]
+pub struct BandStream {
+    filters: BandFilters,
+    voicing: BandVoicing,
+}
+
+/// Track samples a [`BandStream`] may hold unused at its front before it drops them.
+const BAND_COMPACT_SAMPLES: usize = 1 << 15;
+
+impl BandStream {
+    /// An empty stream at `sample_rate_hz`.
+    pub fn new(sample_rate_hz: f64) -> Self {
+        let filters = BandFilters::new(sample_rate_hz);
+        let (bands, envelopes) = filters.tracks(0);
+        BandStream {
+            filters,
+            voicing: BandVoicing {
+                bands,
+                envelopes,
+                base: 0,
+            },
+        }
+    }
+
+    /// Filters the next residual samples into the tracks.
+    pub fn push(&mut self, residual: &[f64]) {
+        let v = &mut self.voicing;
+        self.filters
+            .process(residual, &mut v.bands, &mut v.envelopes);
+    }
+
+    /// Residual samples received.
+    pub fn received(&self) -> usize {
+        self.voicing.end()
+    }
+
+    /// Track samples held.
+    pub fn held(&self) -> usize {
+        self.voicing.bands[0].len()
+    }
+
+    /// The tracks received so far, for [`BandVoicing::frame`] (whose windows must lie at or
+    /// above what [`Self::forget_below`] kept).
+    pub fn voicing(&self) -> &BandVoicing {
+        &self.voicing
+    }
+
+    /// Drops the track samples below `keep_from`, in large steps so the copying stays cheap.
+    pub fn forget_below(&mut self, keep_from: usize) {
+        let v = &mut self.voicing;
+        let held = v.bands[0].len();
+        let drop = keep_from.saturating_sub(v.base).min(held);
+        if drop >= BAND_COMPACT_SAMPLES && drop * 2 >= held {
+            for t in v.bands.iter_mut().chain(v.envelopes.iter_mut()) {
+                if !t.is_empty() {
+                    t.drain(..drop);
+                }
+            }
+            v.base += drop;
         }
     }
 }
@@ -408,9 +566,18 @@ pub fn shaped(
         }
         // x[n − j] for j = −half..=half is padded[n + half − j]: reverse h once per block.
         h.reverse();
-        for (i, o) in chunk.iter_mut().enumerate() {
-            let n = n0 + i;
-            *o += crate::analysis::kernels::dot(&h, &padded[n..n + len]);
+        shape_block(&h, &padded[n0..n0 + chunk.len() + 2 * half], chunk);
+    }
+}
+
+/// One block of [`shaped`]: out[i] += Σ_j h[j] x[i − j] for a zero-phase filter whose taps are
+/// given *reversed* in `reversed` (2·half + 1 of them), `window` holding x from half a filter
+/// before the block to half a filter after it (zeros outside the signal).
+pub fn shape_block(reversed: &[f64], window: &[f64], out: &mut [f64]) {
+    let len = reversed.len();
+    for (i, o) in out.iter_mut().enumerate() {
+        if let Some(x) = window.get(i..i + len) {
+            *o += crate::analysis::kernels::dot(reversed, x);
         }
     }
 }
@@ -498,6 +665,76 @@ mod tests {
     }
 
     #[test]
+    fn a_frame_reads_nothing_outside_the_window_reads_states() {
+        // A pulse train at 160 samples: an expected period 5 % short climbs to the top of the
+        // lag search (the upper bands then read one more), 5 % long to the bottom.
+        let rate = 20_000.0;
+        let mut x = vec![0.0; 12_000];
+        crate::synth::excitation::white_noise(2, &mut x);
+        for (i, v) in x.iter_mut().enumerate() {
+            *v = 0.05 * *v + f64::from(u8::from(i % 160 == 7));
+        }
+        let full = BandVoicing::new(&x, rate);
+        let cut = |first: usize, end: usize| {
+            let slice = |t: &Vec<Vec<f32>>| -> Vec<Vec<f32>> {
+                t.iter()
+                    .map(|t| {
+                        if t.is_empty() {
+                            Vec::new()
+                        } else {
+                            t[first..end].to_vec()
+                        }
+                    })
+                    .collect()
+            };
+            BandVoicing {
+                bands: slice(&full.bands),
+                envelopes: slice(&full.envelopes),
+                base: first,
+            }
+        };
+        for period in [160.0 / 1.05, 160.0 * 1.05, 160.0] {
+            for (centre, len) in [(6000, 400), (6001, (2.5 * period) as usize), (5003, 333)] {
+                let (first, end) = BandVoicing::reads(centre, len, period);
+                let want = full.frame(centre, len, period);
+                assert!(want.strength.iter().all(|&s| s > 0.1), "{want:?}");
+                assert_eq!(cut(first, end).frame(centre, len, period), want, "{period}");
+            }
+        }
+        // What the climb found at the top of the search, the window stated reaches.
+        let top = full.frame(6000, 400, 160.0 / 1.05);
+        assert_eq!(top.period, 157.0);
+    }
+
+    #[test]
+    fn the_streamed_band_tracks_are_the_whole_signal_s() {
+        let mut x = vec![0.0; 100_000];
+        crate::synth::excitation::white_noise(3, &mut x);
+        let full = BandVoicing::new(&x, 20_000.0);
+        let mut stream = BandStream::new(20_000.0);
+        let mut i = 0;
+        for block in [1, 7, 997, 40_000, 1, 58_994] {
+            stream.push(&x[i..i + block]);
+            i += block;
+            stream.forget_below(i.saturating_sub(1000));
+            let v = stream.voicing();
+            for (s, f) in v
+                .bands
+                .iter()
+                .chain(&v.envelopes)
+                .zip(full.bands.iter().chain(&full.envelopes))
+            {
+                if !f.is_empty() {
+                    assert_eq!(s[..], f[v.base..i]);
+                }
+            }
+        }
+        assert_eq!(stream.received(), x.len());
+        assert!(stream.held() < 2 * BAND_COMPACT_SAMPLES + 1000);
+        assert!(stream.voicing().base > 0);
+    }
+
+    #[test]
     fn correlations_match_a_direct_computation() {
         let mut x = vec![0.0; 3000];
         crate::synth::excitation::white_noise(4, &mut x);
@@ -511,8 +748,11 @@ mod tests {
         let xy: f64 = a.iter().zip(b).map(|(p, q)| p * q).sum();
         let xx: f64 = a.iter().map(|p| p * p).sum();
         let yy: f64 = b.iter().map(|q| q * q).sum();
-        let got = correlation(&single, centre, len, lag);
+        let got = correlation(&single, 0, centre, len, lag);
         assert!((got - xy / (xx * yy).sqrt()).abs() < 1e-5, "{got}");
-        assert_eq!(correlation(&single, 10, 400, 126), 0.0); // does not fit
+        assert_eq!(correlation(&single, 0, 10, 400, 126), 0.0); // does not fit
+        // A track holding samples 1000.. gives the same value; below its start, 0.
+        assert_eq!(correlation(&single[1000..], 1000, centre, len, lag), got);
+        assert_eq!(correlation(&single[1400..], 1400, centre, len, lag), 0.0);
     }
 }

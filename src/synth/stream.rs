@@ -1,33 +1,52 @@
 //! The synthesizer a frame at a time, in bounded memory, for recordings of any length.
 //!
-//! [`SynthStream`] takes the frames (with their hop of the signal) as the streamed analysis
-//! ([`crate::analysis::stream`]) hands them out and appends output samples as soon as they are
-//! final. The output is the same, bit for bit, as [`Synthesizer::synthesize`] on the whole
-//! analysis. What the whole-signal synthesis reads ahead, and how the stream waits for it:
+//! [`SynthStream`] takes the frames (with their hops of the signal and of the analysis
+//! residual) as the streamed analysis ([`crate::analysis::stream`]) hands them out and appends
+//! output samples as soon as they are final. The output is the same, bit for bit, as
+//! [`Synthesizer::synthesize`] on the whole analysis. What the whole-signal synthesis reads
+//! ahead, and how the stream waits for it:
 //!
 //! * **Coefficients** are interpolated between frame centres: an output block waits for the frame
 //!   after its source position (the end frame is held once the stream is finished).
 //! * **F0 gap filling** bridges unvoiced frames to the *next* voiced frame: a frame's pulse F0
 //!   waits for the next voiced frame (or the end). Configurations whose pulse F0 does not depend
 //!   on it (noise, residual, or a fixed `pitch_hz` with whole-frame mixing) never wait.
-//! * **Pulses** write a few samples either side of their start: an excitation sample is final
-//!   once the pulse search has passed it by [`PULSE_REACH`].
+//! * **Band voicing** ([`Mix::Bands`], after MELP: McCree & Barnwell 1995) correlates the
+//!   band-passed analysis residual around each frame centre at the frame's carried pitch
+//!   period: the band filters run causally over the residual hops as they arrive
+//!   ([`BandStream`]), a frame's band mix waits for its correlation window
+//!   (centre ± len/2 ± the widest lag/2, [`BandVoicing::reads`]), and the tracks are kept
+//!   from the window start of the first frame that may still read them (its period bounded by
+//!   the analysis's lowest F0 candidate, 0.98 × `f0_min_hz`, until its F0 is known). The
+//!   silence gate of the partly-voiced test is a whole-file figure: the caller passes the loud
+//!   level in (the first pass's, [`crate::analysis::measure_file`]).
+//! * **Pulses** write a few samples either side of their start (and half a shaping filter more
+//!   when band-mixed): an excitation sample is final once the pulse search has passed it by
+//!   [`PULSE_REACH`] (plus [`SHAPING_HALF_TAPS`] + 1).
+//! * **Shaped noise** (band-mixed) is a zero-phase FIR over the seeded noise, which is zero past
+//!   the signal's end: a block of it waits until the output is known to run half a filter past it.
 //! * **The median F0** (the `pitch_median_hz` and `intonation` controls) is a whole-file figure:
 //!   the caller passes it in (e.g. from an extra analysis pass; [`super::median_of`]).
 //! * Pre- and de-emphasis, the lattices, the 60 Hz high-pass and the reverb are causal: their
 //!   state carries over, and the reverb's tail is appended by [`SynthStream::finish`].
 //!
 //! Not streamed (see [`SynthConfig::streams`]): the residual re-timed by PSOLA (a tempo or pitch
-//! change of the residual excitation) and the band-mixed vocoder ([`Mix::Bands`]).
+//! change of the residual excitation).
 
 use std::collections::VecDeque;
 
-use super::bands::{BANDS, HighPass};
+use super::bands::{
+    BANDS, BandStream, BandVoicing, HighPass, SHAPING_HALF_TAPS, Shape, ShapingBank, shape_block,
+};
 use super::excitation::{self, NoiseSource};
 use super::formant::FormantShifter;
 use super::lattice::{self, LatticeInverse, LatticeSynthesis, StageCoefficients};
 use super::reverb::{Reverb, ReverbStream};
 use super::track::{Grid, GridPoint};
+use super::vocoder::{
+    BandWindow, SHAPING_BLOCK, add_shaped_pulse_at, band_mix, block_noise_filter, noise_filter,
+    silence_gate_of,
+};
 use super::{
     COEFFICIENT_BLOCK, Excitation, FrameTable, Mix, ReverbKind, SYNTHETIC_HIGH_PASS_HZ,
     SynthConfig, Synthesizer,
@@ -41,6 +60,11 @@ use crate::tail::Tail;
 /// pulse found at sample n starts after n − 1 and reaches back half a sinc kernel).
 pub const PULSE_REACH: usize = 16;
 
+/// The lowest F0 the analysis hands out, as a fraction of its `f0_min_hz` (its pitch
+/// candidates reach 2 % below the search range), less a margin for the log interpolation of
+/// the gap filling: what bounds a not-yet-known carried pitch period.
+const LOWEST_F0_FRACTION: f64 = 0.97;
+
 /// What the synthesis keeps of one frame.
 #[derive(Clone, Debug)]
 struct Rec {
@@ -51,12 +75,42 @@ struct Rec {
     /// under a formant shift).
     analysis: Option<(Vec<f64>, Vec<f64>)>,
     level: f64,
+    rms: f64,
     f0: Option<f64>,
     voiced: bool,
+    /// The carried (gap-filled) F0, Hz (valid once the frame is filled).
+    carried: Option<f64>,
     /// Output F0 of the pulse train (valid once the frame is resolved).
     f0_hz: f64,
     pulse: [f64; BANDS],
     noise: [f64; BANDS],
+    /// Band mixing: the noise shaping filter of `noise` and its kind (once resolved).
+    noise_filter: Vec<f64>,
+    noise_kind: Shape,
+}
+
+/// The band-mixed vocoder's streaming state.
+#[derive(Debug)]
+struct BandMix {
+    /// The band-passed residual and envelopes, a sliding window of them.
+    voicing: BandStream,
+    bank: ShapingBank,
+    /// The silence gate (from the whole file's loud level).
+    gate: f64,
+    /// Hop (fractional) and window of the analysis, samples.
+    hop: f64,
+    window: usize,
+    /// Bound on a carried pitch period not known yet, samples.
+    max_period: f64,
+    /// Frames from the first resolved one below this are known not to read the tracks.
+    scan: usize,
+    /// The seeded noise, generated below `noise.end()`.
+    noise: Tail,
+    /// Scratch: a pulse's shaping filter, the rendered pulse, a block's noise filter and window.
+    pulse_h: Vec<f64>,
+    pulse_scratch: Vec<f64>,
+    noise_h: Vec<f64>,
+    window_scratch: Vec<f64>,
 }
 
 /// The synthesizer fed frame by frame; see the [module documentation](self).
@@ -73,6 +127,8 @@ pub struct SynthStream {
 
     frames: VecDeque<Rec>,
     frame_base: usize,
+    /// Frames below this index have their carried F0.
+    filled: usize,
     /// Frames below this index have their final controls.
     resolved: usize,
     last_voiced: Option<(usize, f64)>,
@@ -94,6 +150,8 @@ pub struct SynthStream {
     search: usize,
     phase: f64,
     noise: NoiseSource,
+    /// Band mixing (the vocoder with [`Mix::Bands`]).
+    bands: Option<BandMix>,
 
     stages: StageCoefficients,
     lattice: LatticeSynthesis,
@@ -117,12 +175,11 @@ impl std::fmt::Debug for SynthStream {
 impl SynthConfig {
     /// Whether [`Synthesizer::stream`] supports this configuration (same output as
     /// [`Synthesizer::synthesize`]): everything but the PSOLA-re-timed residual (residual
-    /// excitation with a tempo or pitch change) and the band-mixed vocoder.
+    /// excitation with a tempo or pitch change).
     pub fn streams(&self) -> bool {
         match self.excitation {
             Excitation::Residual => self.tempo == 1.0 && self.keeps_pitch(),
-            Excitation::Vocoder => self.mix == Mix::None,
-            Excitation::Noise | Excitation::Pulse => true,
+            Excitation::Vocoder | Excitation::Noise | Excitation::Pulse => true,
         }
     }
 
@@ -132,24 +189,34 @@ impl SynthConfig {
             && self.pitch_hz.is_none()
             && (self.pitch_median_hz.is_some() || self.intonation != 1.0)
     }
+
+    /// Whether the synthesis mixes pulses and noise per frequency band (the vocoder with
+    /// [`Mix::Bands`]), reading the analysis residual and the file's loud level.
+    pub fn mixes_bands(&self) -> bool {
+        self.excitation == Excitation::Vocoder && self.mix == Mix::Bands
+    }
 }
 
 impl Synthesizer {
     /// A stream that synthesizes the frames of an analysis made with `analysis` as they come.
     ///
     /// `median_f0_hz` is the median F0 of the voiced frames of the whole input (`None` if none
-    /// is voiced); it is read only when [`SynthConfig::needs_median_f0`]. Fails for the
+    /// is voiced); it is read only when [`SynthConfig::needs_median_f0`]. `loud_level` is the
+    /// input's loud level (the 99th-percentile frame RMS: [`crate::analysis::StreamInfo`]'s, or
+    /// the [`crate::analysis::LoudnessMeter`]'s); it is read only when
+    /// [`SynthConfig::mixes_bands`] (the silence gate of the band voicing). Fails for the
     /// configurations [`SynthConfig::streams`] refuses.
     pub fn stream(
         &self,
         analysis: &AnalysisConfig,
         median_f0_hz: Option<f64>,
+        loud_level: f64,
     ) -> Result<SynthStream> {
         let cfg = self.config.clone();
         if !cfg.streams() {
             return Err(Error::invalid(
                 "synthesis",
-                "a streamed PSOLA re-timing or band mixing",
+                "a streamed PSOLA re-timing",
                 "not supported by the streaming synthesizer; use synthesize()",
             ));
         }
@@ -159,17 +226,35 @@ impl Synthesizer {
         let reverb = (cfg.reverb != ReverbKind::None).then(|| {
             Reverb::new(cfg.reverb, rate, cfg.room_size, cfg.damping, cfg.reverb_mix).into_stream()
         });
+        let mixed = cfg.mixes_bands();
+        let taps = 2 * SHAPING_HALF_TAPS + 1;
+        let bands = mixed.then(|| BandMix {
+            voicing: BandStream::new(rate),
+            bank: ShapingBank::new(rate),
+            gate: silence_gate_of(loud_level, analysis.silence_db),
+            hop: analysis.hop_samples(),
+            window: analysis.window_samples(),
+            max_period: rate / (LOWEST_F0_FRACTION * analysis.f0_min_hz) + 2.0,
+            scan: 0,
+            noise: Tail::default(),
+            pulse_h: vec![0.0; taps],
+            pulse_scratch: Vec::new(),
+            noise_h: vec![0.0; taps],
+            window_scratch: Vec::new(),
+        });
         Ok(SynthStream {
             order,
             frames_per_sample: Grid::frames_per_sample(analysis),
             rate,
             mu: pre_emphasis_coefficient(analysis.pre_emphasis_hz, rate),
             median: median_f0_hz,
+            // The band voicing reads the carried F0 even under a fixed pitch.
             fills_gaps: matches!(cfg.excitation, Excitation::Vocoder | Excitation::Pulse)
-                && cfg.pitch_hz.is_none(),
+                && (cfg.pitch_hz.is_none() || mixed),
             shifter: (cfg.formant_shift != 1.0).then(FormantShifter::new),
             frames: VecDeque::new(),
             frame_base: 0,
+            filled: 0,
             resolved: 0,
             last_voiced: None,
             received: 0,
@@ -184,6 +269,7 @@ impl Synthesizer {
             search: 0,
             phase: 0.5,
             noise: NoiseSource::new(cfg.seed),
+            bands,
             stages: StageCoefficients::identity(order),
             lattice: LatticeSynthesis::new(order),
             block: 0,
@@ -197,13 +283,23 @@ impl Synthesizer {
 }
 
 impl SynthStream {
-    /// Feeds the next frame with its hop of the analysed signal (as the analysis stream's sink
-    /// receives them), appending the output samples that are final to `out`.
-    pub fn push(&mut self, frame: &Frame, hop_signal: &[f64], out: &mut Vec<f64>) {
+    /// Feeds the next frame with its hop of the analysed signal and of the analysis residual
+    /// (as the analysis stream's sink receives them), appending the output samples that are
+    /// final to `out`.
+    pub fn push(
+        &mut self,
+        frame: &Frame,
+        hop_signal: &[f64],
+        hop_residual: &[f64],
+        out: &mut Vec<f64>,
+    ) {
         self.add_frame(frame);
         self.received += hop_signal.len();
         if self.cfg.excitation == Excitation::Residual {
             self.signal.extend(hop_signal.iter().copied());
+        }
+        if let Some(b) = &mut self.bands {
+            b.voicing.push(hop_residual);
         }
         self.advance(out);
     }
@@ -213,14 +309,15 @@ impl SynthStream {
         self.finished = true;
         let end = self.frame_base + self.frames.len();
         let trailing = self.last_voiced.map(|(_, f0)| f0);
-        for m in self.resolved..end {
-            self.resolve(m, trailing);
+        for m in self.filled..end {
+            self.fill(m, trailing);
         }
-        self.resolved = end;
+        self.filled = end;
         if end == 0 {
             return; // no frames: no output, not even a reverb tail
         }
         self.advance(out);
+        debug_assert_eq!(self.resolved, end);
         debug_assert!(self.block * COEFFICIENT_BLOCK >= self.output_len());
         if let Some(reverb) = self.reverb.take() {
             reverb.finish(out);
@@ -249,19 +346,23 @@ impl SynthStream {
             c,
             analysis,
             level,
+            rms: frame.rms,
             f0: frame.f0_hz,
             voiced: frame.voiced,
+            carried: None,
             f0_hz: 0.0,
             pulse: [0.0; BANDS],
             noise: [1.0; BANDS],
+            noise_filter: Vec::new(),
+            noise_kind: Shape::Identity,
         });
         let m = self.frame_base + self.frames.len() - 1;
         if !self.fills_gaps {
-            self.resolve(m, None);
-            self.resolved = m + 1;
+            self.fill(m, None);
+            self.filled = m + 1;
         } else if let Some(f0) = frame.f0_hz {
-            // Every frame since the last resolved one is bridged to this one (vocoder::fill_f0_gaps).
-            for i in self.resolved..m {
+            // Every frame since the last filled one is bridged to this one (vocoder::fill_f0_gaps).
+            for i in self.filled..m {
                 let filled = match self.last_voiced {
                     None => f0,
                     Some((a, fa)) => {
@@ -270,36 +371,110 @@ impl SynthStream {
                         (la + w * (lb - la)).exp()
                     }
                 };
-                self.resolve(i, Some(filled));
+                self.fill(i, Some(filled));
             }
-            self.resolve(m, Some(f0));
-            self.resolved = m + 1;
+            self.fill(m, Some(f0));
+            self.filled = m + 1;
             self.last_voiced = Some((m, f0));
         }
     }
 
-    /// Sets frame `m`'s controls, given its gap-filled F0 (vocoder `Controls::new`).
-    fn resolve(&mut self, m: usize, filled: Option<f64>) {
+    /// Sets frame `m`'s carried F0, given its gap-filled F0 (`vocoder::fill_f0_gaps`).
+    fn fill(&mut self, m: usize, filled: Option<f64>) {
+        let fills_gaps = self.fills_gaps;
+        let rec = &mut self.frames[m - self.frame_base];
+        // With a fixed pitch and whole-frame mixing the F0 is the same filled or not.
+        rec.carried = if fills_gaps { filled } else { rec.f0 };
+    }
+
+    /// Resolves the filled frames whose controls can be set (in order).
+    fn resolve_ready(&mut self) {
+        while self.resolved < self.filled && self.resolve(self.resolved) {
+            self.resolved += 1;
+        }
+    }
+
+    /// Sets frame `m`'s controls (vocoder `Controls::new`); false if its band voicing must wait
+    /// for more of the residual.
+    fn resolve(&mut self, m: usize) -> bool {
         let cfg = &self.cfg;
         let median = self.median;
+        let rate = self.rate;
+        let finished = self.finished;
         let rec = &mut self.frames[m - self.frame_base];
         let (on, off) = ([1.0; BANDS], [0.0; BANDS]);
-        match cfg.excitation {
-            Excitation::Noise | Excitation::Residual => {}
-            Excitation::Pulse => (rec.pulse, rec.noise) = (on, off),
-            Excitation::Vocoder => {
+        let mut f0 = rec.carried;
+        match (cfg.excitation, &mut self.bands) {
+            (Excitation::Noise | Excitation::Residual, _) => {}
+            (Excitation::Pulse, _) => (rec.pulse, rec.noise) = (on, off),
+            (Excitation::Vocoder, None) => {
                 if rec.voiced && rec.f0.is_some() {
                     (rec.pulse, rec.noise) = (on, off);
                 }
             }
+            (Excitation::Vocoder, Some(b)) => {
+                let voiced = rec.voiced && rec.f0.is_some();
+                let window = BandWindow::of(
+                    m,
+                    rec.carried,
+                    voiced,
+                    rec.rms,
+                    b.gate,
+                    rate,
+                    b.hop,
+                    b.window,
+                );
+                if let Some(at) = window {
+                    let (_, end) = BandVoicing::reads(at.centre, at.len, at.period);
+                    if !finished && b.voicing.received() < end {
+                        return false;
+                    }
+                    let found = b.voicing.voicing().frame(at.centre, at.len, at.period);
+                    if let Some((pulse, noise, partly_f0)) = band_mix(&found, voiced, rate) {
+                        (rec.pulse, rec.noise) = (pulse, noise);
+                        if partly_f0.is_some() {
+                            f0 = partly_f0;
+                        }
+                    }
+                }
+                (rec.noise_filter, rec.noise_kind) = noise_filter(&b.bank, &rec.noise);
+            }
         }
-        // With a fixed pitch the F0 is the same filled or not; the median is only read by the
-        // controls that need it (the caller's).
-        let filled = if self.fills_gaps { filled } else { rec.f0 };
-        rec.f0_hz = match (filled, median.or(filled)) {
+        // The median is only read by the controls that need it (the caller's).
+        rec.f0_hz = match (f0, median.or(f0)) {
             (Some(f0), Some(median)) => cfg.map_f0(f0, median),
             _ => cfg.pitch_hz.map_or(0.0, |hz| hz * cfg.pitch_scale),
         };
+        true
+    }
+
+    /// Drops the band tracks below the window of the first frame that may still read them.
+    fn forget_bands(&mut self) {
+        let end = self.frame_base + self.frames.len();
+        let Some(b) = &mut self.bands else { return };
+        let mut m = b.scan.max(self.resolved);
+        while m < end {
+            let rec = &self.frames[m - self.frame_base];
+            // A frame at or below the gate that the analysis calls unvoiced never looks.
+            if (rec.voiced && rec.f0.is_some()) || rec.rms > b.gate {
+                break;
+            }
+            m += 1;
+        }
+        b.scan = m;
+        let mut period = b.max_period;
+        if m < self.filled {
+            let known = self.frames[m - self.frame_base]
+                .carried
+                .map_or(0.0, |f0| self.rate / f0);
+            if known > period {
+                period = known;
+            }
+        }
+        let centre = ((m as f64 + 0.5) * b.hop) as usize;
+        let len = b.window.max((2.5 * period) as usize);
+        let (first, _) = BandVoicing::reads(centre, len, period);
+        b.voicing.forget_below(first);
     }
 
     /// Where source position `pos` falls, once the frames around it are resolved.
@@ -337,6 +512,7 @@ impl SynthStream {
     }
 
     fn advance(&mut self, out: &mut Vec<f64>) {
+        self.resolve_ready();
         if self.cfg.excitation == Excitation::Residual {
             self.residual_excitation();
         } else {
@@ -352,6 +528,7 @@ impl SynthStream {
             self.frame_base += 1;
         }
         self.excitation.forget_below(self.block * COEFFICIENT_BLOCK);
+        self.forget_bands();
     }
 
     /// The lattice residual of the pre-emphasised signal (`FrameTable::residual`).
@@ -390,7 +567,7 @@ impl SynthStream {
         }
     }
 
-    /// Pulses and noise (`vocoder::excitation` for whole-frame mixing).
+    /// Pulses and noise (`vocoder::excitation`).
     fn synthetic_excitation(&mut self) {
         let len = self.known_len();
         let tempo = self.cfg.tempo;
@@ -402,6 +579,7 @@ impl SynthStream {
                 n
             }
         };
+        let mixed = self.bands.is_some();
         let pulses = self.cfg.excitation != Excitation::Noise;
         if pulses {
             while self.search < len {
@@ -422,33 +600,65 @@ impl SynthStream {
                 self.phase -= self.phase.floor();
                 let start = n as f64 - self.phase / step;
                 let period = self.rate / f0;
-                let at = self
-                    .locate(clamp(start.max(0.0) as usize) as f64 * tempo)
-                    .expect("frames before a located one are located");
+                let Some(at) = self.locate(clamp(start.max(0.0) as usize) as f64 * tempo) else {
+                    break; // unreachable: frames before a located one are located
+                };
                 let (a, b) = (&self.rec(at.m0).pulse, &self.rec(at.m1).pulse);
                 let weights: [f64; BANDS] = std::array::from_fn(|i| a[i] + at.w * (b[i] - a[i]));
                 if weights.iter().all(|&w| w == 0.0) {
                     continue;
                 }
                 let (_, hi) = excitation::pulse_support(self.cfg.pulse, start, period);
-                self.excitation.cover(hi.max(0) as usize + 1);
                 let base = self.excitation.base;
-                debug_assert!(self.final_end as f64 <= (start - 8.0).ceil().max(0.0));
-                excitation::add_pulse_at(
-                    self.cfg.pulse,
-                    start,
-                    period,
-                    weights[0],
-                    &mut self.excitation.data,
-                    base,
-                );
+                match &mut self.bands {
+                    None => {
+                        self.excitation.cover(hi.max(0) as usize + 1);
+                        debug_assert!(self.final_end as f64 <= (start - 8.0).ceil().max(0.0));
+                        excitation::add_pulse_at(
+                            self.cfg.pulse,
+                            start,
+                            period,
+                            weights[0],
+                            &mut self.excitation.data,
+                            base,
+                        );
+                    }
+                    Some(b) => {
+                        // Shaped by the band weights (MELP's pulse filter h_p = Σ √v_b g_b).
+                        self.excitation
+                            .cover(hi.max(0) as usize + SHAPING_HALF_TAPS + 2);
+                        debug_assert!(
+                            self.final_end as f64
+                                <= (start - 9.0 - SHAPING_HALF_TAPS as f64).ceil().max(0.0)
+                        );
+                        b.bank.shape(&weights, &mut b.pulse_h);
+                        add_shaped_pulse_at(
+                            self.cfg.pulse,
+                            start,
+                            period,
+                            &b.pulse_h,
+                            &mut b.pulse_scratch,
+                            &mut self.excitation.data,
+                            base,
+                        );
+                    }
+                }
             }
         }
+        let reach = if mixed {
+            PULSE_REACH + SHAPING_HALF_TAPS + 1
+        } else {
+            PULSE_REACH
+        };
         let limit = if !pulses || (self.finished && self.search >= len) {
             len
         } else {
-            self.search.saturating_sub(PULSE_REACH)
+            self.search.saturating_sub(reach)
         };
+        if mixed {
+            self.shaped_noise(limit, len);
+            return;
+        }
         while self.final_end < limit {
             let n = self.final_end;
             let Some(p) = self.locate(clamp(n) as f64 * tempo) else {
@@ -464,6 +674,93 @@ impl SynthStream {
             }
             *self.excitation.at(n) = x * level;
             self.final_end += 1;
+        }
+    }
+
+    /// Band-mixed noise (MELP's noise filter h_n = Σ √(1 − v_b) g_b, interpolated between frames
+    /// every [`SHAPING_BLOCK`] samples: `bands::shaped` in `vocoder::excitation`) added to the
+    /// pulses below `limit`, times the level, a block at a time; `len` samples are known.
+    fn shaped_noise(&mut self, limit: usize, len: usize) {
+        let tempo = self.cfg.tempo;
+        let finished = self.finished;
+        let clamp = move |n: usize| {
+            if finished {
+                n.min(len.saturating_sub(1))
+            } else {
+                n
+            }
+        };
+        let half = SHAPING_HALF_TAPS;
+        while self.final_end < limit {
+            let n0 = self.final_end;
+            let n1 = if finished {
+                (n0 + SHAPING_BLOCK).min(len)
+            } else {
+                n0 + SHAPING_BLOCK
+            };
+            // The noise is zero past the signal's end: wait until the filter's reach is known to
+            // lie inside it.
+            if n1 > limit || (!finished && n1 + half > len) {
+                break;
+            }
+            let (Some(fp), Some(_)) = (
+                self.locate(clamp(n0 + SHAPING_BLOCK / 2) as f64 * tempo),
+                self.locate(clamp(n1 - 1) as f64 * tempo),
+            ) else {
+                break;
+            };
+            let Some(b) = &mut self.bands else { return };
+            let noise_to = (n1 + half).min(len);
+            // The seeded noise, drawn in order (`white_noise` over the whole output).
+            while b.noise.end() < noise_to {
+                b.noise.data.push(self.noise.next_sample());
+            }
+            self.excitation.cover(n1);
+            let (ra, rb) = (
+                &self.frames[fp.m0 - self.frame_base],
+                &self.frames[fp.m1 - self.frame_base],
+            );
+            let kind = block_noise_filter(
+                (&ra.noise_filter, ra.noise_kind),
+                (&rb.noise_filter, rb.noise_kind),
+                fp.w,
+                &mut b.noise_h,
+            );
+            let block =
+                &mut self.excitation.data[n0 - self.excitation.base..n1 - self.excitation.base];
+            match kind {
+                Shape::Zero => {}
+                Shape::Identity => {
+                    for (o, s) in block.iter_mut().zip(b.noise.slice(n0, n1)) {
+                        *o += s;
+                    }
+                }
+                Shape::Filter => {
+                    // x[n − j] for j = −half..=half: reverse h once per block.
+                    b.noise_h.reverse();
+                    b.window_scratch.clear();
+                    for i in 0..(n1 - n0) + 2 * half {
+                        let n = (n0 + i).checked_sub(half);
+                        b.window_scratch.push(match n {
+                            Some(n) if n < noise_to => b.noise.data[n - b.noise.base],
+                            _ => 0.0,
+                        });
+                    }
+                    shape_block(&b.noise_h, &b.window_scratch, block);
+                }
+            }
+            for n in n0..n1 {
+                let Some(p) = self.locate(clamp(n) as f64 * tempo) else {
+                    break; // unreachable: located above
+                };
+                let (a, b) = (self.rec(p.m0), self.rec(p.m1));
+                let level = lerp(a.level, b.level, p.w);
+                *self.excitation.at(n) *= level;
+            }
+            self.final_end = n1;
+            if let Some(b) = &mut self.bands {
+                b.noise.forget_below(n1.saturating_sub(half));
+            }
         }
     }
 
@@ -552,12 +849,15 @@ mod tests {
         }
         let loud = meter.finish();
         let mut out = Vec::new();
-        let mut stream = synth.stream(&config, median).unwrap();
-        let mut most_held = 0;
+        let mut stream = synth.stream(&config, median, loud).unwrap();
+        let (mut most_held, mut most_samples) = (0, 0);
         {
-            let mut sink = |f: Frame, s: &[f64], _: &[f64]| {
-                stream.push(&f, s, &mut out);
+            let mut sink = |f: Frame, s: &[f64], r: &[f64]| {
+                stream.push(&f, s, r, &mut out);
                 most_held = most_held.max(stream.frames.len());
+                if let Some(b) = &stream.bands {
+                    most_samples = most_samples.max(b.voicing.held()).max(b.noise.data.len());
+                }
             };
             let mut analysis = analyzer.stream(loud);
             let mut i = 0;
@@ -569,6 +869,12 @@ mod tests {
         }
         stream.finish(&mut out);
         assert!(most_held < 400, "{most_held} frames held");
+        // The band tracks keep a window of the residual, not the whole of it (the test signal's
+        // longest unvoiced stretch above the gate is a quarter of a second).
+        assert!(
+            most_samples < 4 * crate::tail::COMPACT_SAMPLES,
+            "{most_samples} samples held"
+        );
         out
     }
 
@@ -662,6 +968,87 @@ mod tests {
         }
     }
 
+    fn preset(name: &str) -> SynthConfig {
+        let mut c = SynthConfig::default();
+        crate::synth::Preset::named(name)
+            .unwrap()
+            .settings
+            .apply(&mut c);
+        c
+    }
+
+    #[test]
+    fn the_band_mixed_vocoder_streams_bit_for_bit() {
+        let vocoder = SynthConfig {
+            excitation: Excitation::Vocoder,
+            ..SynthConfig::default()
+        };
+        assert_eq!(vocoder.mix, Mix::Bands);
+        let configs = [
+            vocoder.clone(),
+            preset("android"),
+            preset("monotone"),
+            SynthConfig {
+                formant_shift: 0.85,
+                reverb: ReverbKind::Room,
+                tempo: 0.7,
+                pulse: PulseShape::Glottal,
+                seed: 9,
+                ..vocoder.clone()
+            },
+            SynthConfig {
+                formant_shift: 1.3,
+                reverb: ReverbKind::Hall,
+                tempo: 1.9,
+                pitch_hz: Some(120.0),
+                ..vocoder.clone()
+            },
+        ];
+        let analyses = [
+            AnalysisConfig {
+                frame_rate_hz: 100.0,
+                window_ms: Some(20.0),
+                ..AnalysisConfig::default()
+            },
+            // A hop far shorter than the window: frames wait for the band windows sample-finely.
+            AnalysisConfig {
+                frame_rate_hz: 400.0,
+                window_ms: Some(30.0),
+                ..AnalysisConfig::default()
+            },
+            // Fewer bands below Nyquist, a hop that is not a whole number of samples.
+            AnalysisConfig {
+                sample_rate_hz: 8000,
+                order: 12,
+                frame_rate_hz: 47.0,
+                ..AnalysisConfig::default()
+            },
+        ];
+        let mut rng = rand::rngs::ChaCha8Rng::seed_from_u64(12);
+        for (a, config) in analyses.into_iter().enumerate() {
+            let x = speech(config.sample_rate_hz);
+            let mut analyzer = Analyzer::new(config).unwrap();
+            let whole = analyzer.analyze(&x);
+            let median = crate::synth::vocoder::median_f0(&whole);
+            for (c, cfg) in configs.iter().enumerate() {
+                assert!(cfg.streams() && cfg.mixes_bands(), "config {c}");
+                let mut synth = Synthesizer::new(cfg.clone()).unwrap();
+                let expected = synth.synthesize(&whole);
+                assert!(expected.iter().any(|&v| v != 0.0));
+                for max in [1, 7, 997, 0] {
+                    if max == 1 && (a > 0 || c > 1) {
+                        continue; // one sample at a time is slow
+                    }
+                    let blocks = cuts(&mut rng, x.len(), max);
+                    let got = streamed(&mut analyzer, &synth, &x, &blocks, median);
+                    let what = format!("analysis {a}, config {c}, blocks {max}");
+                    assert_eq!(got.len(), expected.len(), "{what}");
+                    assert!(got == expected, "{what}: samples differ");
+                }
+            }
+        }
+    }
+
     #[test]
     fn short_and_empty_inputs_stream_as_they_synthesize() {
         let config = AnalysisConfig::default();
@@ -678,6 +1065,11 @@ mod tests {
                     tempo: 0.5,
                     ..SynthConfig::default()
                 },
+                SynthConfig {
+                    excitation: Excitation::Vocoder,
+                    tempo: 0.6,
+                    ..SynthConfig::default()
+                },
             ] {
                 let mut synth = Synthesizer::new(cfg).unwrap();
                 let expected = synth.synthesize(&whole);
@@ -689,7 +1081,7 @@ mod tests {
     }
 
     #[test]
-    fn psola_and_band_mixing_are_refused() {
+    fn psola_is_refused() {
         let config = AnalysisConfig::default();
         for cfg in [
             SynthConfig {
@@ -697,7 +1089,7 @@ mod tests {
                 ..SynthConfig::default()
             },
             SynthConfig {
-                excitation: Excitation::Vocoder,
+                pitch_scale: 1.2,
                 ..SynthConfig::default()
             },
         ] {
@@ -705,7 +1097,7 @@ mod tests {
             assert!(
                 Synthesizer::new(cfg)
                     .unwrap()
-                    .stream(&config, None)
+                    .stream(&config, None, 0.0)
                     .is_err()
             );
         }

@@ -21,7 +21,7 @@ pub const BAND_VOICING_LOW: f64 = 0.1;
 /// mappings let more noise in and cost PESQ, stricter ones buzz.
 pub const BAND_VOICING_HIGH: f64 = 0.4;
 /// Shaping filters are re-interpolated every this many samples.
-const SHAPING_BLOCK: usize = 8;
+pub(crate) const SHAPING_BLOCK: usize = 8;
 
 /// Per-frame controls of the synthetic excitation.
 #[derive(Clone, Debug)]
@@ -47,7 +47,109 @@ fn silence_gate(analysis: &Analysis) -> f64 {
     }
     rms.sort_by(f64::total_cmp);
     let loud = rms[((rms.len() - 1) as f64 * 0.99).round() as usize];
-    loud * 10f64.powf(-analysis.config.silence_db / 20.0)
+    silence_gate_of(loud, analysis.config.silence_db)
+}
+
+/// The silence gate for a loud level (the 99th-percentile frame RMS) and `silence_db`.
+pub(crate) fn silence_gate_of(loud_level: f64, silence_db: f64) -> f64 {
+    loud_level * 10f64.powf(-silence_db / 20.0)
+}
+
+/// Where a frame's band voicing is measured (MELP: McCree & Barnwell 1995): the window's
+/// centre and length in samples, and the expected pitch period in samples.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct BandWindow {
+    pub centre: usize,
+    pub len: usize,
+    pub period: f64,
+}
+
+impl BandWindow {
+    /// The window of frame `m` (hop `hop` and window `window` samples), given its carried
+    /// (gap-filled) F0, whether the analysis calls it voiced, its RMS and the silence gate;
+    /// `None` where the frame stays noise without looking: no F0 to carry, or an unvoiced frame
+    /// at or below the gate.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn of(
+        m: usize,
+        carried_f0_hz: Option<f64>,
+        voiced: bool,
+        rms: f64,
+        gate: f64,
+        sample_rate_hz: f64,
+        hop: f64,
+        window: usize,
+    ) -> Option<Self> {
+        let carried = carried_f0_hz?;
+        if !voiced && rms <= gate {
+            return None;
+        }
+        let period = sample_rate_hz / carried;
+        let centre = ((m as f64 + 0.5) * hop) as usize;
+        // At least two and a half periods, so one lag fits inside the window.
+        let len = window.max((2.5 * period) as usize);
+        Some(BandWindow {
+            centre,
+            len,
+            period,
+        })
+    }
+}
+
+/// A frame's band mix from what its band voicing found: the pulse amplitudes √v_b, the noise
+/// amplitudes √(1 − v_b) and, for a partly voiced frame (unvoiced to the analysis), the F0 of
+/// the lag found; `None` where an unvoiced frame's lowest band is not periodic enough (it stays
+/// noise).
+pub(crate) fn band_mix(
+    found: &bands::FrameBands,
+    voiced: bool,
+    sample_rate_hz: f64,
+) -> Option<([f64; BANDS], [f64; BANDS], Option<f64>)> {
+    if !voiced && found.strength[0] < PARTLY_VOICED_MIN {
+        return None;
+    }
+    let mut v = found
+        .strength
+        .map(|r| ((r - BAND_VOICING_LOW) / (BAND_VOICING_HIGH - BAND_VOICING_LOW)).clamp(0.0, 1.0));
+    let f0 = if voiced {
+        // The analysis voicing measure is the lowest band's periodicity.
+        v[0] = 1.0;
+        None
+    } else {
+        Some(sample_rate_hz / found.period)
+    };
+    Some((v.map(f64::sqrt), v.map(|v| (1.0 - v).sqrt()), f0))
+}
+
+/// A frame's noise shaping filter h_n = Σ_b w_b g_b for its noise amplitudes, and its kind.
+pub(crate) fn noise_filter(bank: &ShapingBank, weights: &[f64; BANDS]) -> (Vec<f64>, Shape) {
+    let mut h = vec![0.0; 2 * SHAPING_HALF_TAPS + 1];
+    bank.shape(weights, &mut h);
+    let kind = match weights {
+        w if w.iter().all(|&v| v == 0.0) => Shape::Zero,
+        w if w.iter().all(|&v| v == 1.0) => Shape::Identity,
+        _ => Shape::Filter,
+    };
+    (h, kind)
+}
+
+/// The noise shaping filter of a block between two frames' filters (weight `w` of the later):
+/// written to `h` unless both frames pass nothing or everything.
+pub(crate) fn block_noise_filter(
+    (a, ka): (&[f64], Shape),
+    (b, kb): (&[f64], Shape),
+    w: f64,
+    h: &mut [f64],
+) -> Shape {
+    match (ka, kb) {
+        (Shape::Zero, Shape::Zero) => return Shape::Zero,
+        (Shape::Identity, Shape::Identity) => return Shape::Identity,
+        _ => {}
+    }
+    for ((o, x), y) in h.iter_mut().zip(a).zip(b) {
+        *o = x + w * (y - x);
+    }
+    Shape::Filter
 }
 
 /// Median F0 over the voiced frames, if any.
@@ -131,31 +233,19 @@ impl Controls {
                 let hop = analysis.config.hop_samples();
                 let window = analysis.config.window_samples();
                 for (m, f) in frames.iter().enumerate() {
-                    let Some(carried) = f0[m] else { continue };
                     let voiced = f.voiced && f.f0_hz.is_some();
-                    if !voiced && f.rms <= gate {
+                    let Some(at) = BandWindow::of(m, f0[m], voiced, f.rms, gate, rate, hop, window)
+                    else {
                         continue;
-                    }
-                    let period = rate / carried;
-                    let centre = ((m as f64 + 0.5) * hop) as usize;
-                    // At least two and a half periods, so one lag fits inside the window.
-                    let len = window.max((2.5 * period) as usize);
-                    let found = bv.frame(centre, len, period);
-                    if !voiced && found.strength[0] < PARTLY_VOICED_MIN {
+                    };
+                    let found = bv.frame(at.centre, at.len, at.period);
+                    let Some((p, n, partly_f0)) = band_mix(&found, voiced, rate) else {
                         continue;
+                    };
+                    if partly_f0.is_some() {
+                        f0[m] = partly_f0;
                     }
-                    let mut v = found.strength.map(|r| {
-                        ((r - BAND_VOICING_LOW) / (BAND_VOICING_HIGH - BAND_VOICING_LOW))
-                            .clamp(0.0, 1.0)
-                    });
-                    if voiced {
-                        // The analysis voicing measure is the lowest band's periodicity.
-                        v[0] = 1.0;
-                    } else {
-                        f0[m] = Some(rate / found.period);
-                    }
-                    pulse[m] = v.map(f64::sqrt);
-                    noise[m] = v.map(|v| (1.0 - v).sqrt());
+                    (pulse[m], noise[m]) = (p, n);
                 }
             }
         }
@@ -235,40 +325,18 @@ pub fn excitation(analysis: &Analysis, cfg: &SynthConfig, residual: &[f64]) -> V
         excitation::white_noise(cfg.seed, &mut noise);
         if controls.mixed {
             let bank = ShapingBank::new(rate);
-            let taps = 2 * SHAPING_HALF_TAPS + 1;
-            let filters: Vec<Vec<f64>> = controls
+            let filters: Vec<(Vec<f64>, Shape)> = controls
                 .noise
                 .iter()
-                .map(|w| {
-                    let mut h = vec![0.0; taps];
-                    bank.shape(w, &mut h);
-                    h
-                })
-                .collect();
-            let kinds: Vec<Shape> = controls
-                .noise
-                .iter()
-                .map(|w| match w {
-                    w if w.iter().all(|&v| v == 0.0) => Shape::Zero,
-                    w if w.iter().all(|&v| v == 1.0) => Shape::Identity,
-                    _ => Shape::Filter,
-                })
+                .map(|w| noise_filter(&bank, w))
                 .collect();
             bands::shaped(
                 &noise,
                 SHAPING_BLOCK,
                 |n, h| {
                     let at = at(n);
-                    match (kinds[at.m0], kinds[at.m1]) {
-                        (Shape::Zero, Shape::Zero) => return Shape::Zero,
-                        (Shape::Identity, Shape::Identity) => return Shape::Identity,
-                        _ => {}
-                    }
                     let (a, b) = (&filters[at.m0], &filters[at.m1]);
-                    for ((o, x), y) in h.iter_mut().zip(a).zip(b) {
-                        *o = x + at.w * (y - x);
-                    }
-                    Shape::Filter
+                    block_noise_filter((&a.0, a.1), (&b.0, b.1), at.w, h)
                 },
                 &mut out,
             );
@@ -294,6 +362,27 @@ fn add_shaped_pulse(
     scratch: &mut Vec<f64>,
     out: &mut [f64],
 ) {
+    add_shaped_pulse_at(shape, start, period, h, scratch, out, 0);
+}
+
+/// [`add_shaped_pulse`] into a window of the signal: `out[i]` is sample `base + i` (samples
+/// outside the window are dropped). The arithmetic is on the absolute times, so any window gives
+/// the same sample values.
+pub(crate) fn add_shaped_pulse_at(
+    shape: PulseShape,
+    start: f64,
+    period: f64,
+    h: &[f64],
+    scratch: &mut Vec<f64>,
+    out: &mut [f64],
+    base: usize,
+) {
+    let base = base as isize;
+    let mut put = |n: isize, v: f64| {
+        if n >= base && ((n - base) as usize) < out.len() {
+            out[(n - base) as usize] += v;
+        }
+    };
     let half = SHAPING_HALF_TAPS as isize;
     if shape == PulseShape::Impulse {
         // The shaping filter band-limits the pulse already: place it between two samples by
@@ -302,12 +391,9 @@ fn add_shaped_pulse(
         let frac = start - i;
         let amplitude = period.sqrt();
         for (offset, weight) in [(0isize, 1.0 - frac), (1, frac)] {
-            let base = i as isize + offset - half;
+            let first = i as isize + offset - half;
             for (j, &t) in h.iter().enumerate() {
-                let n = base + j as isize;
-                if n >= 0 && (n as usize) < out.len() {
-                    out[n as usize] += amplitude * weight * t;
-                }
+                put(first + j as isize, amplitude * weight * t);
             }
         }
         return;
@@ -323,12 +409,9 @@ fn add_shaped_pulse(
         if s == 0.0 {
             continue;
         }
-        let base = first + i as isize; // where h[0] lands
+        let at = first + i as isize; // where h[0] lands
         for (j, &t) in h.iter().enumerate() {
-            let n = base + j as isize;
-            if n >= 0 && (n as usize) < out.len() {
-                out[n as usize] += s * t;
-            }
+            put(at + j as isize, s * t);
         }
     }
 }
