@@ -274,7 +274,14 @@ impl BandFilters {
         let (mut e_prev, mut out_prev) = (self.e_prev, self.out_prev);
         let mut y = [0.0; BANDS];
         let mut env = [0.0; BANDS];
-        for &x in residual {
+        let at = bands[0].len();
+        for t in bands[..used].iter_mut() {
+            t.resize(at + residual.len(), 0.0);
+        }
+        for t in envelopes[FIRST_ENVELOPE_BAND.min(used)..used].iter_mut() {
+            t.resize(at + residual.len(), 0.0);
+        }
+        for (i, &x) in residual.iter().enumerate() {
             for b in 0..BANDS {
                 let u = hb0[b] * x + h1[b];
                 h1[b] = hb1[b] * x - ha0[b] * u + h2[b];
@@ -290,10 +297,10 @@ impl BandFilters {
                 env[b] = o;
             }
             for b in 0..used {
-                bands[b].push(y[b] as f32);
+                bands[b][at + i] = y[b] as f32;
             }
             for b in FIRST_ENVELOPE_BAND..used {
-                envelopes[b].push(env[b] as f32);
+                envelopes[b][at + i] = env[b] as f32;
             }
         }
         (self.h1, self.h2, self.l1, self.l2) = (h1, h2, l1, l2);
@@ -378,7 +385,7 @@ impl BandVoicing {
                 continue;
             }
             let mut r = if b < REFINED_BANDS {
-                (lag - 1..=lag + 1)
+                (lag - 1..=lag.saturating_add(1))
                     .map(|l| correlation(band, base, centre, len, l))
                     .fold(f64::MIN, f64::max)
             } else {
@@ -438,6 +445,7 @@ impl BandStream {
     }
 
     /// Track samples held.
+    #[cfg(test)]
     pub fn held(&self) -> usize {
         self.voicing.bands[0].len()
     }

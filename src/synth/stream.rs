@@ -738,15 +738,20 @@ impl SynthStream {
                 Shape::Filter => {
                     // x[n − j] for j = −half..=half: reverse h once per block.
                     b.noise_h.reverse();
-                    b.window_scratch.clear();
-                    for i in 0..(n1 - n0) + 2 * half {
-                        let n = (n0 + i).checked_sub(half);
-                        b.window_scratch.push(match n {
-                            Some(n) if n < noise_to => b.noise.data[n - b.noise.base],
-                            _ => 0.0,
-                        });
+                    if n0 >= half && n1 + half <= noise_to {
+                        shape_block(&b.noise_h, b.noise.slice(n0 - half, n1 + half), block);
+                    } else {
+                        // Zeros outside the signal, as `bands::shaped` pads it.
+                        b.window_scratch.clear();
+                        for i in 0..(n1 - n0) + 2 * half {
+                            let n = (n0 + i).checked_sub(half);
+                            b.window_scratch.push(match n {
+                                Some(n) if n < noise_to => b.noise.data[n - b.noise.base],
+                                _ => 0.0,
+                            });
+                        }
+                        shape_block(&b.noise_h, &b.window_scratch, block);
                     }
-                    shape_block(&b.noise_h, &b.window_scratch, block);
                 }
             }
             for n in n0..n1 {
