@@ -14,15 +14,15 @@
 //! * **Band voicing** ([`Mix::Bands`], after MELP: McCree & Barnwell 1995) correlates the
 //!   band-passed analysis residual around each frame centre at the frame's carried pitch
 //!   period: the band filters run causally over the residual hops as they arrive
-//!   ([`BandStream`]), a frame's band mix waits for its correlation window
-//!   (centre ± len/2 ± the widest lag/2, [`BandVoicing::reads`]), and the tracks are kept
+//!   (`bands::BandStream`), a frame's band mix waits for its correlation window
+//!   (centre ± len/2 ± the widest lag/2, `bands::BandVoicing::reads`), and the tracks are kept
 //!   from the window start of the first frame that may still read them (its period bounded by
 //!   the analysis's lowest F0 candidate, 0.98 × `f0_min_hz`, until its F0 is known). The
 //!   silence gate of the partly-voiced test is a whole-file figure: the caller passes the loud
 //!   level in (the first pass's, [`crate::analysis::measure_file`]).
 //! * **Pulses** write a few samples either side of their start (and half a shaping filter more
 //!   when band-mixed): an excitation sample is final once the pulse search has passed it by
-//!   [`PULSE_REACH`] (plus [`SHAPING_HALF_TAPS`] + 1).
+//!   [`PULSE_REACH`] (plus half a shaping filter, 33 samples, when band-mixed).
 //! * **Shaped noise** (band-mixed) is a zero-phase FIR over the seeded noise, which is zero past
 //!   the signal's end: a block of it waits until the output is known to run half a filter past it.
 //! * **The median F0** (the `pitch_median_hz` and `intonation` controls) is a whole-file figure:
@@ -678,7 +678,7 @@ impl SynthStream {
     }
 
     /// Band-mixed noise (MELP's noise filter h_n = Σ √(1 − v_b) g_b, interpolated between frames
-    /// every [`SHAPING_BLOCK`] samples: `bands::shaped` in `vocoder::excitation`) added to the
+    /// every `SHAPING_BLOCK` samples: `bands::shaped` in `vocoder::excitation`) added to the
     /// pulses below `limit`, times the level, a block at a time; `len` samples are known.
     fn shaped_noise(&mut self, limit: usize, len: usize) {
         let tempo = self.cfg.tempo;
