@@ -191,11 +191,53 @@ fn synthesis_commands_write_the_whole_file_bytes() {
             WavFormat::Pcm16,
             false,
         ),
-        // PSOLA: the whole-file synthesis, written through the same streaming writer.
+        // PSOLA re-timing of the residual, streamed too.
         (
             vec!["stretch", "--tempo", "1.3"],
             quiet.clone(),
             stretched,
+            None,
+            WavFormat::Pcm16,
+            false,
+        ),
+        (
+            vec!["stretch", "--tempo", "1.25"],
+            quiet.clone(),
+            SynthConfig {
+                tempo: 1.25,
+                ..SynthConfig::default()
+            },
+            None,
+            WavFormat::Pcm16,
+            false,
+        ),
+        (
+            vec!["stretch", "--tempo", "0.8", "--float"],
+            hot.clone(),
+            SynthConfig {
+                tempo: 0.8,
+                ..SynthConfig::default()
+            },
+            None,
+            WavFormat::Float32,
+            false,
+        ),
+        (
+            vec!["resynth", "--pitch-scale", "1.4"],
+            quiet.clone(),
+            SynthConfig {
+                pitch_scale: 1.4,
+                ..SynthConfig::default()
+            },
+            None,
+            WavFormat::Pcm16,
+            false,
+        ),
+        // A median-F0 pitch change: the extra analysis pass, then PSOLA.
+        (
+            vec!["resynth", "--preset", "child"],
+            quiet.clone(),
+            preset("child"),
             None,
             WavFormat::Pcm16,
             false,

@@ -21,6 +21,7 @@ pub mod formant;
 pub mod lattice;
 pub mod preset;
 pub mod psola;
+mod psola_stream;
 pub mod reverb;
 pub mod stream;
 mod track;

@@ -9,6 +9,8 @@
 //! and each takes the residual around the analysis mark nearest its source time, windowed from
 //! the previous mark to the next, so the voice keeps its own pulse shape and pitch.
 
+use std::collections::VecDeque;
+
 use super::track::Grid;
 use crate::analysis::Analysis;
 
@@ -26,75 +28,186 @@ pub struct Mark {
     pub voiced: bool,
 }
 
+/// Longest half-window of a synthesis period, in seconds. Marks are at most 1.6 periods apart
+/// in voiced runs (80 ms at the lowest analysable F0, 20 Hz) and 10 ms in unvoiced stretches;
+/// only a voiced run the mark search found no chain in leaves a longer gap. Capping the Hann
+/// windows there bounds how far back a later synthesis mark can write, so the streaming
+/// synthesizer knows when an output sample is final (the spacing of the marks, hence the
+/// timing, still uses the whole gap).
+pub const MAX_HALF_WINDOW_S: f64 = 0.25;
+
 /// Pitch marks of `residual` (the residual of `analysis`'s signal), in time order.
 pub fn pitch_marks(analysis: &Analysis, residual: &[f64]) -> Vec<Mark> {
     let rate = f64::from(analysis.config.sample_rate_hz);
-    let grid = Grid::of(analysis);
-    let frames = &analysis.frames;
-    let f0: Vec<f64> = frames.iter().map(|f| f.f0_hz.unwrap_or(0.0)).collect();
-    let unvoiced_step = UNVOICED_SPACING_S * rate;
-    let mut marks = Vec::new();
-    let mut next_unvoiced = 0.0f64;
-    let mut m = 0;
-    while m < frames.len() {
-        if f0[m] <= 0.0 {
-            // Unvoiced frame: fixed spacing through its hop.
-            let end = frames[m].end_sample as f64;
-            while next_unvoiced < end {
-                marks.push(Mark {
-                    position: next_unvoiced,
-                    voiced: false,
-                });
-                next_unvoiced += unvoiced_step;
-            }
-            m += 1;
-            continue;
-        }
-        let first = m;
-        while m < frames.len() && f0[m] > 0.0 {
-            m += 1;
-        }
-        let start = frames[first].start_sample;
-        let end = frames[m - 1].end_sample.min(residual.len());
-        let run = voiced_run_marks(residual, start, end, |pos| {
-            let at = grid.locate(pos);
-            // Both neighbours voiced inside a run, except at its edges: use the voiced one.
-            let (a, b) = (f0[at.m0], f0[at.m1]);
-            let f = match (a > 0.0, b > 0.0) {
-                (true, true) => a + at.w * (b - a),
-                (true, false) => a,
-                _ => b,
-            };
-            rate / f
-        });
-        if let Some(last) = run.last() {
-            next_unvoiced = (last.position + unvoiced_step).max(end as f64);
-        } else {
-            next_unvoiced = end as f64;
-        }
-        marks.extend(run);
+    let mut track = MarkTrack::new(rate, Grid::of(analysis).frames_per_sample);
+    for f in &analysis.frames {
+        track.push_frame(f.start_sample, f.end_sample, f.f0_hz);
     }
+    let mut marks = Vec::new();
+    track.run(residual, 0, true, &mut marks);
     marks
 }
 
-/// Marks about one period apart on the residual's glottal peaks in samples `start..end`;
-/// `period(pos)` gives the expected period in samples around `pos`.
+/// The pitch marks frame by frame ([`pitch_marks`] is this fed every frame at once): unvoiced
+/// frames get marks at a fixed spacing through their hop, a voiced run gets its marks by
+/// [`voiced_run_marks`] once it has ended (and its residual has arrived).
+#[derive(Clone, Debug)]
+pub(crate) struct MarkTrack {
+    rate_hz: f64,
+    frames_per_sample: f64,
+    unvoiced_step: f64,
+    /// Hop start, hop end and F0 (0 when unvoiced) of frames `base..`.
+    frames: VecDeque<(usize, usize, f64)>,
+    base: usize,
+    /// The next frame to mark.
+    next: usize,
+    next_unvoiced: f64,
+}
+
+impl MarkTrack {
+    pub(crate) fn new(rate_hz: f64, frames_per_sample: f64) -> Self {
+        MarkTrack {
+            rate_hz,
+            frames_per_sample,
+            unvoiced_step: UNVOICED_SPACING_S * rate_hz,
+            frames: VecDeque::new(),
+            base: 0,
+            next: 0,
+            next_unvoiced: 0.0,
+        }
+    }
+
+    /// Adds the next frame: its hop `start..end` (samples) and F0.
+    pub(crate) fn push_frame(&mut self, start: usize, end: usize, f0_hz: Option<f64>) {
+        self.frames.push_back((start, end, f0_hz.unwrap_or(0.0)));
+    }
+
+    fn count(&self) -> usize {
+        self.base + self.frames.len()
+    }
+
+    fn frame(&self, m: usize) -> (usize, usize, f64) {
+        self.frames[m - self.base]
+    }
+
+    /// The first residual sample the marks still to come read.
+    pub(crate) fn keep_from(&self) -> usize {
+        if self.next < self.count() {
+            self.frame(self.next).0
+        } else if let Some(last) = self.frames.back() {
+            last.1
+        } else {
+            0
+        }
+    }
+
+    /// Appends the marks that are final to `marks`; true once every frame is marked.
+    /// `residual` holds the residual samples `residual_base..` that are final; `finished`: no
+    /// more frames come and the residual is complete.
+    pub(crate) fn run(
+        &mut self,
+        residual: &[f64],
+        residual_base: usize,
+        finished: bool,
+        marks: &mut impl Extend<Mark>,
+    ) -> bool {
+        let residual_end = residual_base + residual.len();
+        while self.next < self.count() {
+            let (_, end, f0) = self.frame(self.next);
+            if f0 <= 0.0 {
+                // Unvoiced frame: fixed spacing through its hop.
+                let end = end as f64;
+                while self.next_unvoiced < end {
+                    marks.extend([Mark {
+                        position: self.next_unvoiced,
+                        voiced: false,
+                    }]);
+                    self.next_unvoiced += self.unvoiced_step;
+                }
+                self.next += 1;
+                continue;
+            }
+            let first = self.next;
+            let mut m = first;
+            while m < self.count() && self.frame(m).2 > 0.0 {
+                m += 1;
+            }
+            let grid = Grid {
+                frames_per_sample: self.frames_per_sample,
+                count: self.count(),
+            };
+            let start = self.frame(first).0;
+            let mut end = self.frame(m - 1).1;
+            if finished {
+                end = end.min(residual_end);
+            } else {
+                // The run must have ended, its residual arrived, and the frames its periods
+                // are read from (up to the one after its end) too.
+                let u = end as f64 * self.frames_per_sample - 0.5;
+                if m == self.count()
+                    || end > residual_end
+                    || self.count() < 2
+                    || (u > 0.0 && u as usize + 1 >= self.count())
+                {
+                    break;
+                }
+            }
+            let run = if end <= start + 4 {
+                Vec::new()
+            } else {
+                match residual.get(start.saturating_sub(residual_base)..end - residual_base) {
+                    Some(seg) if start >= residual_base => {
+                        voiced_run_marks(seg, start, |pos| self.period_at(grid, pos))
+                    }
+                    _ => {
+                        debug_assert!(false, "the run's residual is kept");
+                        Vec::new()
+                    }
+                }
+            };
+            if let Some(last) = run.last() {
+                self.next_unvoiced = (last.position + self.unvoiced_step).max(end as f64);
+            } else {
+                self.next_unvoiced = end as f64;
+            }
+            marks.extend(run);
+            self.next = m;
+        }
+        // A run reads the frame before its start at most.
+        while self.base + 2 < self.next && !self.frames.is_empty() {
+            self.frames.pop_front();
+            self.base += 1;
+        }
+        finished && self.next == self.count()
+    }
+
+    /// The expected period in samples at `pos` inside a voiced run.
+    fn period_at(&self, grid: Grid, pos: f64) -> f64 {
+        let at = grid.locate(pos);
+        // Both neighbours voiced inside a run, except at its edges: use the voiced one.
+        let (a, b) = (self.frame(at.m0).2, self.frame(at.m1).2);
+        let f = match (a > 0.0, b > 0.0) {
+            (true, true) => a + at.w * (b - a),
+            (true, false) => a,
+            _ => b,
+        };
+        self.rate_hz / f
+    }
+}
+
+/// Marks about one period apart on the glottal peaks of `seg`, the residual samples from
+/// `start` of one voiced run; `period(pos)` gives the expected period in samples around `pos`.
 ///
 /// The peaks (local maxima of the residual, turned to the run's dominant polarity and lightly
 /// smoothed) are candidates; a dynamic programme picks the sequence that maximises the summed
 /// peak strength (each peak relative to the largest within a period around it) minus
 /// [`PERIOD_COST`] × |ln(gap / expected period)| per step, gaps limited to 0.6–1.6 periods.
 /// This keeps one mark per period where a greedy search would jump to a stray peak and drift.
-fn voiced_run_marks(
-    residual: &[f64],
-    start: usize,
-    end: usize,
-    period: impl Fn(f64) -> f64,
-) -> Vec<Mark> {
-    if end <= start + 4 {
+fn voiced_run_marks(seg: &[f64], start: usize, period: impl Fn(f64) -> f64) -> Vec<Mark> {
+    if seg.len() <= 4 {
         return Vec::new();
     }
-    let seg = &residual[start..end];
+    let end = start + seg.len();
     // The glottal pulses of one speaker point one way: take the polarity whose cubed excursions
     // dominate (the sign of the skewness).
     let skew: f64 = seg.iter().map(|x| x * x * x).sum();
@@ -216,88 +329,208 @@ pub fn overlap_add(
     period_scale: impl Fn(f64) -> f64,
 ) -> Vec<f64> {
     let mut out = vec![0.0; len];
-    if marks.is_empty() || residual.is_empty() {
-        return out;
-    }
-    let unvoiced_step = UNVOICED_SPACING_S * rate_hz;
-    let mut t = 0.0f64; // output time of the next synthesis mark
-    let mut j = 0usize; // analysis mark nearest the source time (moves forward only)
-    let mut used: Option<usize> = None; // the analysis mark the previous synthesis mark took
-    let mut previous_voiced = false;
-    while t < len as f64 {
-        let source = t * tempo;
-        while j + 1 < marks.len()
-            && (marks[j + 1].position - source).abs() <= (marks[j].position - source).abs()
-        {
-            j += 1;
-        }
-        let mark = marks[j];
-        let gap_before = (j > 0).then(|| mark.position - marks[j - 1].position);
-        let gap_after = marks.get(j + 1).map(|next| next.position - mark.position);
-        let right = gap_after.or(gap_before).unwrap_or(unvoiced_step);
-        let left = gap_before.unwrap_or(right);
-        if mark.voiced {
-            if !previous_voiced && used != Some(j) {
-                // Entering a voiced run: place its first period where it belongs.
-                t = (mark.position / tempo).max(0.0);
-                if t >= len as f64 {
-                    break;
-                }
-            }
-            let scale = period_scale(mark.position);
-            // The output period is the analysis period after this mark, rescaled; 1/√scale
-            // keeps the power with more or fewer periods per second.
-            add_segment(
-                residual,
-                mark.position,
-                (left, right),
-                t,
-                1.0 / scale.sqrt(),
-                &mut out,
-            );
-            t += right / scale;
-        } else {
-            add_segment(residual, mark.position, (left, right), t, 1.0, &mut out);
-            t += right;
-        }
-        used = Some(j);
-        previous_voiced = mark.voiced;
+    let mut ola = OverlapAdd::new();
+    while let Next::Segment(segment, next) =
+        ola.next(marks, 0, true, len, true, rate_hz, tempo, |p| {
+            Some(period_scale(p))
+        })
+    {
+        add_segment(residual, 0, &segment, &mut out, 0);
+        ola = next;
     }
     out
 }
 
-/// Adds `gain` × the residual around `centre`, under a Hann window rising over `left` samples
-/// and falling over `right` (halves that sum to one with their neighbours'), to `out` centred at
-/// output time `at`.
-fn add_segment(
+/// The state of [`overlap_add`] between synthesis marks, so a stream can lay them as the marks,
+/// the residual and the output length become known.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct OverlapAdd {
+    /// Output time of the next synthesis mark.
+    t: f64,
+    /// Analysis mark nearest the source time (moves forward only).
+    pub(crate) j: usize,
+    /// The analysis mark the previous synthesis mark took.
+    used: Option<usize>,
+    previous_voiced: bool,
+    /// Output time of the previous synthesis mark (−∞ before the first). No later synthesis
+    /// mark lies before it, so none writes before it minus [`MAX_HALF_WINDOW_S`].
+    pub(crate) last_t: f64,
+}
+
+/// What [`OverlapAdd::next`] found.
+pub(crate) enum Next {
+    /// The next synthesis mark's segment, and the state after it.
+    Segment(Segment, OverlapAdd),
+    /// It needs a mark, a period scale or output samples not known yet.
+    Wait,
+    /// Every synthesis mark is laid.
+    Done,
+}
+
+/// One period of residual to add: the residual around `centre` under a Hann window rising over
+/// `halves.0` samples and falling over `halves.1`, times `gain`, centred at output time `at`.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Segment {
+    pub(crate) centre: f64,
+    pub(crate) halves: (f64, f64),
+    pub(crate) at: f64,
+    pub(crate) gain: f64,
+}
+
+impl OverlapAdd {
+    pub(crate) fn new() -> Self {
+        OverlapAdd {
+            t: 0.0,
+            j: 0,
+            used: None,
+            previous_voiced: false,
+            last_t: f64::NEG_INFINITY,
+        }
+    }
+
+    /// The next synthesis mark. `marks` are the analysis marks from index `marks_base` on
+    /// (`complete`: no more come; the one before `self.j` must be held); `len` is the output
+    /// length if `len_final`, else a lower bound of it; `period_scale` is `None` where not yet
+    /// known.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn next(
+        &self,
+        marks: &[Mark],
+        marks_base: usize,
+        complete: bool,
+        len: usize,
+        len_final: bool,
+        rate_hz: f64,
+        tempo: f64,
+        period_scale: impl FnOnce(f64) -> Option<f64>,
+    ) -> Next {
+        let out_of_output = if len_final { Next::Done } else { Next::Wait };
+        let mut t = self.t;
+        if !(t < len as f64) {
+            return out_of_output;
+        }
+        let end = marks_base + marks.len();
+        if self.j >= end || self.j < marks_base {
+            return if complete { Next::Done } else { Next::Wait };
+        }
+        let position = |i: usize| marks[i - marks_base].position;
+        let source = t * tempo;
+        let mut j = self.j;
+        loop {
+            if j + 1 < end {
+                if (position(j + 1) - source).abs() <= (position(j) - source).abs() {
+                    j += 1;
+                    continue;
+                }
+                break;
+            }
+            if complete {
+                break;
+            }
+            return Next::Wait;
+        }
+        let mark = marks[j - marks_base];
+        let unvoiced_step = UNVOICED_SPACING_S * rate_hz;
+        let max_half = MAX_HALF_WINDOW_S * rate_hz;
+        let gap_before = match j {
+            0 => None,
+            _ if j - 1 < marks_base => return Next::Wait, // not held: never happens
+            _ => Some(mark.position - position(j - 1)),
+        };
+        let gap_after = (j + 1 < end).then(|| position(j + 1) - mark.position);
+        let right = gap_after.or(gap_before).unwrap_or(unvoiced_step);
+        let left = gap_before.unwrap_or(right);
+        let halves = (left.min(max_half), right.min(max_half));
+        let mut next = *self;
+        next.j = j;
+        let segment = if mark.voiced {
+            if !self.previous_voiced && self.used != Some(j) {
+                // Entering a voiced run: place its first period where it belongs.
+                t = (mark.position / tempo).max(0.0);
+                if t >= len as f64 {
+                    return out_of_output;
+                }
+            }
+            let Some(scale) = period_scale(mark.position) else {
+                return Next::Wait;
+            };
+            // The output period is the analysis period after this mark, rescaled; 1/√scale
+            // keeps the power with more or fewer periods per second.
+            next.t = t + right / scale;
+            Segment {
+                centre: mark.position,
+                halves,
+                at: t,
+                gain: 1.0 / scale.sqrt(),
+            }
+        } else {
+            next.t = t + right;
+            Segment {
+                centre: mark.position,
+                halves,
+                at: t,
+                gain: 1.0,
+            }
+        };
+        next.used = Some(j);
+        next.previous_voiced = mark.voiced;
+        next.last_t = t;
+        Next::Segment(segment, next)
+    }
+}
+
+/// Adds `segment` to `out`, which holds output samples `out_base..` (samples past its end are
+/// left out). `residual` holds the residual samples `residual_base..`; the residual's length is
+/// taken as `residual_base + residual.len()`. Returns how many samples it could not add because
+/// they lie before `out_base` or read residual before `residual_base` (0 when the caller keeps
+/// what later marks reach).
+pub(crate) fn add_segment(
     residual: &[f64],
-    centre: f64,
-    (left, right): (f64, f64),
-    at: f64,
-    gain: f64,
+    residual_base: usize,
+    segment: &Segment,
     out: &mut [f64],
-) {
+    out_base: usize,
+) -> usize {
+    let Segment {
+        centre,
+        halves: (left, right),
+        at,
+        gain,
+    } = *segment;
+    let residual_len = residual_base + residual.len();
+    if residual_len == 0 {
+        return 0;
+    }
     let lo = (at - left).ceil().max(0.0) as usize;
-    let hi = ((at + right).floor() as usize).min(out.len().saturating_sub(1));
+    let hi_end = ((at + right).floor() as usize)
+        .saturating_add(1)
+        .min(out_base + out.len());
     let shift = centre - at;
-    for (n, o) in out.iter_mut().enumerate().take(hi + 1).skip(lo) {
+    let mut missed = 0;
+    for n in lo..hi_end {
         let d = n as f64 - at;
         let half = if d < 0.0 { left } else { right };
         let w = 0.5 + 0.5 * (std::f64::consts::PI * d / half).cos();
         // The source sample, linearly interpolated (centre and at differ by a fraction).
         let s = n as f64 + shift;
-        if s < 0.0 || s > (residual.len() - 1) as f64 {
+        if s < 0.0 || s > (residual_len - 1) as f64 {
             continue;
         }
         let i = s.floor() as usize;
+        if n < out_base || i < residual_base {
+            missed += 1;
+            continue;
+        }
         let f = s - i as f64;
-        let v = if i + 1 < residual.len() {
-            residual[i] + f * (residual[i + 1] - residual[i])
+        let r = |k: usize| residual[k - residual_base];
+        let v = if i + 1 < residual_len {
+            r(i) + f * (r(i + 1) - r(i))
         } else {
-            residual[i]
+            r(i)
         };
-        *o += gain * w * v;
+        out[n - out_base] += gain * w * v;
     }
+    missed
 }
 
 #[cfg(test)]

@@ -26,6 +26,7 @@ use super::bands::{BANDS, HighPass};
 use super::excitation::{self, NoiseSource};
 use super::formant::FormantShifter;
 use super::lattice::{self, LatticeInverse, LatticeSynthesis, StageCoefficients};
+use super::psola_stream::PsolaStream;
 use super::reverb::{Reverb, ReverbStream};
 use super::track::{Grid, GridPoint};
 use super::{
@@ -55,6 +56,8 @@ struct Rec {
     voiced: bool,
     /// Output F0 of the pulse train (valid once the frame is resolved).
     f0_hz: f64,
+    /// Output F0 over input F0, the PSOLA period scale (valid once the frame is resolved).
+    ratio: f64,
     pulse: [f64; BANDS],
     noise: [f64; BANDS],
 }
@@ -86,6 +89,9 @@ pub struct SynthStream {
     inverse: LatticeInverse,
     inverse_stages: StageCoefficients,
     inverse_block: usize,
+
+    /// The residual re-timed by PSOLA (a tempo or pitch change of the residual excitation).
+    psola: Option<PsolaStream>,
 
     /// The excitation, final below `final_end`.
     excitation: Tail,
@@ -120,7 +126,7 @@ impl SynthConfig {
     /// excitation with a tempo or pitch change) and the band-mixed vocoder.
     pub fn streams(&self) -> bool {
         match self.excitation {
-            Excitation::Residual => self.tempo == 1.0 && self.keeps_pitch(),
+            Excitation::Residual => true,
             Excitation::Vocoder => self.mix == Mix::None,
             Excitation::Noise | Excitation::Pulse => true,
         }
@@ -149,13 +155,16 @@ impl Synthesizer {
         if !cfg.streams() {
             return Err(Error::invalid(
                 "synthesis",
-                "a streamed PSOLA re-timing or band mixing",
+                "a streamed band mixing",
                 "not supported by the streaming synthesizer; use synthesize()",
             ));
         }
         let rate = f64::from(analysis.sample_rate_hz);
         let order = analysis.order;
         let synthetic = cfg.excitation != Excitation::Residual;
+        let psola = (cfg.excitation == Excitation::Residual
+            && !(cfg.tempo == 1.0 && cfg.keeps_pitch()))
+        .then(|| PsolaStream::new(rate, Grid::frames_per_sample(analysis), cfg.tempo));
         let reverb = (cfg.reverb != ReverbKind::None).then(|| {
             Reverb::new(cfg.reverb, rate, cfg.room_size, cfg.damping, cfg.reverb_mix).into_stream()
         });
@@ -165,8 +174,10 @@ impl Synthesizer {
             rate,
             mu: pre_emphasis_coefficient(analysis.pre_emphasis_hz, rate),
             median: median_f0_hz,
-            fills_gaps: matches!(cfg.excitation, Excitation::Vocoder | Excitation::Pulse)
-                && cfg.pitch_hz.is_none(),
+            // PSOLA's period scale reads the gap-filled F0 (as `Synthesizer::stretched_residual`).
+            fills_gaps: (matches!(cfg.excitation, Excitation::Vocoder | Excitation::Pulse)
+                && cfg.pitch_hz.is_none())
+                || psola.is_some(),
             shifter: (cfg.formant_shift != 1.0).then(FormantShifter::new),
             frames: VecDeque::new(),
             frame_base: 0,
@@ -179,6 +190,7 @@ impl Synthesizer {
             inverse: LatticeInverse::new(order),
             inverse_stages: StageCoefficients::identity(order),
             inverse_block: 0,
+            psola,
             excitation: Tail::default(),
             final_end: 0,
             search: 0,
@@ -200,6 +212,9 @@ impl SynthStream {
     /// Feeds the next frame with its hop of the analysed signal (as the analysis stream's sink
     /// receives them), appending the output samples that are final to `out`.
     pub fn push(&mut self, frame: &Frame, hop_signal: &[f64], out: &mut Vec<f64>) {
+        if let Some(psola) = &mut self.psola {
+            psola.push_frame(frame.start_sample, frame.end_sample, frame.f0_hz);
+        }
         self.add_frame(frame);
         self.received += hop_signal.len();
         if self.cfg.excitation == Excitation::Residual {
@@ -210,6 +225,10 @@ impl SynthStream {
 
     /// Ends the input: appends the rest of the output, the reverb's tail included.
     pub fn finish(mut self, out: &mut Vec<f64>) {
+        self.end(out);
+    }
+
+    fn end(&mut self, out: &mut Vec<f64>) {
         self.finished = true;
         let end = self.frame_base + self.frames.len();
         let trailing = self.last_voiced.map(|(_, f0)| f0);
@@ -252,6 +271,7 @@ impl SynthStream {
             f0: frame.f0_hz,
             voiced: frame.voiced,
             f0_hz: 0.0,
+            ratio: 1.0,
             pulse: [0.0; BANDS],
             noise: [1.0; BANDS],
         });
@@ -300,6 +320,12 @@ impl SynthStream {
             (Some(f0), Some(median)) => cfg.map_f0(f0, median),
             _ => cfg.pitch_hz.map_or(0.0, |hz| hz * cfg.pitch_scale),
         };
+        if self.psola.is_some() {
+            rec.ratio = match (filled, median.or(filled)) {
+                (Some(f0), Some(median)) => cfg.map_f0(f0, median) / f0,
+                _ => 1.0,
+            };
+        }
     }
 
     /// Where source position `pos` falls, once the frames around it are resolved.
@@ -339,12 +365,16 @@ impl SynthStream {
     fn advance(&mut self, out: &mut Vec<f64>) {
         if self.cfg.excitation == Excitation::Residual {
             self.residual_excitation();
+            self.psola_excitation();
         } else {
             self.synthetic_excitation();
         }
         self.synthesize(out);
         // Forget what no later sample reads.
-        let pos = (self.block * COEFFICIENT_BLOCK) as f64 * self.cfg.tempo;
+        let mut pos = (self.block * COEFFICIENT_BLOCK) as f64 * self.cfg.tempo;
+        if let Some(psola) = &self.psola {
+            pos = pos.min(psola.earliest_source());
+        }
         let first = ((pos * self.frames_per_sample - 0.5).max(0.0) as usize).saturating_sub(2);
         let first = first.min(self.resolved.saturating_sub(2));
         while self.frame_base < first && !self.frames.is_empty() {
@@ -378,16 +408,51 @@ impl SynthStream {
                 b.analysis.as_ref().map_or((&b.k, &b.c), |(k, c)| (k, c)),
             );
             self.inverse_stages.interpolate(k0, c0, k1, c1, at.w);
-            self.excitation.cover(end);
+            // Re-timed by PSOLA, the residual goes to its own buffer first.
+            let residual = match &mut self.psola {
+                Some(psola) => &mut psola.residual,
+                None => &mut self.excitation,
+            };
+            residual.cover(end);
             for n in start..end {
-                let s = self.signal.pop_front().expect("the signal has arrived");
+                let Some(s) = self.signal.pop_front() else {
+                    debug_assert!(false, "the signal has arrived");
+                    break;
+                };
                 let e = s - self.mu * self.emphasis_prev;
                 self.emphasis_prev = s;
-                *self.excitation.at(n) = self.inverse.tick(&self.inverse_stages, e);
+                *residual.at(n) = self.inverse.tick(&self.inverse_stages, e);
             }
-            self.final_end = end;
+            if self.psola.is_none() {
+                self.final_end = end;
+            }
             self.inverse_block += 1;
         }
+    }
+
+    /// The residual re-timed pitch-synchronously (`Synthesizer::stretched_residual`).
+    fn psola_excitation(&mut self) {
+        let Some(mut psola) = self.psola.take() else {
+            return;
+        };
+        let len = self.output_len();
+        let finished = self.finished;
+        let mut excitation = std::mem::take(&mut self.excitation);
+        self.final_end = psola.advance(
+            finished,
+            len,
+            |pos| {
+                let at = self.locate(pos)?;
+                let (a, b) = (
+                    self.frames.get(at.m0.checked_sub(self.frame_base)?)?,
+                    self.frames.get(at.m1.checked_sub(self.frame_base)?)?,
+                );
+                Some(a.ratio + at.w * (b.ratio - a.ratio))
+            },
+            &mut excitation,
+        );
+        self.excitation = excitation;
+        self.psola = Some(psola);
     }
 
     /// Pulses and noise (`vocoder::excitation` for whole-frame mixing).
@@ -567,8 +632,14 @@ mod tests {
             }
             analysis.finish(&mut sink);
         }
-        stream.finish(&mut out);
+        stream.end(&mut out);
         assert!(most_held < 400, "{most_held} frames held");
+        if let Some(psola) = &stream.psola {
+            assert_eq!(
+                psola.missed, 0,
+                "PSOLA samples added after they were handed on"
+            );
+        }
         out
     }
 
@@ -663,6 +734,84 @@ mod tests {
     }
 
     #[test]
+    fn streamed_psola_equals_the_whole_file_synthesis() {
+        let config = AnalysisConfig {
+            frame_rate_hz: 100.0,
+            window_ms: Some(20.0),
+            ..AnalysisConfig::default()
+        };
+        let x = speech(config.sample_rate_hz);
+        let mut analyzer = Analyzer::new(config).unwrap();
+        let whole = analyzer.analyze(&x);
+        let median = crate::synth::vocoder::median_f0(&whole);
+        let preset = |name| {
+            let mut c = SynthConfig::default();
+            crate::synth::Preset::named(name)
+                .unwrap()
+                .settings
+                .apply(&mut c);
+            c
+        };
+        let tempo = |tempo| SynthConfig {
+            tempo,
+            ..SynthConfig::default()
+        };
+        let pitch = |pitch_scale| SynthConfig {
+            pitch_scale,
+            ..SynthConfig::default()
+        };
+        let configs = [
+            tempo(1.25),
+            pitch(1.4),
+            tempo(0.5),
+            tempo(0.8),
+            tempo(2.0),
+            pitch(0.7),
+            SynthConfig {
+                tempo: 1.25,
+                pitch_scale: 1.4,
+                formant_shift: 0.85,
+                reverb: ReverbKind::Hall,
+                ..SynthConfig::default()
+            },
+            SynthConfig {
+                tempo: 0.8,
+                pitch_scale: 0.7,
+                formant_shift: 1.2,
+                reverb: ReverbKind::Room,
+                ..SynthConfig::default()
+            },
+            SynthConfig {
+                tempo: 3.7,
+                pitch_median_hz: Some(220.0),
+                intonation: 2.0,
+                ..SynthConfig::default()
+            },
+            preset("child"),
+            preset("giant"),
+        ];
+        let mut rng = rand::rngs::ChaCha8Rng::seed_from_u64(13);
+        for (c, cfg) in configs.into_iter().enumerate() {
+            assert!(
+                cfg.excitation == Excitation::Residual && cfg.streams(),
+                "config {c}"
+            );
+            let mut synth = Synthesizer::new(cfg).unwrap();
+            let expected = synth.synthesize(&whole);
+            assert!(expected.iter().any(|&v| v != 0.0));
+            for max in [1, 7, 997, 0] {
+                if max == 1 && c > 1 {
+                    continue; // one sample at a time is slow; the first configurations cover it
+                }
+                let blocks = cuts(&mut rng, x.len(), max);
+                let got = streamed(&mut analyzer, &synth, &x, &blocks, median);
+                assert_eq!(got.len(), expected.len(), "config {c}, blocks {max}");
+                assert!(got == expected, "config {c}, blocks {max}: samples differ");
+            }
+        }
+    }
+
+    #[test]
     fn short_and_empty_inputs_stream_as_they_synthesize() {
         let config = AnalysisConfig::default();
         let mut analyzer = Analyzer::new(config).unwrap();
@@ -678,6 +827,15 @@ mod tests {
                     tempo: 0.5,
                     ..SynthConfig::default()
                 },
+                SynthConfig {
+                    tempo: 0.6,
+                    pitch_scale: 1.3,
+                    ..SynthConfig::default()
+                },
+                SynthConfig {
+                    tempo: 2.5,
+                    ..SynthConfig::default()
+                },
             ] {
                 let mut synth = Synthesizer::new(cfg).unwrap();
                 let expected = synth.synthesize(&whole);
@@ -689,18 +847,12 @@ mod tests {
     }
 
     #[test]
-    fn psola_and_band_mixing_are_refused() {
+    fn band_mixing_is_refused() {
         let config = AnalysisConfig::default();
-        for cfg in [
-            SynthConfig {
-                tempo: 1.5,
-                ..SynthConfig::default()
-            },
-            SynthConfig {
-                excitation: Excitation::Vocoder,
-                ..SynthConfig::default()
-            },
-        ] {
+        for cfg in [SynthConfig {
+            excitation: Excitation::Vocoder,
+            ..SynthConfig::default()
+        }] {
             assert!(!cfg.streams());
             assert!(
                 Synthesizer::new(cfg)
