@@ -171,3 +171,84 @@ impl PsolaStream {
         self.emitted
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+
+    /// Frames of an 80-sample hop at 16 kHz, as (count, voiced, silent) pieces: unvoiced
+    /// frames carry noise, voiced ones pulses 60 samples apart (or silence, where the mark search
+    /// finds no chain and leaves a gap).
+    fn frames_of(pieces: &[(usize, bool, bool)]) -> (Vec<(usize, usize, Option<f64>)>, Vec<f64>) {
+        let hop = 80;
+        let mut rng = rand::rngs::ChaCha8Rng::seed_from_u64(3);
+        let mut frames = Vec::new();
+        let mut residual = Vec::new();
+        let mut m = 0;
+        for &(count, voiced, silent) in pieces {
+            for _ in 0..count {
+                let f0 = voiced.then_some(16_000.0 / 60.0);
+                frames.push((m * hop, (m + 1) * hop, f0));
+                for n in 0..hop {
+                    let pulse = if (m * hop + n) % 60 == 0 { 1.0 } else { 0.0 };
+                    residual.push(match (silent, voiced) {
+                        (true, _) => 0.0,
+                        (false, true) => pulse + rng.random_range(-0.05..0.05),
+                        (false, false) => rng.random_range(-0.3..0.3),
+                    });
+                }
+                m += 1;
+            }
+        }
+        (frames, residual)
+    }
+
+    #[test]
+    fn a_long_markless_gap_streams_as_the_whole_file_overlap_add() {
+        let rate = 16_000.0;
+        // A voiced run, one unvoiced frame too short for a mark, a 1.5 s voiced run without
+        // marks: the mark after it, taken at a raised pitch, has a 1.5 s window before it.
+        let pieces = [
+            (80, false, false),
+            (60, true, false),
+            (1, false, false),
+            (300, true, true),
+            (30, false, false),
+            (60, true, false),
+            (40, false, false),
+        ];
+        let (frames, residual) = frames_of(&pieces);
+        for (tempo, scale) in [(0.8, 1.3), (1.0, 1.6), (0.5, 1.0), (2.0, 1.3), (3.5, 0.8)] {
+            let mut track = MarkTrack::new(rate, 1.0 / 80.0);
+            for &(s, e, f0) in &frames {
+                track.push_frame(s, e, f0);
+            }
+            let mut marks = Vec::new();
+            track.run(&residual, 0, true, &mut marks);
+            let widest = marks
+                .windows(2)
+                .map(|w| w[1].position - w[0].position)
+                .fold(0.0, f64::max);
+            assert!(widest > 1.4 * rate, "widest gap {widest}");
+            let len = (residual.len() as f64 / tempo).round() as usize;
+            let scale_at = |_: f64| scale;
+            let expected = psola::overlap_add(&residual, &marks, rate, tempo, len, scale_at);
+            let mut stream = PsolaStream::new(rate, 1.0 / 80.0, tempo);
+            let mut got = Tail::default();
+            for &(s, e, f0) in &frames {
+                stream.push_frame(s, e, f0);
+                stream.residual.data.extend_from_slice(&residual[s..e]);
+                let held = (e as f64 / tempo).round() as usize;
+                stream.advance(false, held, |p| Some(scale_at(p)), &mut got);
+            }
+            stream.advance(true, len, |p| Some(scale_at(p)), &mut got);
+            assert_eq!(stream.missed, 0, "tempo {tempo}, scale {scale}");
+            assert_eq!(got.base, 0);
+            assert!(
+                got.data == expected,
+                "tempo {tempo}, scale {scale}: samples differ"
+            );
+        }
+    }
+}
