@@ -237,7 +237,7 @@ pub fn run(args: SynthArgs, mode: Mode) -> Result<ExitCode> {
         if config.streams() {
             synthesize_streamed(&mut audio, analysis_config, &synth, &mut sink)?;
         } else {
-            // PSOLA re-timing and band mixing read the whole analysis (see SynthConfig::streams).
+            // Band mixing reads the whole analysis (see SynthConfig::streams).
             let audio = audio.read_to_end()?;
             let analysis = lpvox::Analyzer::new(analysis_config)?.analyze_audio(&audio)?;
             let samples = Synthesizer::new(config.clone())?.synthesize(&analysis);

@@ -314,7 +314,8 @@ fn refine(x: &[f64], i: usize, sign: f64) -> f64 {
 /// (1 keeps the pitch).
 ///
 /// Each synthesis mark takes the analysis mark nearest its source time and the residual around
-/// it under a Hann window from the previous analysis mark to the next, so with tempo 1 and the
+/// it under a Hann window from the previous analysis mark to the next (each half at most
+/// [`MAX_HALF_WINDOW_S`]), so with tempo 1 and the
 /// pitch kept the windows are complementary and the residual comes back unchanged. The first
 /// synthesis mark of a voiced run sits exactly at its analysis mark's mapped time, so voiced
 /// periods never drift from their filter frames. Unvoiced marks are 10 ms apart, so a slower
@@ -406,7 +407,8 @@ impl OverlapAdd {
     ) -> Next {
         let out_of_output = if len_final { Next::Done } else { Next::Wait };
         let mut t = self.t;
-        if !(t < len as f64) {
+        // As `while t < len` (a NaN time ends the marks too).
+        if t.partial_cmp(&(len as f64)) != Some(std::cmp::Ordering::Less) {
             return out_of_output;
         }
         let end = marks_base + marks.len();

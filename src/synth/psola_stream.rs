@@ -180,6 +180,7 @@ mod tests {
     /// Frames of an 80-sample hop at 16 kHz, as (count, voiced, silent) pieces: unvoiced
     /// frames carry noise, voiced ones pulses 60 samples apart (or silence, where the mark search
     /// finds no chain and leaves a gap).
+    #[allow(clippy::type_complexity)]
     fn frames_of(pieces: &[(usize, bool, bool)]) -> (Vec<(usize, usize, Option<f64>)>, Vec<f64>) {
         let hop = 80;
         let mut rng = rand::rngs::ChaCha8Rng::seed_from_u64(3);

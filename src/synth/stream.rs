@@ -17,8 +17,14 @@
 //! * Pre- and de-emphasis, the lattices, the 60 Hz high-pass and the reverb are causal: their
 //!   state carries over, and the reverb's tail is appended by [`SynthStream::finish`].
 //!
-//! Not streamed (see [`SynthConfig::streams`]): the residual re-timed by PSOLA (a tempo or pitch
-//! change of the residual excitation) and the band-mixed vocoder ([`Mix::Bands`]).
+//! * **PSOLA** (the residual re-timed for a tempo or pitch change, [`super::psola`]): the
+//!   residual goes to `PsolaStream`, which marks each voiced run once it has ended (the run's
+//!   residual is held for the mark search), lays each synthesis mark once its neighbouring marks,
+//!   the residual under its window and the gap-filled F0 around it (its period scale) are known,
+//!   and hands on the re-timed residual once the last synthesis mark laid is more than
+//!   [`super::psola::MAX_HALF_WINDOW_S`] past it.
+//!
+//! Not streamed (see [`SynthConfig::streams`]): the band-mixed vocoder ([`Mix::Bands`]).
 
 use std::collections::VecDeque;
 
@@ -122,8 +128,7 @@ impl std::fmt::Debug for SynthStream {
 
 impl SynthConfig {
     /// Whether [`Synthesizer::stream`] supports this configuration (same output as
-    /// [`Synthesizer::synthesize`]): everything but the PSOLA-re-timed residual (residual
-    /// excitation with a tempo or pitch change) and the band-mixed vocoder.
+    /// [`Synthesizer::synthesize`]): everything but the band-mixed vocoder.
     pub fn streams(&self) -> bool {
         match self.excitation {
             Excitation::Residual => true,
@@ -849,17 +854,22 @@ mod tests {
     #[test]
     fn band_mixing_is_refused() {
         let config = AnalysisConfig::default();
-        for cfg in [SynthConfig {
+        let cfg = SynthConfig {
             excitation: Excitation::Vocoder,
             ..SynthConfig::default()
-        }] {
-            assert!(!cfg.streams());
-            assert!(
-                Synthesizer::new(cfg)
-                    .unwrap()
-                    .stream(&config, None)
-                    .is_err()
-            );
-        }
+        };
+        assert!(!cfg.streams());
+        assert!(
+            Synthesizer::new(cfg)
+                .unwrap()
+                .stream(&config, None)
+                .is_err()
+        );
+        // PSOLA streams now.
+        let stretch = SynthConfig {
+            tempo: 1.5,
+            ..SynthConfig::default()
+        };
+        assert!(stretch.streams());
     }
 }
