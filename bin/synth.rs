@@ -234,16 +234,7 @@ pub fn run(args: SynthArgs, mode: Mode) -> Result<ExitCode> {
             resampled: Vec::new(),
         };
         let synth = Synthesizer::new(config.clone())?;
-        if config.streams() {
-            synthesize_streamed(&mut audio, analysis_config, &synth, &mut sink)?;
-        } else {
-            // PSOLA re-timing reads the whole analysis (see SynthConfig::streams).
-            let audio = audio.read_to_end()?;
-            let analysis = lpvox::Analyzer::new(analysis_config)?.analyze_audio(&audio)?;
-            let samples = Synthesizer::new(config.clone())?.synthesize(&analysis);
-            drop(analysis);
-            sink.push(&samples)?;
-        }
+        synthesize_streamed(&mut audio, analysis_config, &synth, &mut sink)?;
         let report = sink.finish()?;
         Ok(scaled_note(output, report))
     }))

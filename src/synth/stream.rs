@@ -29,9 +29,14 @@
 //!   the caller passes it in (e.g. from an extra analysis pass; [`super::median_of`]).
 //! * Pre- and de-emphasis, the lattices, the 60 Hz high-pass and the reverb are causal: their
 //!   state carries over, and the reverb's tail is appended by [`SynthStream::finish`].
+//! * **PSOLA** (the residual re-timed for a tempo or pitch change, [`super::psola`]): the
+//!   residual goes to `PsolaStream`, which marks each voiced run once it has ended (the run's
+//!   residual is held for the mark search), lays each synthesis mark once its neighbouring marks,
+//!   the residual under its window and the gap-filled F0 around it (its period scale) are known,
+//!   and hands on the re-timed residual once the last synthesis mark laid is more than
+//!   [`super::psola::MAX_HALF_WINDOW_S`] past it.
 //!
-//! Not streamed (see [`SynthConfig::streams`]): the residual re-timed by PSOLA (a tempo or pitch
-//! change of the residual excitation).
+//! Every configuration streams.
 
 use std::collections::VecDeque;
 
@@ -41,6 +46,7 @@ use super::bands::{
 use super::excitation::{self, NoiseSource};
 use super::formant::FormantShifter;
 use super::lattice::{self, LatticeInverse, LatticeSynthesis, StageCoefficients};
+use super::psola_stream::PsolaStream;
 use super::reverb::{Reverb, ReverbStream};
 use super::track::{Grid, GridPoint};
 use super::vocoder::{
@@ -53,7 +59,7 @@ use super::{
 };
 use crate::analysis::filter::pre_emphasis_coefficient;
 use crate::analysis::{AnalysisConfig, Frame};
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::tail::Tail;
 
 /// Samples before the pulse search's position that a pulse found there can still write to (a
@@ -82,6 +88,8 @@ struct Rec {
     carried: Option<f64>,
     /// Output F0 of the pulse train (valid once the frame is resolved).
     f0_hz: f64,
+    /// Output F0 over input F0, the PSOLA period scale (valid once the frame is resolved).
+    ratio: f64,
     pulse: [f64; BANDS],
     noise: [f64; BANDS],
     /// Band mixing: the noise shaping filter of `noise` and its kind (once resolved).
@@ -143,6 +151,9 @@ pub struct SynthStream {
     inverse_stages: StageCoefficients,
     inverse_block: usize,
 
+    /// The residual re-timed by PSOLA (a tempo or pitch change of the residual excitation).
+    psola: Option<PsolaStream>,
+
     /// The excitation, final below `final_end`.
     excitation: Tail,
     final_end: usize,
@@ -173,16 +184,6 @@ impl std::fmt::Debug for SynthStream {
 }
 
 impl SynthConfig {
-    /// Whether [`Synthesizer::stream`] supports this configuration (same output as
-    /// [`Synthesizer::synthesize`]): everything but the PSOLA-re-timed residual (residual
-    /// excitation with a tempo or pitch change).
-    pub fn streams(&self) -> bool {
-        match self.excitation {
-            Excitation::Residual => self.tempo == 1.0 && self.keeps_pitch(),
-            Excitation::Vocoder | Excitation::Noise | Excitation::Pulse => true,
-        }
-    }
-
     /// Whether the output F0 depends on the input's median F0 (a whole-file figure).
     pub fn needs_median_f0(&self) -> bool {
         self.excitation != Excitation::Noise
@@ -204,8 +205,8 @@ impl Synthesizer {
     /// is voiced); it is read only when [`SynthConfig::needs_median_f0`]. `loud_level` is the
     /// input's loud level (the 99th-percentile frame RMS: [`crate::analysis::StreamInfo`]'s, or
     /// the [`crate::analysis::LoudnessMeter`]'s); it is read only when
-    /// [`SynthConfig::mixes_bands`] (the silence gate of the band voicing). Fails for the
-    /// configurations [`SynthConfig::streams`] refuses.
+    /// [`SynthConfig::mixes_bands`] (the silence gate of the band voicing). Every
+    /// configuration streams, with the output of [`Synthesizer::synthesize`].
     pub fn stream(
         &self,
         analysis: &AnalysisConfig,
@@ -213,16 +214,12 @@ impl Synthesizer {
         loud_level: f64,
     ) -> Result<SynthStream> {
         let cfg = self.config.clone();
-        if !cfg.streams() {
-            return Err(Error::invalid(
-                "synthesis",
-                "a streamed PSOLA re-timing",
-                "not supported by the streaming synthesizer; use synthesize()",
-            ));
-        }
         let rate = f64::from(analysis.sample_rate_hz);
         let order = analysis.order;
         let synthetic = cfg.excitation != Excitation::Residual;
+        let psola = (cfg.excitation == Excitation::Residual
+            && !(cfg.tempo == 1.0 && cfg.keeps_pitch()))
+        .then(|| PsolaStream::new(rate, Grid::frames_per_sample(analysis), cfg.tempo));
         let reverb = (cfg.reverb != ReverbKind::None).then(|| {
             Reverb::new(cfg.reverb, rate, cfg.room_size, cfg.damping, cfg.reverb_mix).into_stream()
         });
@@ -248,9 +245,11 @@ impl Synthesizer {
             rate,
             mu: pre_emphasis_coefficient(analysis.pre_emphasis_hz, rate),
             median: median_f0_hz,
-            // The band voicing reads the carried F0 even under a fixed pitch.
-            fills_gaps: matches!(cfg.excitation, Excitation::Vocoder | Excitation::Pulse)
-                && (cfg.pitch_hz.is_none() || mixed),
+            // The band voicing reads the carried F0 even under a fixed pitch; PSOLA's period
+            // scale reads the gap-filled F0 (as `Synthesizer::stretched_residual`).
+            fills_gaps: (matches!(cfg.excitation, Excitation::Vocoder | Excitation::Pulse)
+                && (cfg.pitch_hz.is_none() || mixed))
+                || psola.is_some(),
             shifter: (cfg.formant_shift != 1.0).then(FormantShifter::new),
             frames: VecDeque::new(),
             frame_base: 0,
@@ -264,6 +263,7 @@ impl Synthesizer {
             inverse: LatticeInverse::new(order),
             inverse_stages: StageCoefficients::identity(order),
             inverse_block: 0,
+            psola,
             excitation: Tail::default(),
             final_end: 0,
             search: 0,
@@ -293,6 +293,9 @@ impl SynthStream {
         hop_residual: &[f64],
         out: &mut Vec<f64>,
     ) {
+        if let Some(psola) = &mut self.psola {
+            psola.push_frame(frame.start_sample, frame.end_sample, frame.f0_hz);
+        }
         self.add_frame(frame);
         self.received += hop_signal.len();
         if self.cfg.excitation == Excitation::Residual {
@@ -306,6 +309,10 @@ impl SynthStream {
 
     /// Ends the input: appends the rest of the output, the reverb's tail included.
     pub fn finish(mut self, out: &mut Vec<f64>) {
+        self.end(out);
+    }
+
+    fn end(&mut self, out: &mut Vec<f64>) {
         self.finished = true;
         let end = self.frame_base + self.frames.len();
         let trailing = self.last_voiced.map(|(_, f0)| f0);
@@ -351,6 +358,7 @@ impl SynthStream {
             voiced: frame.voiced,
             carried: None,
             f0_hz: 0.0,
+            ratio: 1.0,
             pulse: [0.0; BANDS],
             noise: [1.0; BANDS],
             noise_filter: Vec::new(),
@@ -445,6 +453,13 @@ impl SynthStream {
             (Some(f0), Some(median)) => cfg.map_f0(f0, median),
             _ => cfg.pitch_hz.map_or(0.0, |hz| hz * cfg.pitch_scale),
         };
+        if self.psola.is_some() {
+            let filled = rec.carried;
+            rec.ratio = match (filled, median.or(filled)) {
+                (Some(f0), Some(median)) => cfg.map_f0(f0, median) / f0,
+                _ => 1.0,
+            };
+        }
         true
     }
 
@@ -515,12 +530,16 @@ impl SynthStream {
         self.resolve_ready();
         if self.cfg.excitation == Excitation::Residual {
             self.residual_excitation();
+            self.psola_excitation();
         } else {
             self.synthetic_excitation();
         }
         self.synthesize(out);
         // Forget what no later sample reads.
-        let pos = (self.block * COEFFICIENT_BLOCK) as f64 * self.cfg.tempo;
+        let mut pos = (self.block * COEFFICIENT_BLOCK) as f64 * self.cfg.tempo;
+        if let Some(psola) = &self.psola {
+            pos = pos.min(psola.earliest_source());
+        }
         let first = ((pos * self.frames_per_sample - 0.5).max(0.0) as usize).saturating_sub(2);
         let first = first.min(self.resolved.saturating_sub(2));
         while self.frame_base < first && !self.frames.is_empty() {
@@ -555,16 +574,51 @@ impl SynthStream {
                 b.analysis.as_ref().map_or((&b.k, &b.c), |(k, c)| (k, c)),
             );
             self.inverse_stages.interpolate(k0, c0, k1, c1, at.w);
-            self.excitation.cover(end);
+            // Re-timed by PSOLA, the residual goes to its own buffer first.
+            let residual = match &mut self.psola {
+                Some(psola) => &mut psola.residual,
+                None => &mut self.excitation,
+            };
+            residual.cover(end);
             for n in start..end {
-                let s = self.signal.pop_front().expect("the signal has arrived");
+                let Some(s) = self.signal.pop_front() else {
+                    debug_assert!(false, "the signal has arrived");
+                    break;
+                };
                 let e = s - self.mu * self.emphasis_prev;
                 self.emphasis_prev = s;
-                *self.excitation.at(n) = self.inverse.tick(&self.inverse_stages, e);
+                *residual.at(n) = self.inverse.tick(&self.inverse_stages, e);
             }
-            self.final_end = end;
+            if self.psola.is_none() {
+                self.final_end = end;
+            }
             self.inverse_block += 1;
         }
+    }
+
+    /// The residual re-timed pitch-synchronously (`Synthesizer::stretched_residual`).
+    fn psola_excitation(&mut self) {
+        let Some(mut psola) = self.psola.take() else {
+            return;
+        };
+        let len = self.output_len();
+        let finished = self.finished;
+        let mut excitation = std::mem::take(&mut self.excitation);
+        self.final_end = psola.advance(
+            finished,
+            len,
+            |pos| {
+                let at = self.locate(pos)?;
+                let (a, b) = (
+                    self.frames.get(at.m0.checked_sub(self.frame_base)?)?,
+                    self.frames.get(at.m1.checked_sub(self.frame_base)?)?,
+                );
+                Some(a.ratio + at.w * (b.ratio - a.ratio))
+            },
+            &mut excitation,
+        );
+        self.excitation = excitation;
+        self.psola = Some(psola);
     }
 
     /// Pulses and noise (`vocoder::excitation`).
@@ -872,7 +926,7 @@ mod tests {
             }
             analysis.finish(&mut sink);
         }
-        stream.finish(&mut out);
+        stream.end(&mut out);
         assert!(most_held < 400, "{most_held} frames held");
         // The band tracks keep a window of the residual, not the whole of it (the test signal's
         // longest unvoiced stretch above the gate is a quarter of a second).
@@ -880,6 +934,12 @@ mod tests {
             most_samples < 4 * crate::tail::COMPACT_SAMPLES,
             "{most_samples} samples held"
         );
+        if let Some(psola) = &stream.psola {
+            assert_eq!(
+                psola.missed, 0,
+                "PSOLA samples added after they were handed on"
+            );
+        }
         out
     }
 
@@ -957,7 +1017,6 @@ mod tests {
         ];
         let mut rng = rand::rngs::ChaCha8Rng::seed_from_u64(11);
         for (c, cfg) in configs.into_iter().enumerate() {
-            assert!(cfg.streams(), "config {c}");
             let mut synth = Synthesizer::new(cfg).unwrap();
             let expected = synth.synthesize(&whole);
             assert!(expected.iter().any(|&v| v != 0.0));
@@ -1036,7 +1095,7 @@ mod tests {
             let whole = analyzer.analyze(&x);
             let median = crate::synth::vocoder::median_f0(&whole);
             for (c, cfg) in configs.iter().enumerate() {
-                assert!(cfg.streams() && cfg.mixes_bands(), "config {c}");
+                assert!(cfg.mixes_bands(), "config {c}");
                 let mut synth = Synthesizer::new(cfg.clone()).unwrap();
                 let expected = synth.synthesize(&whole);
                 assert!(expected.iter().any(|&v| v != 0.0));
@@ -1050,6 +1109,81 @@ mod tests {
                     assert_eq!(got.len(), expected.len(), "{what}");
                     assert!(got == expected, "{what}: samples differ");
                 }
+            }
+        }
+    }
+
+    #[test]
+    fn streamed_psola_equals_the_whole_file_synthesis() {
+        let config = AnalysisConfig {
+            frame_rate_hz: 100.0,
+            window_ms: Some(20.0),
+            ..AnalysisConfig::default()
+        };
+        let x = speech(config.sample_rate_hz);
+        let mut analyzer = Analyzer::new(config).unwrap();
+        let whole = analyzer.analyze(&x);
+        let median = crate::synth::vocoder::median_f0(&whole);
+        let preset = |name| {
+            let mut c = SynthConfig::default();
+            crate::synth::Preset::named(name)
+                .unwrap()
+                .settings
+                .apply(&mut c);
+            c
+        };
+        let tempo = |tempo| SynthConfig {
+            tempo,
+            ..SynthConfig::default()
+        };
+        let pitch = |pitch_scale| SynthConfig {
+            pitch_scale,
+            ..SynthConfig::default()
+        };
+        let configs = [
+            tempo(1.25),
+            pitch(1.4),
+            tempo(0.5),
+            tempo(0.8),
+            tempo(2.0),
+            pitch(0.7),
+            SynthConfig {
+                tempo: 1.25,
+                pitch_scale: 1.4,
+                formant_shift: 0.85,
+                reverb: ReverbKind::Hall,
+                ..SynthConfig::default()
+            },
+            SynthConfig {
+                tempo: 0.8,
+                pitch_scale: 0.7,
+                formant_shift: 1.2,
+                reverb: ReverbKind::Room,
+                ..SynthConfig::default()
+            },
+            SynthConfig {
+                tempo: 3.7,
+                pitch_median_hz: Some(220.0),
+                intonation: 2.0,
+                ..SynthConfig::default()
+            },
+            preset("child"),
+            preset("giant"),
+        ];
+        let mut rng = rand::rngs::ChaCha8Rng::seed_from_u64(13);
+        for (c, cfg) in configs.into_iter().enumerate() {
+            assert_eq!(cfg.excitation, Excitation::Residual, "config {c}");
+            let mut synth = Synthesizer::new(cfg).unwrap();
+            let expected = synth.synthesize(&whole);
+            assert!(expected.iter().any(|&v| v != 0.0));
+            for max in [1, 7, 997, 0] {
+                if max == 1 && c > 1 {
+                    continue; // one sample at a time is slow; the first configurations cover it
+                }
+                let blocks = cuts(&mut rng, x.len(), max);
+                let got = streamed(&mut analyzer, &synth, &x, &blocks, median);
+                assert_eq!(got.len(), expected.len(), "config {c}, blocks {max}");
+                assert!(got == expected, "config {c}, blocks {max}: samples differ");
             }
         }
     }
@@ -1075,6 +1209,15 @@ mod tests {
                     tempo: 0.6,
                     ..SynthConfig::default()
                 },
+                SynthConfig {
+                    tempo: 0.6,
+                    pitch_scale: 1.3,
+                    ..SynthConfig::default()
+                },
+                SynthConfig {
+                    tempo: 2.5,
+                    ..SynthConfig::default()
+                },
             ] {
                 let mut synth = Synthesizer::new(cfg).unwrap();
                 let expected = synth.synthesize(&whole);
@@ -1082,29 +1225,6 @@ mod tests {
                 let got = streamed(&mut analyzer, &synth, &x, &blocks, None);
                 assert_eq!(got, expected, "{len} samples");
             }
-        }
-    }
-
-    #[test]
-    fn psola_is_refused() {
-        let config = AnalysisConfig::default();
-        for cfg in [
-            SynthConfig {
-                tempo: 1.5,
-                ..SynthConfig::default()
-            },
-            SynthConfig {
-                pitch_scale: 1.2,
-                ..SynthConfig::default()
-            },
-        ] {
-            assert!(!cfg.streams());
-            assert!(
-                Synthesizer::new(cfg)
-                    .unwrap()
-                    .stream(&config, None, 0.0)
-                    .is_err()
-            );
         }
     }
 }
