@@ -960,23 +960,8 @@ mod tests {
 
     #[test]
     fn streamed_synthesis_equals_the_whole_file_synthesis() {
-        let config = AnalysisConfig {
-            frame_rate_hz: 100.0,
-            window_ms: Some(20.0),
-            ..AnalysisConfig::default()
-        };
-        let x = speech(config.sample_rate_hz);
-        let mut analyzer = Analyzer::new(config).unwrap();
-        let whole = analyzer.analyze(&x);
-        let median = crate::synth::vocoder::median_f0(&whole);
-        let robot = {
-            let mut c = SynthConfig::default();
-            crate::synth::Preset::named("robot")
-                .unwrap()
-                .settings
-                .apply(&mut c);
-            c
-        };
+        let (x, mut analyzer, whole, median) = speech_at_100_fps();
+        let robot = preset("robot");
         let configs = [
             SynthConfig::default(),
             SynthConfig {
@@ -1032,6 +1017,22 @@ mod tests {
         }
     }
 
+    /// The bundled speech analysed at 100 frames/s with 20 ms windows: the signal, the
+    /// analyzer, the whole-file analysis and its median F0.
+    fn speech_at_100_fps() -> (Vec<f64>, Analyzer, crate::analysis::Analysis, Option<f64>) {
+        let config = AnalysisConfig {
+            frame_rate_hz: 100.0,
+            window_ms: Some(20.0),
+            ..AnalysisConfig::default()
+        };
+        let x = speech(config.sample_rate_hz);
+        let mut analyzer = Analyzer::new(config).unwrap();
+        let whole = analyzer.analyze(&x);
+        let median = crate::synth::vocoder::median_f0(&whole);
+        (x, analyzer, whole, median)
+    }
+
+    /// The settings of the preset `name`.
     fn preset(name: &str) -> SynthConfig {
         let mut c = SynthConfig::default();
         crate::synth::Preset::named(name)
@@ -1115,23 +1116,7 @@ mod tests {
 
     #[test]
     fn streamed_psola_equals_the_whole_file_synthesis() {
-        let config = AnalysisConfig {
-            frame_rate_hz: 100.0,
-            window_ms: Some(20.0),
-            ..AnalysisConfig::default()
-        };
-        let x = speech(config.sample_rate_hz);
-        let mut analyzer = Analyzer::new(config).unwrap();
-        let whole = analyzer.analyze(&x);
-        let median = crate::synth::vocoder::median_f0(&whole);
-        let preset = |name| {
-            let mut c = SynthConfig::default();
-            crate::synth::Preset::named(name)
-                .unwrap()
-                .settings
-                .apply(&mut c);
-            c
-        };
+        let (x, mut analyzer, whole, median) = speech_at_100_fps();
         let tempo = |tempo| SynthConfig {
             tempo,
             ..SynthConfig::default()
