@@ -46,33 +46,8 @@ pub fn classify_templates<F: FrameView + ?Sized>(
     frames: &F,
     templates: &TemplateSet,
 ) -> FrameScores<PhonemeClass> {
-    let mut scores = FrameScores {
-        labels: PhonemeClass::ALL.to_vec(),
-        costs: CostMatrix::zeros(0, PhonemeClass::ALL.len()),
-        candidates: Vec::new(),
-    };
-    classify_template_chunks(frames, templates, frames.len(), |_, chunk| {
-        scores.append(chunk)
-    });
-    scores
-}
-
-/// [`classify_templates`] a chunk of `chunk_frames` frames at a time: `each(first, scores)`
-/// gets the scores of frames `first..first + scores.candidates.len()`, in order.
-pub fn classify_template_chunks<F: FrameView + ?Sized>(
-    frames: &F,
-    templates: &TemplateSet,
-    chunk_frames: usize,
-    mut each: impl FnMut(usize, FrameScores<PhonemeClass>),
-) {
-    let level = relative_level_db(frames);
-    for first in (0..frames.len()).step_by(chunk_frames.max(1)) {
-        let last = (first + chunk_frames.max(1)).min(frames.len());
-        each(
-            first,
-            classify_template_range(frames, templates, &level, first..last),
-        );
-    }
+    let level_db = relative_level_db(frames);
+    classify_template_range(frames, templates, &level_db, 0..frames.len())
 }
 
 /// [`classify_templates`] of the frames `range`, given every frame's level re the loud level
@@ -164,32 +139,21 @@ pub fn classify_mixtures<F: FrameView + ?Sized, L: Copy>(
     model: &MixtureModel<L>,
 ) -> FrameScores<L> {
     let mut scores = classify_features(&FeatureMatrix::empty(model.features.dims()), model);
-    classify_mixture_chunks(frames, frame_rate_hz, model, |_, chunk| {
-        scores.append(chunk)
-    });
+    let level_db = relative_level_db(frames);
+    cepstral_feature_chunks(
+        &mut { frames },
+        &level_db,
+        frame_rate_hz,
+        &model.features,
+        FEATURE_CHUNK_FRAMES,
+        |_, rows| scores.append(classify_features(rows, model)),
+    );
     scores
 }
 
 /// Frames of features computed and classified at a time by [`classify_mixtures`] (about 2 MB of
 /// features at the default 36 dimensions; 16 in unit tests, so short files span many chunks).
 pub const FEATURE_CHUNK_FRAMES: usize = if cfg!(test) { 16 } else { 8192 };
-
-/// [`classify_mixtures`] a chunk of [`FEATURE_CHUNK_FRAMES`] at a time: `each(first, scores)`
-/// gets the scores of frames `first..`, in order; the whole matrix is never held.
-pub fn classify_mixture_chunks<F: FrameView + ?Sized, L: Copy>(
-    frames: &F,
-    frame_rate_hz: f64,
-    model: &MixtureModel<L>,
-    mut each: impl FnMut(usize, FrameScores<L>),
-) {
-    cepstral_feature_chunks(
-        frames,
-        frame_rate_hz,
-        &model.features,
-        FEATURE_CHUNK_FRAMES,
-        |first, rows| each(first, classify_features(rows, model)),
-    );
-}
 
 impl<L> FrameScores<L> {
     /// Appends the scores of the frames after these (same labels).

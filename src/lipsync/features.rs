@@ -180,41 +180,54 @@ pub fn cepstral_features<F: FrameView + ?Sized>(
     config: &FeatureConfig,
 ) -> FeatureMatrix {
     let mut out = FeatureMatrix::empty(config.dims());
-    cepstral_feature_chunks(frames, frame_rate_hz, config, frames.len(), |_, rows| {
-        out.data.extend_from_slice(&rows.data);
-    });
+    let level_db = relative_level_db(frames);
+    let whole = frames.len();
+    cepstral_feature_chunks(
+        &mut { frames },
+        &level_db,
+        frame_rate_hz,
+        config,
+        whole,
+        |_, rows| {
+            out.data.extend_from_slice(&rows.data);
+        },
+    );
     out
 }
 
 /// [`cepstral_features`] a chunk at a time, in bounded memory: `each(first, rows)` gets the
 /// features of frames `first..first + rows.frames()` for consecutive chunks of `chunk_frames`,
-/// the same values as the whole matrix (see [`CepstralChunks`]).
-pub fn cepstral_feature_chunks<F: FrameView + ?Sized>(
-    frames: &F,
+/// the same values as the whole matrix. `level_db` is every frame's [`relative_level_db`].
+/// After each chunk the frames are told which coefficients no later chunk reads
+/// ([`FrameView::release_coefficients_before`]; borrowed frames keep them).
+pub fn cepstral_feature_chunks<F: FrameView>(
+    frames: &mut F,
+    level_db: &[f64],
     frame_rate_hz: f64,
     config: &FeatureConfig,
     chunk_frames: usize,
     mut each: impl FnMut(usize, &FeatureMatrix),
 ) {
-    let mut chunks = CepstralChunks::new(frames, frame_rate_hz, config, chunk_frames);
+    let mut chunks = CepstralChunks::new(&*frames, level_db, frame_rate_hz, config, chunk_frames);
     let mut rows = FeatureMatrix::empty(config.dims());
-    while let Some(first) = chunks.next_chunk(frames, &mut rows) {
+    while let Some(first) = chunks.next_chunk(&*frames, &mut rows) {
         each(first, &rows);
+        frames.release_coefficients_before(chunks.needed_from());
     }
 }
 
 /// The cepstral features of an utterance computed a chunk of frames at a time. The cepstral
 /// mean is summed over all the frames first (in the same order as the whole-matrix features);
 /// the deltas are local, so each chunk is computed with a margin of neighbours. It holds no
-/// borrow of the frames between chunks: a caller may let go of the frames before
-/// [`CepstralChunks::needed_from`] once a chunk is out.
+/// borrow of the frames between chunks, so the frames before
+/// [`CepstralChunks::needed_from`] can be let go once a chunk is out.
 #[derive(Clone, Debug)]
-pub struct CepstralChunks {
+struct CepstralChunks<'a> {
     config: FeatureConfig,
     frame_rate_hz: f64,
     frames: usize,
     chunk_frames: usize,
-    level_db: Vec<f64>,
+    level_db: &'a [f64],
     mean: Vec<f64>,
     half: usize,
     margin: usize,
@@ -222,16 +235,16 @@ pub struct CepstralChunks {
     local: Vec<f64>,
 }
 
-impl CepstralChunks {
-    /// Prepares the features of `frames` (the level and cepstral mean pass).
-    pub fn new<F: FrameView + ?Sized>(
+impl<'a> CepstralChunks<'a> {
+    /// Prepares the features of `frames`, whose levels are `level_db` (the cepstral mean pass).
+    fn new<F: FrameView + ?Sized>(
         frames: &F,
+        level_db: &'a [f64],
         frame_rate_hz: f64,
         config: &FeatureConfig,
         chunk_frames: usize,
     ) -> Self {
         let nc = config.cepstra;
-        let level_db = relative_level_db(frames);
         let mut cepstrum = vec![0.0; nc];
         let mut mean = vec![0.0; nc];
         if config.mean_normalisation && !frames.is_empty() {
@@ -275,13 +288,13 @@ impl CepstralChunks {
     }
 
     /// The first frame whose coefficients the chunks still to come read.
-    pub fn needed_from(&self) -> usize {
+    fn needed_from(&self) -> usize {
         self.next.saturating_sub(self.margin)
     }
 
     /// Writes the next chunk's features into `rows` and returns its first frame, or `None`
     /// after the last chunk.
-    pub fn next_chunk<F: FrameView + ?Sized>(
+    fn next_chunk<F: FrameView + ?Sized>(
         &mut self,
         frames: &F,
         rows: &mut FeatureMatrix,
@@ -517,15 +530,35 @@ mod tests {
         ] {
             for n in [0, 1, 5, 230] {
                 let whole = cepstral_features(&frames[..n], 60.0, &config);
+                let level = relative_level_db(&frames[..n]);
                 for chunk in [1, 3, 7, 64, 1000] {
                     let mut got = Vec::new();
                     let mut next = 0;
-                    cepstral_feature_chunks(&frames[..n], 60.0, &config, chunk, |first, rows| {
-                        assert_eq!(first, next);
-                        next += rows.frames();
-                        got.extend_from_slice(&rows.data);
-                    });
+                    let mut borrowed = &frames[..n];
+                    cepstral_feature_chunks(
+                        &mut borrowed,
+                        &level,
+                        60.0,
+                        &config,
+                        chunk,
+                        |first, rows| {
+                            assert_eq!(first, next);
+                            next += rows.frames();
+                            got.extend_from_slice(&rows.data);
+                        },
+                    );
                     assert_eq!(got, whole.data, "{config:?}, {n} frames, chunks of {chunk}");
+                    // A frame table lets its coefficient blocks go behind the chunks (48-frame
+                    // blocks in unit tests): the features are the same.
+                    let mut table = crate::lipsync::frames::FrameTable::from_frames(&frames[..n]);
+                    let mut released = Vec::new();
+                    cepstral_feature_chunks(&mut table, &level, 60.0, &config, chunk, |_, rows| {
+                        released.extend_from_slice(&rows.data);
+                    });
+                    assert_eq!(
+                        released, whole.data,
+                        "{config:?}, {n} frames, table, chunks of {chunk}"
+                    );
                 }
             }
         }

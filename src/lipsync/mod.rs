@@ -354,21 +354,36 @@ fn classify_frames<F: FrameView>(
             };
             // Features a chunk at a time (the whole matrix is never held), and each chunk's
             // coefficients let go once no later chunk reads them.
-            let mut rows = features::FeatureMatrix::empty(pm.features.dims());
             if sm.features == pm.features {
-                let mut chunks = features::CepstralChunks::new(&*frames, rate, &pm.features, chunk);
-                while let Some(first) = chunks.next_chunk(&*frames, &mut rows) {
-                    on_classes(first, classify::classify_features(&rows, pm));
-                    on_shapes(first, classify::classify_features(&rows, sm));
-                    frames.release_coefficients_before(chunks.needed_from());
-                }
+                features::cepstral_feature_chunks(
+                    frames,
+                    &level_db,
+                    rate,
+                    &pm.features,
+                    chunk,
+                    |first, rows| {
+                        on_classes(first, classify::classify_features(rows, pm));
+                        on_shapes(first, classify::classify_features(rows, sm));
+                    },
+                );
             } else {
-                classify::classify_mixture_chunks(&*frames, rate, pm, &mut on_classes);
-                let mut chunks = features::CepstralChunks::new(&*frames, rate, &sm.features, chunk);
-                while let Some(first) = chunks.next_chunk(&*frames, &mut rows) {
-                    on_shapes(first, classify::classify_features(&rows, sm));
-                    frames.release_coefficients_before(chunks.needed_from());
-                }
+                // The class pass keeps the coefficients for the shape pass.
+                features::cepstral_feature_chunks(
+                    &mut &*frames,
+                    &level_db,
+                    rate,
+                    &pm.features,
+                    chunk,
+                    |first, rows| on_classes(first, classify::classify_features(rows, pm)),
+                );
+                features::cepstral_feature_chunks(
+                    frames,
+                    &level_db,
+                    rate,
+                    &sm.features,
+                    chunk,
+                    |first, rows| on_shapes(first, classify::classify_features(rows, sm)),
+                );
             }
             let labels: Vec<PhonemeClass> = pm.classes.iter().map(|c| c.label).collect();
             (labels, decoder.finish(), sm.decoder)

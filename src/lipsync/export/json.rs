@@ -10,7 +10,7 @@
 use std::fmt::Write as _;
 use std::io::{self, Write};
 
-use super::{OutputInfo, number, push_number};
+use super::{OutputInfo, flush_if_full, number, push_number};
 use crate::lipsync::{LipSyncResult, Segment};
 
 fn quoted(s: &str) -> String {
@@ -38,7 +38,7 @@ pub fn write(r: &LipSyncResult, info: &OutputInfo) -> String {
 /// Writes the JSON to `out` a piece at a time (the frames are the bulk of it: about 180
 /// bytes each), never holding the whole text.
 pub fn write_to(r: &LipSyncResult, info: &OutputInfo, out: &mut dyn Write) -> io::Result<()> {
-    let mut s = String::with_capacity(FLUSH_BYTES + 1024);
+    let mut s = String::with_capacity(super::FLUSH_BYTES + 1024);
     s.push_str("{\n  \"metadata\": {\n");
     let _ = writeln!(s, "    \"soundFile\": {},", quoted(&info.sound_file));
     let _ = writeln!(s, "    \"duration\": {},", number(r.duration_s, 6));
@@ -86,18 +86,6 @@ pub fn write_to(r: &LipSyncResult, info: &OutputInfo, out: &mut dyn Write) -> io
     array(&mut s, "lipClosure", &t.lip_closure, true);
     s.push_str("  }\n}\n");
     out.write_all(s.as_bytes())
-}
-
-/// Bytes of text gathered before they are handed to the writer.
-const FLUSH_BYTES: usize = 1 << 16;
-
-/// Hands `s` to `out` once it holds [`FLUSH_BYTES`].
-pub(super) fn flush_if_full(s: &mut String, out: &mut dyn Write) -> io::Result<()> {
-    if s.len() >= FLUSH_BYTES {
-        out.write_all(s.as_bytes())?;
-        s.clear();
-    }
-    Ok(())
 }
 
 /// Six significant digits (gains span many decades).

@@ -97,6 +97,18 @@ pub struct OutputInfo {
     pub absolute_sound_file: String,
 }
 
+/// Bytes of text gathered before they are handed to the writer.
+pub(super) const FLUSH_BYTES: usize = 1 << 16;
+
+/// Hands `s` to `out` once it holds [`FLUSH_BYTES`].
+pub(super) fn flush_if_full(s: &mut String, out: &mut dyn std::io::Write) -> std::io::Result<()> {
+    if s.len() >= FLUSH_BYTES {
+        out.write_all(s.as_bytes())?;
+        s.clear();
+    }
+    Ok(())
+}
+
 /// Renders `result` in `format`.
 pub fn render(result: &LipSyncResult, info: &OutputInfo, format: Format) -> String {
     let mut out = Vec::new();

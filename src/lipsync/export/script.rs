@@ -28,7 +28,7 @@ pub fn write_to(frames: &[FrameResult], out: &mut dyn io::Write) -> io::Result<(
     let mut s = String::new();
     for f in frames {
         let _ = writeln!(s, "{}", line(f));
-        super::json::flush_if_full(&mut s, out)?;
+        super::flush_if_full(&mut s, out)?;
     }
     out.write_all(s.as_bytes())
 }
