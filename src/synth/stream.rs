@@ -958,6 +958,40 @@ mod tests {
         v
     }
 
+    /// Asserts that `cfg` streams the signal `x`, cut by [`cuts`] into blocks of at most each of
+    /// `sizes` samples (0: random sizes), into exactly what it synthesizes from `whole`.
+    #[allow(clippy::too_many_arguments)]
+    fn assert_streams_as_synthesized(
+        analyzer: &mut Analyzer,
+        x: &[f64],
+        whole: &crate::analysis::Analysis,
+        median: Option<f64>,
+        cfg: &SynthConfig,
+        sizes: &[usize],
+        rng: &mut rand::rngs::ChaCha8Rng,
+        what: &str,
+    ) {
+        let mut synth = Synthesizer::new(cfg.clone()).unwrap();
+        let expected = synth.synthesize(whole);
+        assert!(expected.iter().any(|&v| v != 0.0), "{what}: silent");
+        for &max in sizes {
+            let blocks = cuts(rng, x.len(), max);
+            let got = streamed(analyzer, &synth, x, &blocks, median);
+            assert_eq!(got.len(), expected.len(), "{what}, blocks {max}");
+            assert!(got == expected, "{what}, blocks {max}: samples differ");
+        }
+    }
+
+    /// Block sizes for [`assert_streams_as_synthesized`]; one sample at a time is slow, so only
+    /// where `single` holds.
+    fn sizes(single: bool) -> &'static [usize] {
+        if single {
+            &[1, 7, 997, 0]
+        } else {
+            &[7, 997, 0]
+        }
+    }
+
     #[test]
     fn streamed_synthesis_equals_the_whole_file_synthesis() {
         let (x, mut analyzer, whole, median) = speech_at_100_fps();
@@ -1001,19 +1035,20 @@ mod tests {
             },
         ];
         let mut rng = rand::rngs::ChaCha8Rng::seed_from_u64(11);
-        for (c, cfg) in configs.into_iter().enumerate() {
-            let mut synth = Synthesizer::new(cfg).unwrap();
-            let expected = synth.synthesize(&whole);
-            assert!(expected.iter().any(|&v| v != 0.0));
-            for max in [1, 7, 997, 0] {
-                if max == 1 && c > 2 {
-                    continue; // one sample at a time is slow; the first configurations cover it
-                }
-                let blocks = cuts(&mut rng, x.len(), max);
-                let got = streamed(&mut analyzer, &synth, &x, &blocks, median);
-                assert_eq!(got.len(), expected.len(), "config {c}, blocks {max}");
-                assert!(got == expected, "config {c}, blocks {max}: samples differ");
-            }
+        for (c, cfg) in configs.iter().enumerate() {
+            // One sample at a time for the first configurations.
+            let sizes = sizes(c <= 2);
+            let what = format!("config {c}");
+            assert_streams_as_synthesized(
+                &mut analyzer,
+                &x,
+                &whole,
+                median,
+                cfg,
+                sizes,
+                &mut rng,
+                &what,
+            );
         }
     }
 
@@ -1097,19 +1132,18 @@ mod tests {
             let median = crate::synth::vocoder::median_f0(&whole);
             for (c, cfg) in configs.iter().enumerate() {
                 assert!(cfg.mixes_bands(), "config {c}");
-                let mut synth = Synthesizer::new(cfg.clone()).unwrap();
-                let expected = synth.synthesize(&whole);
-                assert!(expected.iter().any(|&v| v != 0.0));
-                for max in [1, 7, 997, 0] {
-                    if max == 1 && (a > 0 || c > 1) {
-                        continue; // one sample at a time is slow
-                    }
-                    let blocks = cuts(&mut rng, x.len(), max);
-                    let got = streamed(&mut analyzer, &synth, &x, &blocks, median);
-                    let what = format!("analysis {a}, config {c}, blocks {max}");
-                    assert_eq!(got.len(), expected.len(), "{what}");
-                    assert!(got == expected, "{what}: samples differ");
-                }
+                let what = format!("analysis {a}, config {c}");
+                let sizes = sizes(a == 0 && c <= 1);
+                assert_streams_as_synthesized(
+                    &mut analyzer,
+                    &x,
+                    &whole,
+                    median,
+                    cfg,
+                    sizes,
+                    &mut rng,
+                    &what,
+                );
             }
         }
     }
@@ -1156,20 +1190,19 @@ mod tests {
             preset("giant"),
         ];
         let mut rng = rand::rngs::ChaCha8Rng::seed_from_u64(13);
-        for (c, cfg) in configs.into_iter().enumerate() {
+        for (c, cfg) in configs.iter().enumerate() {
             assert_eq!(cfg.excitation, Excitation::Residual, "config {c}");
-            let mut synth = Synthesizer::new(cfg).unwrap();
-            let expected = synth.synthesize(&whole);
-            assert!(expected.iter().any(|&v| v != 0.0));
-            for max in [1, 7, 997, 0] {
-                if max == 1 && c > 1 {
-                    continue; // one sample at a time is slow; the first configurations cover it
-                }
-                let blocks = cuts(&mut rng, x.len(), max);
-                let got = streamed(&mut analyzer, &synth, &x, &blocks, median);
-                assert_eq!(got.len(), expected.len(), "config {c}, blocks {max}");
-                assert!(got == expected, "config {c}, blocks {max}: samples differ");
-            }
+            let what = format!("config {c}");
+            assert_streams_as_synthesized(
+                &mut analyzer,
+                &x,
+                &whole,
+                median,
+                cfg,
+                sizes(c <= 1),
+                &mut rng,
+                &what,
+            );
         }
     }
 
