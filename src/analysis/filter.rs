@@ -6,7 +6,9 @@
 //! input to rounding error (Lewis, "Linear prediction speech resynthesis": the residual
 //! x_t = s_t − Σ a_k s_{t−k} drives the all-pole filter).
 
-use super::kernels::{dot, has_avx2_fma, madd};
+#[cfg(test)]
+use super::kernels::dot;
+use super::kernels::{has_avx2_fma, madd};
 
 /// The one-pole pre-emphasis coefficient for a corner frequency: μ = exp(−2π f / fs)
 /// (Praat's "pre-emphasis from" recipe); 0 Hz gives μ = 0, no emphasis.
@@ -19,6 +21,7 @@ pub fn pre_emphasis_coefficient(pre_emphasis_hz: f64, sample_rate_hz: f64) -> f6
 }
 
 /// y[n] = x[n] − μ x[n−1], with x[−1] = 0.
+#[cfg(test)]
 pub fn pre_emphasis(x: &[f64], mu: f64, y: &mut [f64]) {
     let mut prev = 0.0;
     for (out, &s) in y.iter_mut().zip(x) {
@@ -28,6 +31,7 @@ pub fn pre_emphasis(x: &[f64], mu: f64, y: &mut [f64]) {
 }
 
 /// The inverse of [`pre_emphasis`]: x[n] = y[n] + μ x[n−1], in place.
+#[cfg(test)]
 pub fn de_emphasis(y: &mut [f64], mu: f64) {
     let mut prev = 0.0;
     for s in y.iter_mut() {
@@ -86,6 +90,7 @@ fn inverse_filter_kernel<const FUSED: bool>(
 
 /// All-pole synthesis s[t] = e[t] + Σ_k a_k s[t−k] for t in `start..end`, reading the
 /// excitation from `excitation[t]` and the past output from `out` itself (state carried).
+#[cfg(test)]
 pub fn synthesis_filter(excitation: &[f64], a: &[f64], start: usize, end: usize, out: &mut [f64]) {
     let order = a.len();
     let reversed: Vec<f64> = a.iter().rev().copied().collect();

@@ -104,6 +104,7 @@ pub fn formants(coefficients: &[f64], sample_rate_hz: f64) -> Vec<Formant> {
 
 /// Coefficients of the all-pole filter with the given resonances (conjugate pole pairs):
 /// the inverse of [`formants`], used to build test signals and by formant shifting.
+#[cfg(test)]
 pub fn lpc_from_formants(formants: &[Formant], sample_rate_hz: f64) -> Vec<f64> {
     // Multiply out Π (1 − 2 r cos θ z^−1 + r² z^−2), then a_k = −(coefficient of z^−k).
     let mut poly = vec![1.0];

@@ -8,13 +8,13 @@
 
 pub mod autocorrelation;
 pub mod export;
-pub mod filter;
-pub mod formants;
+pub(crate) mod filter;
+pub(crate) mod formants;
 mod grid;
-pub mod kernels;
+pub(crate) mod kernels;
 pub mod levinson;
-pub mod pitch;
-pub mod spectrum;
+pub(crate) mod pitch;
+pub(crate) mod spectrum;
 mod stream;
 mod window;
 

@@ -76,6 +76,7 @@ impl LpcSpectrum {
 }
 
 /// The same spectrum by direct evaluation of A(e^{jω}) — the slow reference for tests.
+#[cfg(test)]
 pub fn lpc_spectrum_naive(coefficients: &[f64], gain: f64, points: usize) -> Vec<f64> {
     (0..points)
         .map(|m| {

@@ -54,6 +54,7 @@ const SINC_HALF_TAPS: usize = 8;
 /// The pulse times of a phase-continuous train: a new pulse starts whenever the phase, advanced
 /// by `f0_hz[n] / sample_rate_hz` each sample, passes a whole number; samples with F0 ≤ 0 hold
 /// the phase. Returns (start in fractional samples, period in samples) per pulse.
+#[cfg(test)]
 pub fn pulse_times(f0_hz: &[f64], sample_rate_hz: f64) -> Vec<(f64, f64)> {
     let mut pulses = Vec::new();
     // Start half a period in, so the first pulse does not sit on sample 0.
@@ -75,6 +76,7 @@ pub fn pulse_times(f0_hz: &[f64], sample_rate_hz: f64) -> Vec<(f64, f64)> {
 /// Renders the pulse train of [`pulse_times`] into `out` (adding to it). Each pulse has energy
 /// equal to its period in samples, so the train has unit mean power at any F0. Returns the
 /// pulse start times.
+#[cfg(test)]
 pub fn pulse_train(
     f0_hz: &[f64],
     sample_rate_hz: f64,
@@ -204,6 +206,7 @@ fn add_rosenberg(out: &mut [f64], base: usize, start: f64, period: f64, amplitud
 
 /// Unit-variance white noise, uniform in ±√3, from ChaCha8 seeded with `seed`: the same seed
 /// gives the same samples on every machine.
+#[cfg(test)]
 pub fn white_noise(seed: u64, out: &mut [f64]) {
     let mut noise = NoiseSource::new(seed);
     for o in out.iter_mut() {

@@ -45,6 +45,7 @@ impl StageCoefficients {
     }
 
     /// The stages for reflection coefficients `k` (each |k_i| < 1).
+    #[cfg(test)]
     pub fn from_reflection(k: &[f64]) -> Self {
         let c: Vec<f64> = k.iter().map(|k| cosine(*k)).collect();
         StageCoefficients {
@@ -52,11 +53,6 @@ impl StageCoefficients {
             inv_c: c.iter().map(|c| 1.0 / c).collect(),
             c,
         }
-    }
-
-    /// The order P.
-    pub fn order(&self) -> usize {
-        self.k.len()
     }
 
     /// Sets `self` between stages `(k0, c0)` (w = 0) and `(k1, c1)` (w = 1): linear
@@ -155,6 +151,7 @@ impl LatticeSynthesis {
     }
 
     /// The energy held in the filter state, Σ g_i².
+    #[cfg(test)]
     pub fn state_energy(&self) -> f64 {
         self.backward.iter().map(|g| g * g).sum()
     }

@@ -16,20 +16,20 @@
 //! * **Noise** only (a whisper) and **pulse** only (a drone).
 
 mod bands;
-pub mod excitation;
+mod excitation;
 mod file;
-pub mod formant;
-pub mod lattice;
+mod formant;
+mod lattice;
 mod output;
-pub mod preset;
-pub mod psola;
+mod preset;
+mod psola;
 mod psola_stream;
 mod queue;
 #[cfg(test)]
 mod reference;
 mod residual;
-pub mod reverb;
-pub mod stream;
+mod reverb;
+mod stream;
 mod vocoder;
 
 use serde::{Deserialize, Serialize};

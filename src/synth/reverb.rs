@@ -247,6 +247,7 @@ impl Reverb {
     }
 
     /// `dry` with the reverb mixed in: (1 − mix) dry + mix wet, `tail_samples()` longer.
+    #[cfg(test)]
     pub fn process(&mut self, dry: &[f64]) -> Vec<f64> {
         if self.mix <= 0.0 {
             return dry.to_vec();

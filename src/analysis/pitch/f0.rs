@@ -10,6 +10,7 @@ use super::{
 /// Local score: strength + OCTAVE_COST · log2(F0 / f0_min). Transition cost:
 /// OCTAVE_JUMP_COST · |log2(F0₁ / F0₂)| · (0.01 s / frame step), as in Praat's path finder.
 /// Frames that are voiced but have no candidate come out unvoiced (`None`).
+#[cfg(test)]
 pub fn track_f0(
     pitch: &[FramePitch],
     voiced: &[bool],

@@ -74,6 +74,7 @@ impl BlockIir {
     }
 
     /// y[0], y[K], y[2K], … of `x` filtered from a zero state.
+    #[cfg(test)]
     fn run(&self, x: &[f64]) -> Vec<f64> {
         let mut out = Vec::with_capacity(x.len().div_ceil(self.step));
         let mut state = [0.0f64; 4];
@@ -133,6 +134,7 @@ impl PitchTracker {
     /// per-speaker mean): Butterworth 92.7%, 0.660 / 0.620; sinc ±2 ms 93.4%, 0.632 / 0.615;
     /// sinc ±6 ms 92.9%, 0.649 / 0.631. The sincs also read F0 less precisely on vocoded
     /// speech (their smoother output flattens the autocorrelation peak), so Butterworth it is.
+    #[cfg(test)]
     pub fn prepare(&self, residual: &[f64]) -> Vec<f64> {
         self.block_iir().run(residual)
     }

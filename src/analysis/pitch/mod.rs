@@ -21,10 +21,14 @@ mod lowpass;
 mod period;
 mod voicing;
 
-pub use f0::{F0Path, track_f0};
+pub use f0::F0Path;
+#[cfg(test)]
+pub use f0::track_f0;
 pub use lowpass::PrepareStream;
 pub use period::PitchTracker;
-pub use voicing::{MAX_UNDECIDED_FRAMES, VoicingPath, decide_voicing};
+#[cfg(test)]
+pub use voicing::decide_voicing;
+pub use voicing::{MAX_UNDECIDED_FRAMES, VoicingPath};
 
 /// The low-pass corner applied to the residual before the pitch search (part of the
 /// voicing measure's definition: the best threshold moves with it).

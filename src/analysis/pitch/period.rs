@@ -74,6 +74,7 @@ impl PitchTracker {
 
     /// The voicing error and F0 candidates of the frame centred at `centre` (a sample index at
     /// the full rate, may be fractional) of a [`prepare`](Self::prepare)d residual.
+    #[cfg(test)]
     pub fn frame(&mut self, prepared: &[f64], centre: f64) -> FramePitch {
         self.frame_at(prepared, 0, centre)
     }

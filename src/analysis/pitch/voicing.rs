@@ -1,6 +1,7 @@
 //! The voiced/unvoiced decision: a two-state Viterbi path over the frames' voicing errors,
 //! decided a frame at a time.
 
+#[cfg(test)]
 use super::FramePitch;
 
 /// Voiced/unvoiced decisions by a two-state Viterbi path: a frame costs
@@ -8,6 +9,7 @@ use super::FramePitch;
 /// every switch costs `switch_cost`. With a zero switch cost this is the plain threshold; a
 /// small one removes single-frame flips and lets a boundary frame follow its neighbours.
 /// Frames not `allowed` (silence, no pitch candidate) are never voiced.
+#[cfg(test)]
 pub fn decide_voicing(
     pitch: &[FramePitch],
     allowed: &[bool],
