@@ -132,6 +132,12 @@ impl Biquad {
         Self::cookbook(cos, sin / (2.0 * q), false)
     }
 
+    /// Cookbook high-pass at `cutoff_hz` with quality factor `q`.
+    pub(crate) fn high_pass(cutoff_hz: f64, sample_rate_hz: f64, q: f64) -> Self {
+        let (sin, cos) = omega(cutoff_hz, sample_rate_hz).sin_cos();
+        Self::cookbook(cos, sin / (2.0 * q), true)
+    }
+
     /// Cookbook Butterworth section (Q = 1/√2, so α = sin ω0 · (1/√2)): a high-pass when `high`,
     /// else a low-pass.
     pub(crate) fn butterworth(cutoff_hz: f64, sample_rate_hz: f64, high: bool) -> Self {
@@ -163,6 +169,38 @@ impl Biquad {
         z[0] = self.b[1] * x - self.a[0] * y + z[1];
         z[1] = self.b[2] * x - self.a[1] * y;
         y
+    }
+}
+
+/// A fourth-order Butterworth high-pass: two cookbook sections with Q = 1/(2 cos(π/8)) and
+/// 1/(2 cos(3π/8)), the pole pairs of the fourth-order prototype. Its state carries over from
+/// one call to the next, so a signal filtered a block at a time is filtered as a whole.
+#[derive(Clone, Debug)]
+pub(crate) struct HighPass4 {
+    sections: [Biquad; 2],
+    state: [[f64; 2]; 2],
+}
+
+impl HighPass4 {
+    /// The filter at `corner_hz` for samples at `sample_rate_hz`.
+    pub(crate) fn new(corner_hz: f64, sample_rate_hz: f64) -> Self {
+        let q = |k: f64| 1.0 / (2.0 * (k * std::f64::consts::PI / 8.0).cos());
+        HighPass4 {
+            sections: [
+                Biquad::high_pass(corner_hz, sample_rate_hz, q(1.0)),
+                Biquad::high_pass(corner_hz, sample_rate_hz, q(3.0)),
+            ],
+            state: [[0.0; 2]; 2],
+        }
+    }
+
+    /// Filters `x` in place.
+    pub(crate) fn process(&mut self, x: &mut [f64]) {
+        let [s0, s1] = &self.sections;
+        let [z0, z1] = &mut self.state;
+        for v in x.iter_mut() {
+            *v = s1.tick(z1, s0.tick(z0, *v));
+        }
     }
 }
 
@@ -240,6 +278,33 @@ mod tests {
             q.a[0] * zs(1.0) + q.a[1] * zs(2.0),
         );
         ((nr * nr + ni * ni) / (dr * dr + di * di)).sqrt()
+    }
+
+    /// The two sections make the bilinear-transformed fourth-order Butterworth high-pass,
+    /// |H(f)|² = 1 / (1 + (tan(π fc / fs) / tan(π f / fs))⁸), and filtering block by block is
+    /// filtering the whole.
+    #[test]
+    fn fourth_order_high_pass_is_butterworth_and_blocks_filter_as_a_whole() {
+        let (rate, corner) = (16_000.0, 60.0);
+        let filter = HighPass4::new(corner, rate);
+        for hz in [10.0, 30.0, 60.0, 90.0, 200.0, 1000.0, 7000.0] {
+            let ratio = (std::f64::consts::PI * corner / rate).tan()
+                / (std::f64::consts::PI * hz / rate).tan();
+            let want = (1.0 / (1.0 + ratio.powi(8))).sqrt();
+            let got = gain(&filter.sections[0], hz, rate) * gain(&filter.sections[1], hz, rate);
+            assert!((got - want).abs() < 1e-9, "{hz} Hz: {got} vs {want}");
+        }
+        let x: Vec<f64> = (0..5000)
+            .map(|i| ((i * 7919) % 101) as f64 / 50.0 - 1.0)
+            .collect();
+        let mut whole = x.clone();
+        HighPass4::new(corner, rate).process(&mut whole);
+        let mut blocks = x;
+        let mut f = HighPass4::new(corner, rate);
+        for chunk in blocks.chunks_mut(333) {
+            f.process(chunk);
+        }
+        assert_eq!(whole, blocks);
     }
 
     #[test]

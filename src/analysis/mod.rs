@@ -63,6 +63,10 @@ pub struct AnalysisConfig {
     /// Frames this many dB or more below the file's loud level (its 99th-percentile frame RMS)
     /// are silence: never voiced.
     pub silence_db: f64,
+    /// Corner of a fourth-order Butterworth high-pass the signal goes through before anything
+    /// else (the loud level included), in Hz; 0 turns it off. It takes out rumble below the
+    /// voice (wind, handling, a knocked table), which otherwise sets the level and the envelope.
+    pub high_pass_hz: f64,
 }
 
 impl Default for AnalysisConfig {
@@ -78,6 +82,7 @@ impl Default for AnalysisConfig {
             f0_min_hz: 1000.0 / 13.0,
             f0_max_hz: 400.0,
             silence_db: 30.0,
+            high_pass_hz: 0.0,
         }
     }
 }
@@ -181,6 +186,13 @@ impl AnalysisConfig {
                 "silence level",
                 self.silence_db,
                 "expected 0-200 dB",
+            ));
+        }
+        if !(self.high_pass_hz.is_finite() && (0.0..=rate / 8.0).contains(&self.high_pass_hz)) {
+            return Err(Error::invalid(
+                "high-pass corner",
+                self.high_pass_hz,
+                format!("expected 0-{} Hz (0: none)", rate / 8.0),
             ));
         }
         Ok(())

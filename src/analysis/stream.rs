@@ -20,7 +20,7 @@ use crate::audio::{AudioStream, RateConverter, Sample};
 use crate::error::Result;
 use crate::tail::Tail;
 
-use super::filter::{inverse_filter, pre_emphasis_coefficient};
+use super::filter::{HighPass4, inverse_filter, pre_emphasis_coefficient};
 use super::pitch::{F0Path, FramePitch, PrepareStream, VOICING_SWITCH_COST, VoicingPath};
 use super::{
     Analyzer, Frame, FrameGrid, FrameHop, SignalView, emphasis_into_predictor, loud_level,
@@ -39,6 +39,7 @@ impl Tail {
 /// Pass 1: the loud level of a signal fed a block at a time.
 pub struct LoudnessMeter<'a> {
     analyzer: &'a Analyzer,
+    high_pass: Option<HighPass4>,
     grid: FrameGrid,
     signal: Tail,
     next: usize,
@@ -64,7 +65,11 @@ impl<'a> LoudnessMeter<'a> {
 
     /// Feeds the next samples (at the analysis rate).
     pub fn push<S: Sample>(&mut self, samples: &[S]) {
+        let from = self.signal.data.len();
         self.signal.data.extend(samples.iter().map(|s| s.to_f64()));
+        if let Some(h) = &mut self.high_pass {
+            h.process(&mut self.signal.data[from..]);
+        }
         let received = self.signal.end();
         while self.grid.needs(self.next) <= received {
             self.measure(received);
@@ -93,6 +98,7 @@ struct Pending {
 /// Pass 2: the frames of a signal fed a block at a time.
 pub struct AnalysisStream<'a> {
     analyzer: &'a mut Analyzer,
+    high_pass: Option<HighPass4>,
     grid: FrameGrid,
     mu: f64,
     gate: f64,
@@ -136,6 +142,7 @@ impl Analyzer {
     /// Pass 1 of a streamed analysis: measures the loud level.
     pub fn loudness_meter(&self) -> LoudnessMeter<'_> {
         LoudnessMeter {
+            high_pass: self.high_pass(),
             grid: self.grid,
             analyzer: self,
             signal: Tail::default(),
@@ -150,6 +157,7 @@ impl Analyzer {
         let cfg = self.config;
         let rate = f64::from(cfg.sample_rate_hz);
         AnalysisStream {
+            high_pass: self.high_pass(),
             grid: self.grid,
             mu: pre_emphasis_coefficient(cfg.pre_emphasis_hz, rate),
             gate: loud_level * 10f64.powf(-cfg.silence_db / 20.0),
@@ -174,6 +182,13 @@ impl Analyzer {
         }
     }
 
+    /// The input high-pass of the configuration, if it has one.
+    fn high_pass(&self) -> Option<HighPass4> {
+        let cfg = self.config;
+        (cfg.high_pass_hz > 0.0)
+            .then(|| HighPass4::new(cfg.high_pass_hz, f64::from(cfg.sample_rate_hz)))
+    }
+
     /// The whole-signal analysis as one block of the stream, which keeps everything: the
     /// signal and residual buffers are the analysis's own, without a copy.
     pub(super) fn stream_whole(
@@ -185,6 +200,7 @@ impl Analyzer {
         let mut stream = self.stream(loud_level);
         stream.forget = false;
         stream.signal.data = signal;
+        stream.filter_from(0);
         stream.advance(None, sink);
         stream.end(sink);
         (stream.signal.data, stream.residual.data)
@@ -195,8 +211,17 @@ impl AnalysisStream<'_> {
     /// Feeds the next samples (mono, at the analysis rate); finished frames go to `sink` in order,
     /// each with its hop of the signal and of the residual.
     pub fn push<S: Sample>(&mut self, samples: &[S], sink: &mut impl FnMut(FrameHop<'_>)) {
+        let from = self.signal.data.len();
         self.signal.data.extend(samples.iter().map(|s| s.to_f64()));
+        self.filter_from(from);
         self.advance(None, sink);
+    }
+
+    /// The input high-pass over the buffered signal from index `from` on (the new samples).
+    fn filter_from(&mut self, from: usize) {
+        if let Some(h) = &mut self.high_pass {
+            h.process(&mut self.signal.data[from..]);
+        }
     }
 
     /// [`push`](Self::push) of interleaved samples of `channels` channels, mixed to mono
@@ -208,7 +233,9 @@ impl AnalysisStream<'_> {
         sink: &mut impl FnMut(FrameHop<'_>),
     ) -> Result<()> {
         crate::audio::check_layout(samples.len(), channels, self.analyzer.config.sample_rate_hz)?;
+        let from = self.signal.data.len();
         crate::audio::mix_into(samples, usize::from(channels), &mut self.signal.data);
+        self.filter_from(from);
         self.advance(None, sink);
         Ok(())
     }
@@ -553,6 +580,11 @@ mod tests {
                 window: WindowKind::Hann,
                 ..AnalysisConfig::default()
             },
+            // The input high-pass carries its state across the blocks.
+            AnalysisConfig {
+                high_pass_hz: 60.0,
+                ..AnalysisConfig::default()
+            },
         ];
         for (c, config) in configs.into_iter().enumerate() {
             let rate = f64::from(config.sample_rate_hz);
@@ -598,7 +630,10 @@ mod tests {
                     let what = format!("config {c}, {seconds} s, blocks up to {max_block}");
                     assert_eq!(frames, whole.frames, "{what}");
                     assert_eq!(residual, whole.residual, "{what}");
-                    assert_eq!(signal_out, x, "{what}");
+                    assert_eq!(signal_out, whole.signal, "{what}");
+                    if config.high_pass_hz == 0.0 {
+                        assert_eq!(whole.signal, x, "{what}");
+                    }
                 }
                 if seconds > 1.0 {
                     assert!(
@@ -708,12 +743,45 @@ mod tests {
         }
     }
 
+    /// Rumble far below the voice sets the loud level and the envelope unless the input
+    /// high-pass takes it out: with it, the level is within 1 dB of the clean signal's.
+    #[test]
+    fn the_input_high_pass_takes_out_rumble() {
+        let rate = 16_000.0;
+        let clean = signal(rate, 2.0, 5);
+        let rumble: Vec<f64> = clean
+            .iter()
+            .enumerate()
+            .map(|(i, v)| v + 0.5 * (std::f64::consts::TAU * 20.0 * i as f64 / rate).sin())
+            .collect();
+        let level = |x: &[f64], high_pass_hz: f64| {
+            let config = AnalysisConfig {
+                high_pass_hz,
+                ..AnalysisConfig::for_rate(16_000)
+            };
+            Analyzer::new(config).unwrap().analyze(x).loud_level
+        };
+        let (want, raw, filtered) = (
+            level(&clean, 0.0),
+            level(&rumble, 0.0),
+            level(&rumble, 60.0),
+        );
+        let db = |a: f64, b: f64| 20.0 * (a / b).log10();
+        assert!(
+            db(raw, want) > 6.0,
+            "the rumble dominates: {}",
+            db(raw, want)
+        );
+        assert!(db(filtered, want).abs() < 1.0, "{} dB", db(filtered, want));
+    }
+
     /// `f32` and interleaved input give the frames of the same samples as mono `f64`.
     #[test]
     fn f32_and_interleaved_input_analyse_as_their_mono_f64_samples() {
         let config = AnalysisConfig {
             sample_rate_hz: 8000,
             order: 12,
+            high_pass_hz: 60.0,
             ..AnalysisConfig::default()
         };
         let mono: Vec<f32> = signal(8000.0, 1.5, 9).iter().map(|&v| v as f32).collect();
