@@ -66,7 +66,13 @@ pub struct AnalysisConfig {
     /// Corner of a fourth-order Butterworth high-pass the signal goes through before anything
     /// else (the loud level included), in Hz; 0 turns it off. It takes out rumble below the
     /// voice (wind, handling, a knocked table), which otherwise sets the level and the envelope.
+    /// Left out of the JSON when off.
+    #[serde(skip_serializing_if = "is_zero")]
     pub high_pass_hz: f64,
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
 }
 
 impl Default for AnalysisConfig {
