@@ -118,7 +118,7 @@ pub struct LipSyncArgs {
 }
 
 impl LipSyncArgs {
-    fn config(&self, refs: &ReferenceSet) -> Result<LipSyncConfig> {
+    pub fn config(&self, refs: &ReferenceSet) -> Result<LipSyncConfig> {
         let shapes: ShapeSet = self.extended_shapes.parse()?;
         if !(self.anticipation_ms.is_finite() && (0.0..=500.0).contains(&self.anticipation_ms)) {
             bail!(
@@ -179,7 +179,7 @@ impl LipSyncArgs {
 }
 
 /// Loads `--refs` or the built-in set.
-fn load_refs(path: Option<&Path>) -> Result<std::borrow::Cow<'static, ReferenceSet>> {
+pub fn load_refs(path: Option<&Path>) -> Result<std::borrow::Cow<'static, ReferenceSet>> {
     Ok(match path {
         Some(p) => std::borrow::Cow::Owned(ReferenceSet::load(p)?),
         None => std::borrow::Cow::Borrowed(ReferenceSet::builtin()),

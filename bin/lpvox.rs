@@ -5,6 +5,10 @@ mod batch;
 mod analyze;
 mod common;
 mod lipsync;
+#[cfg(feature = "plot")]
+mod plot;
+#[cfg(feature = "plot")]
+mod preview;
 mod synth;
 
 use std::process::ExitCode;
@@ -35,6 +39,10 @@ enum Command {
     Robot(synth::SynthArgs),
     /// List the voice presets, or print one as JSON
     Presets(synth::PresetsArgs),
+    #[cfg(feature = "plot")]
+    Plot(plot::PlotArgs),
+    #[cfg(feature = "plot")]
+    Preview(preview::PreviewArgs),
 }
 
 /// Runs the command; the processing commands give their batch's exit status.
@@ -61,6 +69,10 @@ fn run(cli: Cli) -> Result<ExitCode> {
             synth::presets(args)?;
             ExitCode::SUCCESS
         }
+        #[cfg(feature = "plot")]
+        Command::Plot(args) => plot::run(args)?,
+        #[cfg(feature = "plot")]
+        Command::Preview(args) => preview::run(args)?,
     };
     Ok(code)
 }

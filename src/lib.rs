@@ -5,6 +5,10 @@ pub mod analysis;
 pub mod audio;
 pub mod error;
 pub mod lipsync;
+#[cfg(feature = "plot")]
+pub mod plot;
+#[cfg(feature = "plot")]
+pub mod preview;
 pub mod synth;
 mod tail;
 
