@@ -249,6 +249,10 @@ fn draw_column<DB: DrawingBackend>(
             }
             Panel::F0 => {
                 let (lo, hi) = recording.f0_range_hz;
+                // The axis reaches below the search range's floor by the voicing band.
+                let (foot, _) = f0_foot(rect, font_px);
+                let per_px = (hi - lo) / f64::from(foot - rect.y as i32);
+                let floor = lo - per_px * f64::from(rect.bottom() as i32 - foot);
                 axes(
                     root,
                     rect,
@@ -256,7 +260,7 @@ fn draw_column<DB: DrawingBackend>(
                     is_bottom,
                     font_px,
                     duration,
-                    (lo, hi),
+                    (floor, hi),
                     "F0 (Hz)",
                     true,
                 )?;
@@ -360,8 +364,19 @@ fn strip_name<DB: DrawingBackend>(
     .map_err(fail)
 }
 
-/// The waveform's envelope: one polygon through each column's highest sample and back
-/// through the lowest.
+/// The rows `[y0, y1)` the waveform fills in a column whose samples span `lo..=hi`, in a panel
+/// whose half height is `peak`: at least one row, at the zero line when the column is silent.
+pub fn wave_rows(rect: Rect, peak: f64, lo: f32, hi: f32) -> (i32, i32) {
+    let mid = f64::from(rect.y) + f64::from(rect.height) / 2.0;
+    let half = f64::from(rect.height) / 2.0;
+    let y = |v: f32| (mid - f64::from(v) / peak * half).floor() as i32;
+    let (top, bottom) = (rect.y as i32, rect.bottom() as i32);
+    let y0 = y(hi).clamp(top, bottom - 1);
+    let y1 = (y(lo) + 1).clamp(y0 + 1, bottom);
+    (y0, y1)
+}
+
+/// The waveform's envelope: each column filled from its highest sample to its lowest.
 fn draw_waveform<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     rect: Rect,
@@ -369,28 +384,14 @@ fn draw_waveform<DB: DrawingBackend>(
     peak: f64,
 ) -> Result<()> {
     let ov = &recording.overview;
-    let mid = f64::from(rect.y) + f64::from(rect.height) / 2.0;
-    let half = f64::from(rect.height) / 2.0;
-    let y = |v: f32| (mid - f64::from(v) / peak * half).round() as i32;
-    let x = |c: usize| (rect.x as usize + c) as i32;
-    let mut points: Vec<(i32, i32)> = Vec::with_capacity(2 * ov.columns + 2);
+    let style = rgb(WAVE).filled();
     for c in 0..ov.columns.min(rect.width as usize) {
-        points.push((x(c), y(ov.wave_max[c]).min(y(ov.wave_min[c]) - 1)));
+        let (y0, y1) = wave_rows(rect, peak, ov.wave_min[c], ov.wave_max[c]);
+        let x = (rect.x as usize + c) as i32;
+        root.draw(&Rectangle::new([(x, y0), (x + 1, y1)], style))
+            .map_err(fail)?;
     }
-    for c in (0..ov.columns.min(rect.width as usize)).rev() {
-        points.push((x(c) + 1, y(ov.wave_min[c])));
-    }
-    root.draw(&Polygon::new(points, rgb(WAVE).filled()))
-        .map_err(fail)?;
-    // The zero line.
-    root.draw(&PathElement::new(
-        vec![
-            (rect.x as i32, mid as i32),
-            (rect.right() as i32, mid as i32),
-        ],
-        rgb(WAVE).stroke_width(1),
-    ))
-    .map_err(fail)
+    Ok(())
 }
 
 /// A strip of labelled segments, each filled with its colour (the label where it fits).
@@ -412,12 +413,9 @@ fn draw_strip<DB: DrawingBackend, L>(
             continue;
         }
         let (c, label) = style(&s.value);
-        // Rectangle corners are inclusive: the segment fills columns x0..x1 - 1.
-        root.draw(&Rectangle::new(
-            [(x0, top), (x1 - 1, bottom - 1)],
-            rgb(c).filled(),
-        ))
-        .map_err(fail)?;
+        // A filled rectangle covers [x0, x1) × [top, bottom) on both backends.
+        root.draw(&Rectangle::new([(x0, top), (x1, bottom)], rgb(c).filled()))
+            .map_err(fail)?;
         let (w, _) = root.estimate_text_size(&label, &label_font).map_err(fail)?;
         if (w as i32) + 4 <= x1 - x0 {
             root.draw(&Text::new(
@@ -465,7 +463,7 @@ fn draw_formants<DB: DrawingBackend>(
             }
             let yy = y(f).round() as i32;
             let (x0, x1) = ((rect.x as usize + c0) as i32, (rect.x as usize + c1) as i32);
-            root.draw(&Rectangle::new([(x0, yy - 1), (x1 - 1, yy)], style))
+            root.draw(&Rectangle::new([(x0, yy - 1), (x1, yy + 1)], style))
                 .map_err(fail)?;
         }
     }
@@ -496,6 +494,13 @@ fn draw_colour_bar_labels<DB: DrawingBackend>(
     .map_err(fail)
 }
 
+/// The F0 panel's row of the search range's floor, above the voicing band along its foot,
+/// and the band's height.
+fn f0_foot(rect: Rect, font_px: u32) -> (i32, i32) {
+    let band = (font_px / 3).max(3) as i32;
+    (rect.bottom() as i32 - band - 2, band)
+}
+
 /// F0 as level strokes over each voiced frame's columns, and a voicing band along the
 /// panel's foot.
 fn draw_f0<DB: DrawingBackend>(
@@ -507,13 +512,13 @@ fn draw_f0<DB: DrawingBackend>(
     let ov = &recording.overview;
     let (lo, hi) = recording.f0_range_hz;
     let columns = ov.columns.min(rect.width as usize);
-    let band = (font_px / 3).max(3) as i32;
+    let (foot, band) = f0_foot(rect, font_px);
     let bottom = rect.bottom() as i32;
     for (c0, c1, v) in runs((0..columns).map(|c| if ov.voiced[c] { 1.0 } else { 0.0 })) {
         if v > 0.0 {
             let (x0, x1) = ((rect.x as usize + c0) as i32, (rect.x as usize + c1) as i32);
             root.draw(&Rectangle::new(
-                [(x0, bottom - band), (x1 - 1, bottom - 1)],
+                [(x0, bottom - band), (x1, bottom)],
                 rgb(VOICED).filled(),
             ))
             .map_err(fail)?;
@@ -524,10 +529,12 @@ fn draw_f0<DB: DrawingBackend>(
         if !f.is_finite() {
             continue;
         }
-        let y = f64::from(bottom) - (f64::from(f) - lo) / (hi - lo) * f64::from(rect.height);
-        let y = (y.round() as i32).clamp(rect.y as i32 + 1, bottom - 1);
+        // Above the voicing band: lo at its top edge, hi at the panel's top.
+        let span = f64::from(foot - rect.y as i32);
+        let y = f64::from(foot) - (f64::from(f) - lo) / (hi - lo) * span;
+        let y = (y.round() as i32).clamp(rect.y as i32 + 1, foot);
         let (x0, x1) = ((rect.x as usize + c0) as i32, (rect.x as usize + c1) as i32);
-        root.draw(&Rectangle::new([(x0, y - 1), (x1 - 1, y + 1)], style))
+        root.draw(&Rectangle::new([(x0, y - 1), (x1, y + 2)], style))
             .map_err(fail)?;
     }
     Ok(())
@@ -615,7 +622,7 @@ fn draw_matches<DB: DrawingBackend>(
             y(f.candidates.best_distance),
         );
         root.draw(&Rectangle::new(
-            [(x - r, yy - r), (x + r, yy + r)],
+            [(x - r, yy - r), (x + r + 1, yy + r + 1)],
             rgb(colour::class_colour(f.candidates.best)).filled(),
         ))
         .map_err(fail)?;

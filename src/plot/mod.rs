@@ -393,3 +393,6 @@ pub fn plot_files(
         .collect::<Result<Vec<_>>>()?;
     render(&recordings, &layout, config.range_db, format)
 }
+
+#[cfg(test)]
+mod tests;

@@ -139,6 +139,16 @@ fn open_mouth(m: &Open) -> String {
             2.0 * w,
             m.lower_teeth + 1.0,
         ));
+        if m.upper_teeth > 0.0 {
+            // Clenched: the seam where the rows meet.
+            inside.push_str(&format!(
+                r#"<path d="M{:.1},{:.1} L{:.1},{:.1}" stroke="{LIP_LINE}" stroke-width="1"/>"#,
+                cx - w,
+                cy - h + m.upper_teeth,
+                cx + w,
+                cy - h + m.upper_teeth,
+            ));
+        }
     }
     let id = format!("o{}{}", m.half_width as u32, m.open_px as u32);
     format!(
