@@ -152,8 +152,9 @@ fn page_data(page: &Page<'_>) -> Result<String> {
         "shapeColours": shape_colours,
         "classColours": class_colours,
     });
-    // Inside <script>: "</" would end it.
-    Ok(data.to_string().replace("</", "<\\/"))
+    // Inside <script> no "<" at all ("</script>" would end it; "<!--" and "<script" change how
+    // it is parsed): JSON's \u003c is the same character.
+    Ok(data.to_string().replace('<', "\\u003c"))
 }
 
 fn mouth_box(id: &str, caption: &str, first: Shape) -> String {
@@ -224,6 +225,7 @@ pub fn render_page(page: &Page<'_>) -> Result<String> {
             .map_or(String::new(), |m| format!("; second mouth: {}", m.label))
     );
     let title = html_escape(&page.title);
+    let summary = html_escape(&summary);
     Ok(format!(
         r#"<!DOCTYPE html>
 <html lang="en">
@@ -451,3 +453,6 @@ pub fn preview_file(
     report.written.insert(0, output.to_path_buf());
     Ok(report)
 }
+
+#[cfg(test)]
+mod tests;
