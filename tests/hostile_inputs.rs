@@ -341,6 +341,40 @@ fn assert_sane_output(command: &str, output: &Path, input_seconds: f64, what: &s
                 "{what}: null (a NaN?) in the output"
             );
         }
+        "plot" => {
+            let bytes = std::fs::read(output).unwrap();
+            let decoder = png::Decoder::new(std::io::Cursor::new(&bytes[..]));
+            let reader = decoder
+                .read_info()
+                .unwrap_or_else(|e| panic!("{what}: not a PNG: {e}"));
+            assert_eq!(
+                (reader.info().width, reader.info().height),
+                (1600, 900),
+                "{what}"
+            );
+        }
+        "preview" => {
+            let text = std::fs::read_to_string(output).unwrap();
+            assert!(text.contains(r#"id="mouth""#), "{what}");
+            let start = text.find(r#"id="lpvox-data">"#).expect("data block") + 16;
+            let stop = start + text[start..].find("</script>").unwrap();
+            let data: Value = serde_json::from_str(&text[start..stop])
+                .unwrap_or_else(|e| panic!("{what}: data block: {e}"));
+            let cues = data["cues"].as_array().expect("cues");
+            assert!(!cues.is_empty(), "{what}: no cues");
+            for cue in cues {
+                // Numbers, not nulls (a NaN would serialise as null).
+                assert!(
+                    cue[0].as_f64().is_some() && cue[1].as_f64().is_some(),
+                    "{what}: {cue}"
+                );
+            }
+            let end = cues.last().unwrap()[1].as_f64().unwrap();
+            assert!(
+                (end - input_seconds).abs() < 0.05,
+                "{what}: cues end at {end}"
+            );
+        }
         _ => {
             let audio = lpvox::read_audio(output)
                 .unwrap_or_else(|e| panic!("{what}: output unreadable: {e}"));
@@ -363,12 +397,35 @@ fn assert_sane_output(command: &str, output: &Path, input_seconds: f64, what: &s
 
 #[test]
 fn every_command_survives_every_hostile_input() {
+    survive_every_hostile_input(&COMMANDS);
+}
+
+/// The commands of the `plot` feature.
+#[cfg(feature = "plot")]
+const PLOT_COMMANDS: [(&str, &[&str], &str); 2] = [("plot", &[], "png"), ("preview", &[], "html")];
+
+/// Every command: [`COMMANDS`] and, with the `plot` feature, [`PLOT_COMMANDS`].
+fn all_commands() -> Vec<(&'static str, &'static [&'static str], &'static str)> {
+    #[allow(unused_mut)]
+    let mut all = COMMANDS.to_vec();
+    #[cfg(feature = "plot")]
+    all.extend(PLOT_COMMANDS);
+    all
+}
+
+#[cfg(feature = "plot")]
+#[test]
+fn plot_and_preview_survive_every_hostile_input() {
+    survive_every_hostile_input(&PLOT_COMMANDS);
+}
+
+fn survive_every_hostile_input(commands: &[(&str, &[&str], &str)]) {
     let dir = tempfile::tempdir().unwrap();
     let cases = cases();
     let inputs = write_cases(dir.path(), &cases);
     for (case, input) in cases.iter().zip(&inputs) {
         let seconds = lpvox::read_audio(input).map_or(0.0, |a| a.duration_s());
-        for (command, flags, extension) in COMMANDS {
+        for &(command, flags, extension) in commands {
             let what = format!("{command} {}", case.name);
             let out_dir = dir.path().join(format!("out-{command}-{}", case.name));
             std::fs::create_dir(&out_dir).unwrap();
@@ -424,7 +481,7 @@ fn float_output_never_holds_infinities() {
 #[test]
 fn a_device_is_refused_not_read_forever() {
     // Reading /dev/zero to its end would fill the memory.
-    for (command, flags, extension) in COMMANDS {
+    for (command, flags, extension) in all_commands() {
         let dir = tempfile::tempdir().unwrap();
         let output = dir.path().join(format!("out.{extension}"));
         let mut args = vec![command, "/dev/zero", "-o", s(&output)];
@@ -449,7 +506,7 @@ fn an_output_that_cannot_be_written_fails_cleanly_for_every_command() {
     set_mode(&locked, 0o555);
     let root_ignores_modes = std::fs::write(locked.join("probe"), b"").is_ok();
     let _ = std::fs::remove_file(locked.join("probe"));
-    for (command, flags, extension) in COMMANDS {
+    for (command, flags, extension) in all_commands() {
         let mut targets = vec![file.join(format!("out.{extension}"))];
         if !root_ignores_modes {
             targets.push(locked.join(format!("out.{extension}")));
