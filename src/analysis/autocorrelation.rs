@@ -1,5 +1,5 @@
 //! The autocorrelation of a windowed frame (Lewis, eq. for R(τ); Rabiner & Schafer 8.1.1):
-//! R(τ) = Σ_n x[n] x[n+τ], τ = 0..P.
+//! `R(τ) = Σ_n x[n] x[n+τ]`, τ = 0..P.
 //!
 //! The fast path is a lag-blocked direct sum ([`autocorrelation_padded`]); measured with
 //! `cargo bench --bench throughput` it beats one dot product per lag by 2× and the FFT route
@@ -31,7 +31,7 @@ pub fn padded_len(len: usize, first_lag: usize, lags: usize) -> usize {
 /// The allocation-free kernel behind [`autocorrelation_from_lag`]: `x` holds the frame's `len`
 /// samples followed by zeros up to [`padded_len`].
 ///
-/// Lag-parallel in blocks of [`LAG_BLOCK`]: for each n, acc[j] += x[n]·x[n+τ₀+j] over a
+/// Lag-parallel in blocks of [`LAG_BLOCK`]: for each n, `acc[j] += x[n]·x[n+τ₀+j]` over a
 /// fixed-size block the compiler keeps in vector registers (no loop-carried memory traffic,
 /// no per-lag reduction). Compiled for AVX2 + FMA where the CPU has them.
 pub fn autocorrelation_padded(x: &[f64], len: usize, first_lag: usize, r: &mut [f64]) {

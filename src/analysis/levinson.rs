@@ -2,7 +2,7 @@
 //! (Lewis, "Algorithm"; Rabiner & Schafer eqs. 8.67–8.72), and the step-up / step-down
 //! conversions between predictor and reflection coefficients.
 //!
-//! Conventions used everywhere in lpvox: the predictor is s[t] ≈ Σ_{k=1..P} a_k s[t−k]
+//! Conventions used everywhere in lpvox: the predictor is `s[t] ≈ Σ_{k=1..P} a_k s[t−k]`
 //! (the paper's sign), so the inverse filter is A(z) = 1 − Σ a_k z^{−k}; reflection
 //! coefficients follow Rabiner & Schafer, k_i = a_i^{(i)}, and |k_i| < 1 ⇔ 1/A(z) is stable.
 

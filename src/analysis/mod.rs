@@ -3,7 +3,7 @@
 //! Per frame (Lewis, "Linear prediction speech model" and "Algorithm"): pre-emphasis, a
 //! window of about two hops, the autocorrelation R(0..P), the Durbin recursion for the
 //! predictor coefficients a_k and reflection coefficients k_i, the normalized error E_P/R(0),
-//! the gain α, the RMS, and a voicing decision with F0 from the residual (see [`pitch`]).
+//! the gain α, the RMS, and a voicing decision with F0 from the residual (the pitch module: low-pass, period search, voicing path, F0 path).
 //! Both the lip-sync path and the synthesizer read these frames and nothing else.
 
 pub mod autocorrelation;
@@ -53,7 +53,7 @@ pub struct AnalysisConfig {
     /// Corner of the one-pole pre-emphasis, μ = exp(−2π f / fs); 0 turns it off. The
     /// coefficients describe the pre-emphasised signal, and the synthesizer de-emphasises.
     pub pre_emphasis_hz: f64,
-    /// Voicing threshold on the residual's pitch-prediction error (see [`pitch`]): a frame is
+    /// Voicing threshold on the residual's pitch-prediction error: a frame is
     /// voiced when its error is below this. Lewis's 0.3.
     pub voicing_threshold: f64,
     /// Lowest F0 searched, Hz (the 13 ms longest lag).
@@ -222,7 +222,7 @@ pub struct Frame {
     pub gain: f64,
     /// Normalized prediction error E_P / R(0) in [0, 1]; 1 in a silent frame.
     pub error: f64,
-    /// The residual's pitch-prediction error 1 − ρ in [0, 1] (see [`pitch`]): the error the
+    /// The residual's pitch-prediction error 1 − ρ in [0, 1]: the error the
     /// paper's 0.3 voicing threshold is compared with.
     #[serde(rename = "voicingError")]
     pub voicing_error: f64,
@@ -235,7 +235,7 @@ pub struct Frame {
     pub f0_hz: Option<f64>,
     /// Reflection coefficients k_1..k_P, every |k_i| < 1.
     pub reflection: Vec<f64>,
-    /// Predictor coefficients a_1..a_P: s[t] ≈ Σ a_k s[t−k].
+    /// Predictor coefficients a_1..a_P: `s[t] ≈ Σ a_k s[t−k]`.
     pub coefficients: Vec<f64>,
 }
 

@@ -54,7 +54,7 @@ pub fn resample(audio: &Audio, to_hz: u32) -> Result<Audio> {
 const MAX_DECIMATION: u32 = 8;
 
 /// Sample-rate conversion a block at a time, in bounded memory: the same output whatever the
-/// block sizes. See the [module documentation](self) for which converter runs.
+/// block sizes. See the module documentation for which converter runs.
 #[derive(Debug)]
 pub struct RateConverter(Converter);
 

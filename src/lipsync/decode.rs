@@ -4,7 +4,7 @@
 //!
 //! The Viterbi state is (label, frames held so far, capped at the minimum length L): a label can
 //! only change from a state that has been held L frames, at the switching cost. The best path
-//! minimises Σ_t cost[t][label_t] + switch_cost × (number of changes) subject to every segment
+//! minimises `Σ_t cost[t][label_t]` + switch_cost × (number of changes) subject to every segment
 //! (the last included, when the input is at least L frames long) lasting ≥ L frames.
 
 /// Settings of [`viterbi`].

@@ -22,7 +22,7 @@ const MAGMA: [Rgb; 9] = [
 ];
 
 /// The colour of a position `x` on the dB scale, 0 the floor and 1 the top (clamped; NaN is
-/// the floor), by linear interpolation between the [`MAGMA`] anchors.
+/// the floor), by linear interpolation between the magma anchors.
 pub fn scale_colour(x: f64) -> Rgb {
     let x = if x.is_nan() { 0.0 } else { x.clamp(0.0, 1.0) };
     let position = x * (MAGMA.len() - 1) as f64;
@@ -34,7 +34,7 @@ pub fn scale_colour(x: f64) -> Rgb {
     })
 }
 
-/// The formant tracks' colour over the spectrogram (absent from the [`MAGMA`] scale).
+/// The formant tracks' colour over the spectrogram (absent from the magma scale).
 pub const FORMANT: Rgb = [0, 230, 255];
 
 /// One colour per phonetic-script class, in [`PhonemeClass::ALL`] order: the nine vowels in

@@ -214,7 +214,7 @@ pub fn layout(config: &PlotConfig, recordings: usize) -> Result<Layout> {
     Layout::new(config.size, config.panels, recordings)
 }
 
-/// Draws `recordings` (one, or two side by side) laid out by `layout` (from [`layout`], whose
+/// Draws `recordings` (one, or two side by side) laid out by `layout` (from [`layout()`], whose
 /// column widths and spectrogram heights the overviews were made with).
 pub fn render(
     recordings: &[Recording],

@@ -61,7 +61,7 @@ pub struct FileOutput {
 }
 
 /// Synthesizes the recording at `input` with `synth` into the WAV file `output`, analysed with
-/// `analysis`, in bounded memory (see the [module documentation](self)). The output is written
+/// `analysis`, in bounded memory (see the module documentation). The output is written
 /// atomically: a failure leaves no file under its name. Refuses to write over the input.
 pub fn synthesize_file(
     input: &Path,

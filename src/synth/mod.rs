@@ -3,12 +3,12 @@
 //!
 //! An excitation drives the all-pole vocal-tract filter 1/A(z) of each frame, then de-emphasis
 //! undoes the analysis pre-emphasis. The filter is a lattice whose reflection coefficients are
-//! interpolated sample by sample between frame centres ([`lattice`]), so frame edges do not click
+//! interpolated sample by sample between frame centres (the lattice filter), so frame edges do not click
 //! and the filter stays stable (every |k| < 1).
 //!
 //! * **Residual** excitation: the prediction residual of the same time-varying lattice. With no
 //!   other change the output is the input again (to rounding error); for a new tempo or pitch
-//!   the residual is re-timed pitch-synchronously ([`psola`]).
+//!   the residual is re-timed pitch-synchronously (LP-PSOLA).
 //! * **Vocoder** (pulse/noise): a phase-continuous pulse train at the analysed F0 (carried
 //!   through unvoiced gaps) and seeded white noise, mixed per frequency band by the residual's
 //!   periodicity in that band (MELP-style, [`Mix::Bands`]) or per whole frame by the voicing

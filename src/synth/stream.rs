@@ -37,7 +37,7 @@ use crate::analysis::{AnalysisConfig, FrameGrid, FrameHop};
 use crate::error::Result;
 use crate::tail::Tail;
 
-/// The synthesizer fed frame by frame; see the [module documentation](self).
+/// The synthesizer fed frame by frame; see the module documentation.
 pub struct SynthStream {
     cfg: SynthConfig,
     median: Option<f64>,
