@@ -132,6 +132,21 @@ pub struct Outputs<'a> {
     pub stdout: bool,
 }
 
+/// [`plan`] for a command whose single output, with neither `-o` nor `-O`, goes beside its input
+/// (the input's name with the output's extension) rather than to standard output.
+pub fn plan_beside_input(
+    inputs: &[PathBuf],
+    output: Option<&Path>,
+    output_dir: Option<&Path>,
+    outputs: Outputs<'_>,
+) -> Result<Plan> {
+    let beside = match (output, output_dir, inputs) {
+        (None, None, [input]) if !input.is_dir() => Some(input.with_extension(outputs.extension)),
+        _ => None,
+    };
+    plan(inputs, output.or(beside.as_deref()), output_dir, outputs)
+}
+
 /// Decides the jobs from the inputs and `-o`/`-O`, before any work starts: usage errors for a
 /// wrong combination, an error when two inputs would write the same output.
 pub fn plan(

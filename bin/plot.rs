@@ -127,14 +127,9 @@ pub fn run(args: PlotArgs) -> Result<ExitCode> {
         ..base
     }
     .validate()?;
-    // One input and no -o: the figure goes beside it.
-    let default_output = match (&args.output, &args.batch.output_dir, args.inputs.as_slice()) {
-        (None, None, [input]) if !input.is_dir() => Some(input.with_extension(format.extension())),
-        _ => None,
-    };
-    let plan = crate::batch::plan(
+    let plan = crate::batch::plan_beside_input(
         &args.inputs,
-        args.output.as_deref().or(default_output.as_deref()),
+        args.output.as_deref(),
         args.batch.output_dir.as_deref(),
         Outputs {
             command: "plot",

@@ -51,13 +51,9 @@ pub fn run(args: PreviewArgs) -> Result<ExitCode> {
     let config = args.lipsync.config(&refs)?;
     let analysis = overlay(&args.analysis, config.analysis_for(&refs))?;
     lpvox::Analyzer::new(analysis)?; // a bad configuration fails once, before any file
-    let default_output = match (&args.output, &args.batch.output_dir, args.inputs.as_slice()) {
-        (None, None, [input]) if !input.is_dir() => Some(input.with_extension("html")),
-        _ => None,
-    };
-    let plan = crate::batch::plan(
+    let plan = crate::batch::plan_beside_input(
         &args.inputs,
-        args.output.as_deref().or(default_output.as_deref()),
+        args.output.as_deref(),
         args.batch.output_dir.as_deref(),
         Outputs {
             command: "preview",

@@ -189,33 +189,25 @@ fn draw_column<DB: DrawingBackend>(
                 )?;
                 draw_waveform(root, rect, recording, peak)?;
             }
-            Panel::Script => {
-                strip_name(root, rect, left, font_px, "script")?;
-                if let Some(ls) = &recording.lipsync {
-                    draw_strip(root, rect, &axis, font_px, &ls.phonemes, |c| {
-                        (colour::class_colour(*c), c.name().to_string())
-                    })?;
-                }
-                if is_bottom {
-                    axes(
-                        root,
-                        rect,
-                        left,
-                        true,
-                        font_px,
-                        duration,
-                        (0.0, 1.0),
-                        "",
-                        false,
-                    )?;
-                }
-            }
-            Panel::Cues => {
-                strip_name(root, rect, left, font_px, "cues")?;
-                if let Some(ls) = &recording.lipsync {
-                    draw_strip(root, rect, &axis, font_px, &ls.mouth_cues, |s| {
+            Panel::Script | Panel::Cues => {
+                let script = panel == Panel::Script;
+                strip_name(
+                    root,
+                    rect,
+                    left,
+                    font_px,
+                    if script { "script" } else { "cues" },
+                )?;
+                match &recording.lipsync {
+                    Some(ls) if script => {
+                        draw_strip(root, rect, &axis, font_px, &ls.phonemes, |c| {
+                            (colour::class_colour(*c), c.name().to_string())
+                        })?
+                    }
+                    Some(ls) => draw_strip(root, rect, &axis, font_px, &ls.mouth_cues, |s| {
                         (colour::shape_colour(*s), s.letter().to_string())
-                    })?;
+                    })?,
+                    None => {}
                 }
                 if is_bottom {
                     axes(
