@@ -125,6 +125,7 @@ pub mod analysis;
 pub mod audio;
 pub mod error;
 pub mod lipsync;
+mod names;
 #[cfg(feature = "plot")]
 pub mod plot;
 #[cfg(feature = "plot")]

@@ -2,7 +2,6 @@
 
 use std::f64::consts::TAU;
 use std::fmt;
-use std::str::FromStr;
 
 use serde::{Deserialize, Serialize};
 
@@ -21,15 +20,14 @@ pub enum WindowKind {
     Rectangular,
 }
 
-impl WindowKind {
-    /// All window kinds, for help texts and test matrices.
-    pub const ALL: [WindowKind; 4] = [
-        WindowKind::Hamming,
-        WindowKind::Hann,
-        WindowKind::Blackman,
-        WindowKind::Rectangular,
-    ];
+crate::names::named_values!(WindowKind, "window", {
+    Hamming => "hamming",
+    Hann => "hann",
+    Blackman => "blackman",
+    Rectangular => "rectangular",
+});
 
+impl WindowKind {
     /// Fills `out` with this window, sampled at the centres of `out.len()` equal cells so the
     /// window is symmetric about the frame centre and never exactly zero.
     pub fn fill(self, out: &mut [f64]) {
@@ -51,34 +49,11 @@ impl WindowKind {
         self.fill(&mut w);
         w
     }
-
-    /// The lowercase name used on the command line and in files.
-    pub fn name(self) -> &'static str {
-        match self {
-            WindowKind::Hamming => "hamming",
-            WindowKind::Hann => "hann",
-            WindowKind::Blackman => "blackman",
-            WindowKind::Rectangular => "rectangular",
-        }
-    }
 }
 
 impl fmt::Display for WindowKind {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(self.name())
-    }
-}
-
-impl FromStr for WindowKind {
-    type Err = crate::Error;
-
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        WindowKind::ALL
-            .into_iter()
-            .find(|w| w.name().eq_ignore_ascii_case(s))
-            .ok_or_else(|| {
-                crate::Error::invalid("window", s, "one of hamming, hann, blackman, rectangular")
-            })
     }
 }
 

@@ -5,8 +5,6 @@
 use rand::{RngExt, SeedableRng};
 use serde::{Deserialize, Serialize};
 
-use crate::error::{Error, Result};
-
 /// The shape of one glottal pulse.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -21,28 +19,10 @@ pub enum PulseShape {
     Glottal,
 }
 
-impl PulseShape {
-    /// Every shape.
-    pub const ALL: [PulseShape; 2] = [PulseShape::Impulse, PulseShape::Glottal];
-
-    /// The name used on the command line and in preset files.
-    pub fn name(self) -> &'static str {
-        match self {
-            PulseShape::Impulse => "impulse",
-            PulseShape::Glottal => "glottal",
-        }
-    }
-}
-
-impl std::str::FromStr for PulseShape {
-    type Err = Error;
-    fn from_str(s: &str) -> Result<Self> {
-        PulseShape::ALL
-            .into_iter()
-            .find(|p| p.name().eq_ignore_ascii_case(s))
-            .ok_or_else(|| Error::invalid("pulse shape", s, "expected impulse or glottal"))
-    }
-}
+crate::names::named_values!(PulseShape, "pulse shape", {
+    Impulse => "impulse",
+    Glottal => "glottal",
+});
 
 /// Opening phase of the Rosenberg pulse, as a fraction of the period.
 const ROSENBERG_OPEN: f64 = 0.40;

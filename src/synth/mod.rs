@@ -58,44 +58,12 @@ pub enum Excitation {
     Pulse,
 }
 
-impl Excitation {
-    /// Every excitation, in the order `--help` lists them.
-    pub const ALL: [Excitation; 4] = [
-        Excitation::Residual,
-        Excitation::Vocoder,
-        Excitation::Noise,
-        Excitation::Pulse,
-    ];
-
-    /// The name used on the command line and in preset files.
-    pub fn name(self) -> &'static str {
-        match self {
-            Excitation::Residual => "residual",
-            Excitation::Vocoder => "vocoder",
-            Excitation::Noise => "noise",
-            Excitation::Pulse => "pulse",
-        }
-    }
-}
-
-impl std::str::FromStr for Excitation {
-    type Err = Error;
-    fn from_str(s: &str) -> Result<Self> {
-        Excitation::ALL
-            .into_iter()
-            .find(|e| e.name().eq_ignore_ascii_case(s))
-            .ok_or_else(|| {
-                Error::invalid(
-                    "excitation",
-                    s,
-                    format!(
-                        "expected one of {}",
-                        Excitation::ALL.map(Excitation::name).join(", ")
-                    ),
-                )
-            })
-    }
-}
+crate::names::named_values!(Excitation, "excitation", {
+    Residual => "residual",
+    Vocoder => "vocoder",
+    Noise => "noise",
+    Pulse => "pulse",
+});
 
 /// How the vocoder mixes pulses and noise.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -109,25 +77,10 @@ pub enum Mix {
     None,
 }
 
-impl Mix {
-    /// The name used on the command line and in preset files.
-    pub fn name(self) -> &'static str {
-        match self {
-            Mix::Bands => "bands",
-            Mix::None => "none",
-        }
-    }
-}
-
-impl std::str::FromStr for Mix {
-    type Err = Error;
-    fn from_str(s: &str) -> Result<Self> {
-        [Mix::Bands, Mix::None]
-            .into_iter()
-            .find(|m| m.name().eq_ignore_ascii_case(s))
-            .ok_or_else(|| Error::invalid("mix", s, "expected bands or none"))
-    }
-}
+crate::names::named_values!(Mix, "mix", {
+    Bands => "bands",
+    None => "none",
+});
 
 /// Everything the synthesizer does to the frames, as plain data (presets are patches of it).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

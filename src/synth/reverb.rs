@@ -11,8 +11,6 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::{Error, Result};
-
 /// Freeverb's comb delays at 44.1 kHz.
 const COMB_DELAYS: [usize; 8] = [1116, 1188, 1277, 1356, 1422, 1491, 1557, 1617];
 /// Freeverb's all-pass delays at 44.1 kHz.
@@ -56,27 +54,15 @@ pub struct ReverbCharacter {
     pub pre_delay_s: f64,
 }
 
+crate::names::named_values!(ReverbKind, "reverb", {
+    None => "none",
+    Room => "room",
+    Hall => "hall",
+    Plate => "plate",
+    Tin => "tin",
+});
+
 impl ReverbKind {
-    /// Every kind.
-    pub const ALL: [ReverbKind; 5] = [
-        ReverbKind::None,
-        ReverbKind::Room,
-        ReverbKind::Hall,
-        ReverbKind::Plate,
-        ReverbKind::Tin,
-    ];
-
-    /// The name used on the command line and in preset files.
-    pub fn name(self) -> &'static str {
-        match self {
-            ReverbKind::None => "none",
-            ReverbKind::Room => "room",
-            ReverbKind::Hall => "hall",
-            ReverbKind::Plate => "plate",
-            ReverbKind::Tin => "tin",
-        }
-    }
-
     /// The kind's delays and defaults.
     pub fn character(self) -> ReverbCharacter {
         let c = |size_scale, room_size, damping, mix, pre_delay_s| ReverbCharacter {
@@ -93,25 +79,6 @@ impl ReverbKind {
             ReverbKind::Plate => c(0.8, 0.75, 0.1, 0.25, 0.0),
             ReverbKind::Tin => c(0.12, 0.6, 0.05, 0.35, 0.0),
         }
-    }
-}
-
-impl std::str::FromStr for ReverbKind {
-    type Err = Error;
-    fn from_str(s: &str) -> Result<Self> {
-        ReverbKind::ALL
-            .into_iter()
-            .find(|k| k.name().eq_ignore_ascii_case(s))
-            .ok_or_else(|| {
-                Error::invalid(
-                    "reverb",
-                    s,
-                    format!(
-                        "expected one of {}",
-                        ReverbKind::ALL.map(ReverbKind::name).join(", ")
-                    ),
-                )
-            })
     }
 }
 
