@@ -15,6 +15,7 @@ use symphonia::core::formats::{FormatOptions, TrackType};
 use symphonia::core::io::MediaSourceStream;
 use symphonia::core::meta::MetadataOptions;
 
+use super::pcm::{PcmFormat, SHORT_READ, wav_fmt_chunk};
 use super::{Audio, MAX_SAMPLE_RATE_HZ, MIN_SAMPLE_RATE_HZ, mix_to_mono};
 use crate::error::{Error, Result};
 
@@ -130,25 +131,13 @@ pub(super) enum WavError {
 /// The format tag of a RIFF/WAVE file's `fmt ` chunk (the sub-format's for
 /// WAVE_FORMAT_EXTENSIBLE), if the chunk can be found.
 fn wav_format_tag(bytes: &[u8]) -> Option<u16> {
-    let mut at = 12usize;
-    while at.checked_add(8)? <= bytes.len() {
-        let id = &bytes[at..at + 4];
-        let size = u32::from_le_bytes(bytes[at + 4..at + 8].try_into().ok()?) as usize;
-        let body = bytes.get(at + 8..)?;
-        if id == b"fmt " {
-            let tag = u16::from_le_bytes(body.get(0..2)?.try_into().ok()?);
-            if tag == 0xFFFE {
-                // The sub-format GUID's first two bytes are the format tag.
-                return body.get(24..26).map(|b| u16::from_le_bytes([b[0], b[1]]));
-            }
-            return Some(tag);
-        }
-        at = at
-            .checked_add(8)?
-            .checked_add(size)?
-            .checked_add(size % 2)?;
+    let body = wav_fmt_chunk(bytes)?;
+    let tag = u16::from_le_bytes(body.get(0..2)?.try_into().ok()?);
+    if tag == 0xFFFE {
+        // The sub-format GUID's first two bytes are the format tag.
+        return body.get(24..26).map(|b| u16::from_le_bytes([b[0], b[1]]));
     }
-    None
+    Some(tag)
 }
 
 /// A WAV format tag as a user would know it.
@@ -240,6 +229,39 @@ fn decode_wav(bytes: &[u8], path: &Path) -> std::result::Result<(Vec<f64>, usize
     // The header's sample count is only a claim: a damaged one can ask for gigabytes. Every
     // sample takes at least one byte of the file, so the file's size bounds what can be read.
     let mut out = Vec::with_capacity(declared.min(bytes.len()));
+    if let Some(pcm) = PcmFormat::of(spec, bytes) {
+        // The data chunk converted in one go: the same values as hound's iterator.
+        let data = &bytes[reader.into_inner().position() as usize..];
+        let available = data.len() / pcm.bytes_per_sample();
+        pcm.convert(
+            &data[..declared.min(available) * pcm.bytes_per_sample()],
+            &mut out,
+        );
+        if available < declared {
+            return Err(fatal(format!(
+                "truncated WAV data: {available} of {declared} samples readable ({SHORT_READ})"
+            )));
+        }
+    } else {
+        hound_samples(reader, &mut out, truncated)?;
+    }
+    if out.len() % channels != 0 {
+        return Err(fatal(format!(
+            "truncated WAV data: {} samples is not a whole number of {channels}-channel frames",
+            out.len()
+        )));
+    }
+    Ok((out, channels, spec.sample_rate))
+}
+
+/// The samples of a layout only hound's own reader knows (or refuses: then the first sample is
+/// the error), one at a time.
+fn hound_samples<R: std::io::Read>(
+    reader: hound::WavReader<R>,
+    out: &mut Vec<f64>,
+    truncated: impl Fn(usize, hound::Error) -> WavError,
+) -> std::result::Result<(), WavError> {
+    let spec = reader.spec();
     match (spec.sample_format, spec.bits_per_sample) {
         (hound::SampleFormat::Float, 32) => {
             for s in reader.into_samples::<f32>() {
@@ -258,13 +280,7 @@ fn decode_wav(bytes: &[u8], path: &Path) -> std::result::Result<(Vec<f64>, usize
             )));
         }
     }
-    if out.len() % channels != 0 {
-        return Err(fatal(format!(
-            "truncated WAV data: {} samples is not a whole number of {channels}-channel frames",
-            out.len()
-        )));
-    }
-    Ok((out, channels, spec.sample_rate))
+    Ok(())
 }
 
 /// Decoded audio frames (samples per channel) always accepted from a compressed file: 2^24,

@@ -5,8 +5,9 @@
 
 use crate::error::{Error, Result};
 
-mod decimate;
+pub(crate) mod decimate;
 mod decode;
+mod pcm;
 mod resample;
 mod stream;
 mod wav;

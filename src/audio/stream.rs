@@ -12,6 +12,7 @@ use std::io::{BufReader, Read};
 use std::path::{Path, PathBuf};
 
 use super::decode::{SymphoniaStream, WavError, is_readable_kind, open_wav};
+use super::pcm::{PcmFormat, SHORT_READ};
 use super::{Audio, mix_to_mono, read_audio};
 use super::{MAX_SAMPLE_RATE_HZ, MIN_SAMPLE_RATE_HZ};
 use crate::error::{Error, Result};
@@ -47,10 +48,33 @@ enum Source {
     },
 }
 
-/// hound's sample iterators for the two sample kinds lpvox reads.
+/// A WAV file's samples: whole blocks converted at once from the file's bytes
+/// ([`PcmFormat`]), or, for layouts only hound knows, hound's sample iterators.
 enum WavSamples {
+    Bulk {
+        file: BufReader<File>,
+        format: PcmFormat,
+        /// Samples of the data chunk not yet read.
+        left: usize,
+        /// The raw bytes of the current block.
+        bytes: Vec<u8>,
+    },
     Float(hound::WavIntoSamples<BufReader<File>, f32>),
     Int(hound::WavIntoSamples<BufReader<File>, i32>, f64),
+}
+
+/// Reads into `buf` until it is full or the file ends; how many bytes arrived.
+fn read_full(file: &mut impl Read, buf: &mut [u8]) -> std::io::Result<usize> {
+    let mut filled = 0;
+    while filled < buf.len() {
+        match file.read(&mut buf[filled..]) {
+            Ok(0) => break,
+            Ok(n) => filled += n,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(e),
+        }
+    }
+    Ok(filled)
 }
 
 impl std::fmt::Debug for AudioStream {
@@ -92,9 +116,18 @@ impl AudioStream {
                 Ok(reader) => {
                     let spec = reader.spec();
                     let declared = reader.len() as usize;
-                    let samples = match spec.sample_format {
-                        hound::SampleFormat::Float => WavSamples::Float(reader.into_samples()),
-                        hound::SampleFormat::Int => WavSamples::Int(
+                    let samples = match (PcmFormat::of(spec, &head), spec.sample_format) {
+                        (Some(format), _) => WavSamples::Bulk {
+                            // hound has read the header: the reader is at the data chunk.
+                            file: reader.into_inner(),
+                            format,
+                            left: declared,
+                            bytes: Vec::new(),
+                        },
+                        (None, hound::SampleFormat::Float) => {
+                            WavSamples::Float(reader.into_samples())
+                        }
+                        (None, hound::SampleFormat::Int) => WavSamples::Int(
                             reader.into_samples(),
                             1.0 / 2f64.powi(i32::from(spec.bits_per_sample) - 1),
                         ),
@@ -235,6 +268,31 @@ impl AudioStream {
                     ),
                 };
                 match samples {
+                    WavSamples::Bulk {
+                        file,
+                        format,
+                        left,
+                        bytes,
+                    } => {
+                        let take = want.min(*left);
+                        let width = format.bytes_per_sample();
+                        bytes.resize(take * width, 0);
+                        let got = read_full(file, bytes).map_err(|e| Error::io(path, e))?;
+                        format.convert(&bytes[..got], &mut self.interleaved);
+                        *left -= take;
+                        if got < bytes.len() {
+                            // As hound's iterator: the samples before the short one are
+                            // counted, and the block is the error.
+                            return Err(Error::Decode {
+                                path: path.clone(),
+                                reason: format!(
+                                    "truncated WAV data: {} of {declared} samples readable \
+                                     ({SHORT_READ})",
+                                    read + got / width
+                                ),
+                            });
+                        }
+                    }
                     WavSamples::Float(it) => {
                         for s in it.take(want) {
                             let v = s.map_err(|e| truncated(read + self.interleaved.len(), e))?;
@@ -329,6 +387,112 @@ mod tests {
                 while stream.read(block, &mut got).unwrap() > 0 {}
                 assert_eq!(got, whole.samples, "{name}, blocks of {block}");
             }
+        }
+    }
+
+    /// A WAV of random words in one of the layouts hound reads, and hound's own values for it
+    /// (its per-sample iterator, scaled as lpvox always has), mixed to mono.
+    fn random_wav(kind: usize, channels: u16, words: &[u32]) -> (Vec<u8>, Vec<f64>) {
+        let (bits, format) = [
+            (8u16, hound::SampleFormat::Int),
+            (16, hound::SampleFormat::Int),
+            (24, hound::SampleFormat::Int),
+            (32, hound::SampleFormat::Int),
+            (32, hound::SampleFormat::Float),
+        ][kind];
+        let spec = hound::WavSpec {
+            channels,
+            sample_rate: 16_000,
+            bits_per_sample: bits,
+            sample_format: format,
+        };
+        let frames = words.len() / usize::from(channels) * usize::from(channels);
+        let mut cursor = std::io::Cursor::new(Vec::new());
+        {
+            let mut w = hound::WavWriter::new(&mut cursor, spec).unwrap();
+            for &word in &words[..frames] {
+                match format {
+                    // Finite floats in ±2 (the exponent's top bits cleared).
+                    hound::SampleFormat::Float => {
+                        w.write_sample(f32::from_bits(word & 0xbfff_ffff)).unwrap()
+                    }
+                    hound::SampleFormat::Int => {
+                        w.write_sample((word as i32) >> (32 - bits)).unwrap()
+                    }
+                }
+            }
+            w.finalize().unwrap();
+        }
+        let bytes = cursor.into_inner();
+        let reader = hound::WavReader::new(std::io::Cursor::new(&bytes)).unwrap();
+        let interleaved: Vec<f64> = match format {
+            hound::SampleFormat::Float => reader
+                .into_samples::<f32>()
+                .map(|s| f64::from(s.unwrap()))
+                .collect(),
+            hound::SampleFormat::Int => {
+                let scale = 1.0 / 2f64.powi(i32::from(bits) - 1);
+                reader
+                    .into_samples::<i32>()
+                    .map(|s| f64::from(s.unwrap()) * scale)
+                    .collect()
+            }
+        };
+        let mono = mix_to_mono(&interleaved, usize::from(channels));
+        (bytes, mono)
+    }
+
+    proptest::proptest! {
+        #![proptest_config(crate::test_support::proptest_config(48))]
+
+        /// The bulk WAV reader, in random block sizes, gives hound's per-sample values bit for
+        /// bit in every layout and channel count, as does the whole-file reader; a file cut
+        /// anywhere in its data is an error naming as many readable samples as hound could read.
+        #[test]
+        fn bulk_wav_blocks_are_hounds_samples_bit_for_bit(
+            kind in 0usize..5,
+            channels in 1u16..4,
+            words in proptest::collection::vec(proptest::prelude::any::<u32>(), 3..2000),
+            blocks in proptest::collection::vec(1usize..700, 1..6),
+            cut in 0.0f64..1.0,
+        ) {
+            let (bytes, want) = random_wav(kind, channels, &words);
+            proptest::prop_assume!(!want.is_empty());
+            let dir = tempfile::tempdir().unwrap();
+            let path = dir.path().join("x.wav");
+            std::fs::write(&path, &bytes).unwrap();
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            let mut stream = AudioStream::open(&path).unwrap();
+            let mut got = Vec::new();
+            let mut i = 0;
+            while stream.read(blocks[i % blocks.len()], &mut got).unwrap() > 0 {
+                i += 1;
+            }
+            proptest::prop_assert_eq!(bits(&got), bits(&want));
+            proptest::prop_assert_eq!(bits(&read_audio(&path).unwrap().samples), bits(&want));
+
+            // Cut inside the data chunk (44-byte or extensible header before it).
+            let header = bytes.len() - want.len() * usize::from(channels)
+                * [1usize, 2, 3, 4, 4][kind];
+            let keep = header + ((bytes.len() - header - 1) as f64 * cut) as usize;
+            std::fs::write(&path, &bytes[..keep]).unwrap();
+            let width = [1usize, 2, 3, 4, 4][kind];
+            let readable = (keep - header) / width;
+            let declared = want.len() * usize::from(channels);
+            let message = format!("{readable} of {declared} samples readable");
+            let mut stream = AudioStream::open(&path).unwrap();
+            let mut out = Vec::new();
+            let mut i = 0;
+            let err = loop {
+                match stream.read(blocks[i % blocks.len()], &mut out) {
+                    Ok(0) => panic!("a truncated file streamed to the end"),
+                    Ok(_) => i += 1,
+                    Err(e) => break e.to_string(),
+                }
+            };
+            proptest::prop_assert!(err.contains(&message), "{} / {}", err, message);
+            let whole = read_audio(&path).unwrap_err().to_string();
+            proptest::prop_assert!(whole.contains(&message), "{} / {}", whole, message);
         }
     }
 
