@@ -59,7 +59,8 @@ pub(crate) fn decimate(x: &[f64], m: usize) -> Vec<f64> {
     y
 }
 
-/// Σ a_i b_i with four partial sums (vectorises).
+/// Σ a_i b_i with four partial sums (vectorises), reduced as ((s₀ + s₁) + s₂) + s₃, then the
+/// tail added in order. [`dot_rows`] computes the same sums, bit for bit.
 fn dot(a: &[f64], b: &[f64]) -> f64 {
     let mut acc = [0.0f64; 4];
     let chunks = a.len() / 4;
@@ -73,6 +74,66 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
         s += a[i] * b[i];
     }
     s
+}
+
+/// Outputs computed together by [`dot_rows`]: independent accumulator chains, so the
+/// additions pipeline and each load of the taps serves them all.
+const ROWS: usize = 4;
+
+/// `out[j] = dot(h, &x[j · stride..][..h.len()])` for every j: the decimating FIR at
+/// consecutive kept outputs (stride m), with exactly [`dot`]'s products and summation order, so
+/// the results are bit-identical to it. Compiled for AVX2 where the CPU has it (each row's four
+/// partial sums are one 256-bit register; Rust never fuses a multiply and an add, so the
+/// arithmetic is the same IEEE operations either way).
+fn dot_rows(h: &[f64], x: &[f64], stride: usize, out: &mut [f64]) {
+    assert!(out.is_empty() || x.len() >= (out.len() - 1) * stride + h.len());
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has the feature the function is compiled for (checked just above).
+        unsafe { dot_rows_avx2(h, x, stride, out) };
+        return;
+    }
+    dot_rows_kernel(h, x, stride, out);
+}
+
+/// [`dot_rows_kernel`] compiled for AVX2 (not FMA: a fused multiply-add would change bits).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn dot_rows_avx2(h: &[f64], x: &[f64], stride: usize, out: &mut [f64]) {
+    dot_rows_kernel(h, x, stride, out);
+}
+
+#[inline(always)]
+fn dot_rows_kernel(h: &[f64], x: &[f64], stride: usize, out: &mut [f64]) {
+    let taps = h.len();
+    let body = taps / 4 * 4;
+    let mut blocks = out.chunks_exact_mut(ROWS);
+    let mut j = 0;
+    for block in &mut blocks {
+        let rows: [&[f64]; ROWS] = std::array::from_fn(|r| &x[(j + r) * stride..][..taps]);
+        let mut acc = [[0.0f64; 4]; ROWS];
+        for c in (0..body).step_by(4) {
+            let hc = &h[c..c + 4];
+            for r in 0..ROWS {
+                let xc = &rows[r][c..c + 4];
+                for l in 0..4 {
+                    acc[r][l] += hc[l] * xc[l];
+                }
+            }
+        }
+        for r in 0..ROWS {
+            let mut s = acc[r][0] + acc[r][1] + acc[r][2] + acc[r][3];
+            for i in body..taps {
+                s += h[i] * rows[r][i];
+            }
+            block[r] = s;
+        }
+        j += ROWS;
+    }
+    for o in blocks.into_remainder() {
+        *o = dot(h, &x[j * stride..][..taps]);
+        j += 1;
+    }
 }
 
 /// Decimation by an integer factor a block at a time: y[n] = Σ_k h[k] x[n m + half − k] (the
@@ -133,9 +194,19 @@ impl StreamDecimator {
     pub(crate) fn push(&mut self, input: &[f64], out: &mut Vec<f64>) {
         self.buf.extend_from_slice(input);
         let end = self.base + self.buf.len();
-        while self.next * self.m + self.half < end {
+        // The first outputs reach before the signal (zeros there): one at a time.
+        while self.next * self.m < self.half && self.next * self.m + self.half < end {
             out.push(self.output(None));
             self.next += 1;
+        }
+        // The rest whose span has arrived, all inside the signal: together.
+        if self.next * self.m + self.half < end {
+            let count = (end - 1 - self.half) / self.m + 1 - self.next;
+            let from = self.next * self.m - self.half - self.base;
+            let at = out.len();
+            out.resize(at + count, 0.0);
+            dot_rows(&self.h, &self.buf[from..], self.m, &mut out[at..]);
+            self.next += count;
         }
         // Keep what the next output reads.
         let keep = (self.next * self.m).saturating_sub(self.half);
@@ -202,6 +273,31 @@ mod tests {
             let y = decimate(&sine(5000.0, rate_in, 8000 * m), m);
             let (amp, _) = fit(&y, 3000.0, 8000.0);
             assert!(amp < 10f64.powf(-50.0 / 20.0), "m {m}: alias at {amp}");
+        }
+    }
+
+    #[test]
+    fn rows_of_dot_products_are_each_dot_bit_for_bit_in_both_builds() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand::rngs::ChaCha8Rng::seed_from_u64(11);
+        for taps in [1usize, 3, 4, 5, 33, 65, 257] {
+            for stride in [1usize, 2, 3, 8] {
+                for rows in [0usize, 1, 3, 4, 5, 9] {
+                    let h: Vec<f64> = (0..taps).map(|_| rng.random_range(-1.0..1.0)).collect();
+                    let len = rows.saturating_sub(1) * stride + taps;
+                    let x: Vec<f64> = (0..len).map(|_| rng.random_range(-1.0..1.0)).collect();
+                    let want: Vec<u64> = (0..rows)
+                        .map(|j| dot(&h, &x[j * stride..][..taps]).to_bits())
+                        .collect();
+                    let mut portable = vec![0.0; rows];
+                    dot_rows_kernel(&h, &x, stride, &mut portable);
+                    let mut chosen = vec![0.0; rows];
+                    dot_rows(&h, &x, stride, &mut chosen);
+                    let bits = |v: &[f64]| v.iter().map(|y| y.to_bits()).collect::<Vec<_>>();
+                    assert_eq!(bits(&portable), want, "{taps} taps, stride {stride}");
+                    assert_eq!(bits(&chosen), want, "{taps} taps, stride {stride}");
+                }
+            }
         }
     }
 
