@@ -171,6 +171,8 @@ pub struct FrameWriter<W: Write> {
     /// CSV rows with formants, and the most formants in a row so far.
     spool: Option<(io::BufWriter<std::fs::File>, usize)>,
     line: String,
+    /// One JSON frame's bytes, reused.
+    json: Vec<u8>,
 }
 
 impl<W: Write> FrameWriter<W> {
@@ -205,6 +207,7 @@ impl<W: Write> FrameWriter<W> {
             frames: 0,
             spool,
             line: String::new(),
+            json: Vec::new(),
         })
     }
 
@@ -219,9 +222,20 @@ impl<W: Write> FrameWriter<W> {
                     frame,
                     formants: formant_list,
                 };
-                let text = serde_json::to_string_pretty(&record).map_err(io::Error::other)?;
-                let sep = if self.frames == 0 { "\n" } else { ",\n" };
-                write!(self.out, "{sep}{}", indent(&text, 4, true))?;
+                // serde_json's pretty layout, two levels in (the document's "frames" array),
+                // serialised straight into a reused buffer: the bytes of
+                // `indent(&to_string_pretty(record), 4, true)` without the two strings.
+                self.json.clear();
+                let sep: &[u8] = if self.frames == 0 {
+                    b"\n    "
+                } else {
+                    b",\n    "
+                };
+                self.json.extend_from_slice(sep);
+                let mut ser =
+                    serde_json::Serializer::with_formatter(&mut self.json, NestedPretty::at(2));
+                record.serialize(&mut ser).map_err(io::Error::other)?;
+                self.out.write_all(&self.json)?;
             }
             FrameFormat::Csv => {
                 self.line.clear();
@@ -282,6 +296,97 @@ impl<W: Write> FrameWriter<W> {
         }
         self.out.flush()?;
         Ok(self.out)
+    }
+}
+
+/// serde_json's `PrettyFormatter` (two-space indent) starting `depth` levels in: a value
+/// written with it is the pretty text of the value with every line but the first indented by
+/// `2 · depth` spaces.
+struct NestedPretty {
+    depth: usize,
+    has_value: bool,
+}
+
+impl NestedPretty {
+    fn at(depth: usize) -> Self {
+        NestedPretty {
+            depth,
+            has_value: false,
+        }
+    }
+
+    fn newline_indent<W: ?Sized + io::Write>(&self, w: &mut W) -> io::Result<()> {
+        w.write_all(b"\n")?;
+        for _ in 0..self.depth {
+            w.write_all(b"  ")?;
+        }
+        Ok(())
+    }
+}
+
+impl serde_json::ser::Formatter for NestedPretty {
+    fn begin_array<W: ?Sized + io::Write>(&mut self, w: &mut W) -> io::Result<()> {
+        self.depth += 1;
+        self.has_value = false;
+        w.write_all(b"[")
+    }
+
+    fn end_array<W: ?Sized + io::Write>(&mut self, w: &mut W) -> io::Result<()> {
+        self.depth -= 1;
+        if self.has_value {
+            self.newline_indent(w)?;
+        }
+        w.write_all(b"]")
+    }
+
+    fn begin_array_value<W: ?Sized + io::Write>(
+        &mut self,
+        w: &mut W,
+        first: bool,
+    ) -> io::Result<()> {
+        if !first {
+            w.write_all(b",")?;
+        }
+        self.newline_indent(w)
+    }
+
+    fn end_array_value<W: ?Sized + io::Write>(&mut self, _: &mut W) -> io::Result<()> {
+        self.has_value = true;
+        Ok(())
+    }
+
+    fn begin_object<W: ?Sized + io::Write>(&mut self, w: &mut W) -> io::Result<()> {
+        self.depth += 1;
+        self.has_value = false;
+        w.write_all(b"{")
+    }
+
+    fn end_object<W: ?Sized + io::Write>(&mut self, w: &mut W) -> io::Result<()> {
+        self.depth -= 1;
+        if self.has_value {
+            self.newline_indent(w)?;
+        }
+        w.write_all(b"}")
+    }
+
+    fn begin_object_key<W: ?Sized + io::Write>(
+        &mut self,
+        w: &mut W,
+        first: bool,
+    ) -> io::Result<()> {
+        if !first {
+            w.write_all(b",")?;
+        }
+        self.newline_indent(w)
+    }
+
+    fn begin_object_value<W: ?Sized + io::Write>(&mut self, w: &mut W) -> io::Result<()> {
+        w.write_all(b": ")
+    }
+
+    fn end_object_value<W: ?Sized + io::Write>(&mut self, _: &mut W) -> io::Result<()> {
+        self.has_value = true;
+        Ok(())
     }
 }
 
