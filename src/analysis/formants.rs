@@ -49,7 +49,8 @@ pub fn lpc_roots(coefficients: &[f64]) -> Vec<Complex<f64>> {
         let mut max_step = 0.0f64;
         for i in 0..degree {
             let (p, dp) = eval(z[i]);
-            if p.norm() == 0.0 {
+            // |p| = 0 exactly when both parts are (hypot is zero only there).
+            if p.re == 0.0 && p.im == 0.0 {
                 continue;
             }
             let ratio = p / dp;
@@ -57,7 +58,7 @@ pub fn lpc_roots(coefficients: &[f64]) -> Vec<Complex<f64>> {
             for j in 0..degree {
                 if j != i {
                     let d = z[i] - z[j];
-                    if d.norm() > 1e-300 {
+                    if norm_exceeds_1e_300(d) {
                         sum += Complex::new(1.0, 0.0) / d;
                     }
                 }
@@ -84,6 +85,25 @@ pub fn lpc_roots(coefficients: &[f64]) -> Vec<Complex<f64>> {
         }
     }
     z
+}
+
+/// `d.norm() > 1e-300` with the same answer for every `d`, but without the `hypot` call
+/// (once per root pair and iteration, it was half the time of `analyze --formants`) except in
+/// a sliver near the threshold. A correctly or faithfully rounded hypot is never below
+/// max(|re|, |im|) (that is a float no larger than the true value), and never above
+/// √2 · max rounded, so outside (7e−301, 1e−300] the max alone decides.
+#[inline]
+fn norm_exceeds_1e_300(d: Complex<f64>) -> bool {
+    let (x, y) = (d.re.abs(), d.im.abs());
+    if x.is_nan() || y.is_nan() {
+        d.norm() > 1e-300
+    } else if x > 1e-300 || y > 1e-300 {
+        true
+    } else if x < 7e-301 && y < 7e-301 {
+        false
+    } else {
+        d.norm() > 1e-300
+    }
 }
 
 /// Formants of one frame, ascending in frequency: roots with 50 Hz < f < fs/2 − 50 Hz.
@@ -163,6 +183,42 @@ mod tests {
         for (g, w) in got.iter().zip(&want) {
             assert!((g.frequency - w.frequency).abs() < 1e-6, "{g:?} vs {w:?}");
             assert!((g.bandwidth - w.bandwidth).abs() < 1e-6, "{g:?} vs {w:?}");
+        }
+    }
+
+    #[test]
+    fn the_norm_test_without_hypot_agrees_with_hypot_everywhere() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand::rngs::ChaCha8Rng::seed_from_u64(23);
+        let specials = [
+            0.0,
+            -0.0,
+            1e-300,
+            -1e-300,
+            7e-301,
+            7.0710678118654e-301,
+            7.0710678118655e-301,
+            9.9e-301,
+            5e-324,
+            f64::MIN_POSITIVE,
+            1.0,
+            f64::MAX,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+        ];
+        let mut values: Vec<f64> = specials.to_vec();
+        // Around the threshold on both sides, and across the whole range.
+        for _ in 0..4000 {
+            values.push(rng.random_range(5e-301..1.5e-300));
+            values.push(10f64.powf(rng.random_range(-320.0..10.0)));
+        }
+        for (i, &re) in values.iter().enumerate() {
+            for &im in values.iter().skip(i % 97).step_by(97).chain(&specials) {
+                for d in [Complex::new(re, im), Complex::new(-im, re)] {
+                    assert_eq!(norm_exceeds_1e_300(d), d.norm() > 1e-300, "{d:?}");
+                }
+            }
         }
     }
 
