@@ -132,6 +132,12 @@ pub mod preview;
 pub mod synth;
 mod tail;
 
+// The hot kernels beside their naive references, for `benches/kernels.rs` only.
+#[cfg(any(test, feature = "bench-kernels"))]
+#[doc(hidden)]
+#[allow(missing_docs)]
+pub mod bench_kernels;
+
 pub use analysis::{Analysis, AnalysisConfig, Analyzer, Frame, WindowKind};
 pub use audio::{Audio, read_audio};
 pub use error::{Error, Result};
