@@ -97,6 +97,8 @@ fn main() {
     let mut out = Vec::new();
     let fast = common::median_time(15, || k::decimate(&at16, 2, 4096, &mut out));
     let naive = common::median_time(15, || k::naive_decimate(&at16, 2, &mut out));
+    let previous = common::median_time(15, || k::previous_decimate(&at16, 2));
     common::report("decimate by 2 (65 taps), streamed", fast, audio_s);
+    common::report("  one dot per output (previous form)", previous, audio_s);
     common::report("  naive (full convolution, every 2nd)", naive, audio_s);
 }

@@ -84,6 +84,12 @@ pub fn decimate(x: &[f64], m: usize, block: usize, out: &mut Vec<f64>) {
     decimator.finish(out);
 }
 
+/// The same decimation over the whole signal, one dot product per kept output (the
+/// decimator's form before its outputs were computed four at a time); bit-identical to it.
+pub fn previous_decimate(x: &[f64], m: usize) -> Vec<f64> {
+    crate::audio::decimate::decimate(x, m)
+}
+
 /// The same decimation from the definition: the full-rate convolution y = h ∗ x, then every
 /// m-th sample kept (what a polyphase or output-only form avoids).
 pub fn naive_decimate(x: &[f64], m: usize, out: &mut Vec<f64>) {
@@ -144,6 +150,7 @@ mod tests {
             let (mut fast, mut slow) = (Vec::new(), Vec::new());
             decimate(&x, m, 77, &mut fast);
             naive_decimate(&x, m, &mut slow);
+            assert_eq!(fast, previous_decimate(&x, m));
             assert_eq!(fast.len(), slow.len());
             for (f, s) in fast.iter().zip(&slow) {
                 assert!((f - s).abs() < 1e-12, "{f} vs {s}");

@@ -29,8 +29,9 @@ pub(crate) fn decimation_filter(m: usize) -> Vec<f64> {
 }
 
 /// Decimates `x` by `m` with [`decimation_filter`]: y[n] = Σ_k h[k] x[n m + half − k] (the
-/// filter centred on input n m), zeros outside the input; ⌈len / m⌉ outputs.
-#[cfg(test)]
+/// filter centred on input n m), zeros outside the input; ⌈len / m⌉ outputs. One [`dot`] per
+/// output: the form the stream had before [`dot_rows`], kept as its reference.
+#[cfg(any(test, feature = "bench-kernels"))]
 pub(crate) fn decimate(x: &[f64], m: usize) -> Vec<f64> {
     if m <= 1 {
         return x.to_vec();
@@ -96,11 +97,44 @@ fn dot_rows(h: &[f64], x: &[f64], stride: usize, out: &mut [f64]) {
     dot_rows_kernel(h, x, stride, out);
 }
 
-/// [`dot_rows_kernel`] compiled for AVX2 (not FMA: a fused multiply-add would change bits).
+/// [`dot_rows_kernel`] in AVX2 intrinsics: each row's four partial sums are one 256-bit
+/// register, multiplied and added as separate IEEE operations (no FMA, which would change bits),
+/// then reduced in [`dot`]'s order.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn dot_rows_avx2(h: &[f64], x: &[f64], stride: usize, out: &mut [f64]) {
-    dot_rows_kernel(h, x, stride, out);
+    use std::arch::x86_64::{__m256d, _mm256_add_pd, _mm256_loadu_pd, _mm256_mul_pd};
+    use std::arch::x86_64::{_mm256_setzero_pd, _mm256_storeu_pd};
+    let taps = h.len();
+    let body = taps / 4 * 4;
+    let rows = out.len() / ROWS * ROWS;
+    for j in (0..rows).step_by(ROWS) {
+        let rows: [&[f64]; ROWS] = std::array::from_fn(|r| &x[(j + r) * stride..][..taps]);
+        let mut acc: [__m256d; ROWS] = [_mm256_setzero_pd(); ROWS];
+        for c in (0..body).step_by(4) {
+            // SAFETY: c + 4 <= body <= taps, the length of h and of every row.
+            unsafe {
+                let hc = _mm256_loadu_pd(h.as_ptr().add(c));
+                for r in 0..ROWS {
+                    let xc = _mm256_loadu_pd(rows[r].as_ptr().add(c));
+                    acc[r] = _mm256_add_pd(acc[r], _mm256_mul_pd(hc, xc));
+                }
+            }
+        }
+        for r in 0..ROWS {
+            let mut lanes = [0.0f64; 4];
+            // SAFETY: `lanes` holds four f64.
+            unsafe { _mm256_storeu_pd(lanes.as_mut_ptr(), acc[r]) };
+            let mut s = lanes[0] + lanes[1] + lanes[2] + lanes[3];
+            for i in body..taps {
+                s += h[i] * rows[r][i];
+            }
+            out[j + r] = s;
+        }
+    }
+    for j in rows..out.len() {
+        out[j] = dot(h, &x[j * stride..][..taps]);
+    }
 }
 
 #[inline(always)]
