@@ -31,6 +31,7 @@ mod residual;
 mod reverb;
 mod stream;
 mod vocoder;
+mod wsola;
 
 use serde::{Deserialize, Serialize};
 

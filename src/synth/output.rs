@@ -7,7 +7,7 @@
 use super::bands::HighPass;
 use super::lattice::{LatticeSynthesis, StageCoefficients};
 use super::queue::FrameQueue;
-use super::residual::block_position;
+use super::residual::{block_position, block_source};
 use super::reverb::{Reverb, ReverbStream};
 use super::{COEFFICIENT_BLOCK, Excitation, ReverbKind, SYNTHETIC_HIGH_PASS_HZ, SynthConfig};
 use crate::tail::Tail;
@@ -66,6 +66,7 @@ impl OutputStage {
         &mut self,
         frames: &FrameQueue,
         excitation: &Tail,
+        positions: Option<&Tail>,
         final_end: usize,
         len: usize,
         out: &mut Vec<f64>,
@@ -80,7 +81,20 @@ impl OutputStage {
             if start >= end || end > final_end {
                 break;
             }
-            let Some(at) = frames.locate(block_position(self.block, self.tempo)) else {
+            // Re-timed by WSOLA, the block's coefficients are those of the source position its
+            // middle sample came from: a piece of residual is filtered as where it was taken.
+            let pos = match positions {
+                Some(p) => {
+                    let c = if frames.finished {
+                        block_source(self.block, len)
+                    } else {
+                        start + COEFFICIENT_BLOCK / 2
+                    };
+                    p.data[c - p.base]
+                }
+                None => block_position(self.block, self.tempo),
+            };
+            let Some(at) = frames.locate(pos) else {
                 break;
             };
             let (a, b) = (frames.get(at.m0), frames.get(at.m1));

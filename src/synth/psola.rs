@@ -327,17 +327,40 @@ pub(crate) fn overlap_add(
     len: usize,
     period_scale: impl Fn(f64) -> f64,
 ) -> Vec<f64> {
+    overlap_add_with_positions(residual, marks, rate_hz, tempo, len, period_scale).0
+}
+
+/// [`overlap_add`] and the source position of every output sample
+/// ([`SourceSums::position_of`]).
+#[cfg(test)]
+pub(crate) fn overlap_add_with_positions(
+    residual: &[f64],
+    marks: &[Mark],
+    rate_hz: f64,
+    tempo: f64,
+    len: usize,
+    period_scale: impl Fn(f64) -> f64,
+) -> (Vec<f64>, Vec<f64>) {
     let mut out = vec![0.0; len];
+    let mut position = vec![0.0; len];
+    let mut weight = vec![0.0; len];
     let mut ola = OverlapAdd::new();
     while let Next::Segment(segment, next) =
         ola.next(marks, 0, true, len, true, rate_hz, tempo, |p| {
             Some(period_scale(p))
         })
     {
-        add_segment(residual, 0, &segment, &mut out, 0);
+        let mut sums = SourceSums {
+            position: &mut position,
+            weight: &mut weight,
+        };
+        add_segment(residual, 0, &segment, &mut out, &mut sums, 0);
         ola = next;
     }
-    out
+    let positions = (0..len)
+        .map(|n| SourceSums::position_of(position[n], weight[n], n, tempo))
+        .collect();
+    (out, positions)
 }
 
 /// The state of [`overlap_add`] between synthesis marks, so a stream can lay them as the marks,
@@ -479,9 +502,28 @@ impl OverlapAdd {
     }
 }
 
+/// Where the output samples come from: Σ w·s and Σ w over the windows w that cover each (s the
+/// source sample read), over the same samples as the output.
+pub(crate) struct SourceSums<'a> {
+    pub(crate) position: &'a mut [f64],
+    pub(crate) weight: &'a mut [f64],
+}
+
+impl SourceSums<'_> {
+    /// The source position of output sample `n` from its sums: the window-weighted mean of the
+    /// samples it was made of, or `n · tempo` where no window reaches.
+    pub(crate) fn position_of(position: f64, weight: f64, n: usize, tempo: f64) -> f64 {
+        if weight > 1e-6 {
+            position / weight
+        } else {
+            n as f64 * tempo
+        }
+    }
+}
+
 /// Adds `segment` to `out`, which holds output samples `out_base..` (samples past its end are
-/// left out). `residual` holds the residual samples `residual_base..`; the residual's length is
-/// taken as `residual_base + residual.len()`. Returns how many samples it could not add because
+/// left out), and its source positions to `source` (over the same samples). `residual` holds
+/// the residual samples `residual_base..`; the residual's length is taken as `residual_base + residual.len()`. Returns how many samples it could not add because
 /// they lie before `out_base` or read residual before `residual_base` (0 when the caller keeps
 /// what later marks reach).
 pub(crate) fn add_segment(
@@ -489,6 +531,7 @@ pub(crate) fn add_segment(
     residual_base: usize,
     segment: &Segment,
     out: &mut [f64],
+    source: &mut SourceSums<'_>,
     out_base: usize,
 ) -> usize {
     let Segment {
@@ -529,6 +572,8 @@ pub(crate) fn add_segment(
             r(i)
         };
         out[n - out_base] += gain * w * v;
+        source.position[n - out_base] += w * s;
+        source.weight[n - out_base] += w;
     }
     missed
 }

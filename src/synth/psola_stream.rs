@@ -14,10 +14,16 @@
 //! * **Output**: synthesis marks are laid in non-decreasing output time and no window reaches
 //!   back more than [`psola::MAX_HALF_WINDOW_S`], so an excitation sample is final once the last
 //!   laid mark is that far (plus a sample) past it.
+//!
+//! A tempo change with the pitch kept is re-timed by WSOLA instead ([`super::wsola`]): a frame
+//! is laid once the signal and residual around its search range have arrived, the output below
+//! the next frame's start is final, and each sample's source position is handed on with it, so
+//! the synthesis filter takes the coefficients of where the residual came from.
 
 use std::collections::VecDeque;
 
-use super::psola::{self, Mark, MarkTrack, Next, OverlapAdd};
+use super::psola::{self, Mark, MarkTrack, Next, OverlapAdd, SourceSums};
+use super::wsola::{self, Wsola};
 use crate::analysis::FrameGrid;
 use crate::tail::Tail;
 
@@ -36,7 +42,18 @@ pub(crate) struct PsolaStream {
     done: bool,
     /// The re-timed residual; samples below `emitted` are handed on.
     out: Tail,
+    /// Over the same samples as `out`: Σ w·s and Σ w of the windows w over each (s the source
+    /// sample read), for the source position the synthesis filter follows.
+    source_position: Tail,
+    source_weight: Tail,
+    /// The lowest source position any sample not yet handed on reads: (output end, lowest
+    /// source sample) of each laid segment still reaching past `emitted`.
+    pending: VecDeque<(usize, f64)>,
     emitted: usize,
+    /// A tempo change with the pitch kept is re-timed by WSOLA instead, which reads the
+    /// signal (`signal`) for the waveform similarity.
+    wsola: Option<Wsola>,
+    signal: Tail,
     /// Samples a segment could not add because they were handed on or forgotten already (the
     /// bounds above make it 0; the tests check it).
     pub(crate) missed: usize,
@@ -44,8 +61,8 @@ pub(crate) struct PsolaStream {
 
 impl PsolaStream {
     /// A stream at `rate_hz` on the frame grid `grid`, output sample n
-    /// reading the source around n · `tempo`.
-    pub(crate) fn new(rate_hz: f64, grid: FrameGrid, tempo: f64) -> Self {
+    /// reading the source around n · `tempo`; `keeps_pitch`: re-timed by WSOLA.
+    pub(crate) fn new(rate_hz: f64, grid: FrameGrid, tempo: f64, keeps_pitch: bool) -> Self {
         PsolaStream {
             rate_hz,
             tempo,
@@ -57,25 +74,60 @@ impl PsolaStream {
             ola: OverlapAdd::new(),
             done: false,
             out: Tail::default(),
+            source_position: Tail::default(),
+            source_weight: Tail::default(),
+            pending: VecDeque::new(),
             emitted: 0,
+            wsola: keeps_pitch.then(|| Wsola::new(rate_hz, tempo)),
+            signal: Tail::default(),
             missed: 0,
         }
     }
 
     /// Adds the next frame's hop `start..end` and F0.
     pub(crate) fn push_frame(&mut self, start: usize, end: usize, f0_hz: Option<f64>) {
-        self.track.push_frame(start, end, f0_hz);
+        if self.wsola.is_none() {
+            self.track.push_frame(start, end, f0_hz);
+        }
+    }
+
+    /// Whether the synthesis filter should follow the source positions handed on (WSOLA; the
+    /// PSOLA periods are filtered at n · tempo).
+    pub(crate) fn follows_source(&self) -> bool {
+        self.wsola.is_some()
+    }
+
+    /// Adds the next hop of the analysed signal (read by WSOLA's similarity).
+    pub(crate) fn push_signal(&mut self, hop: &[f64]) {
+        if self.wsola.is_some() {
+            self.signal.data.extend_from_slice(hop);
+        }
     }
 
     /// The earliest source position (samples) at which later synthesis marks ask for the period
     /// scale.
     pub(crate) fn earliest_source(&self) -> f64 {
+        if self.wsola.is_some() {
+            return self.earliest_read();
+        }
         let j = self.ola.j;
         if j >= self.marks_base && j < self.marks_base + self.marks.len() {
             self.marks[j - self.marks_base].position
         } else {
             self.track.keep_from() as f64
         }
+    }
+
+    /// The earliest source position any output sample not yet handed on may come from (the
+    /// filter coefficients there must be kept): later segments read at most
+    /// [`psola::MAX_HALF_WINDOW_S`] before their mark.
+    pub(crate) fn earliest_read(&self) -> f64 {
+        if let Some(w) = &self.wsola {
+            let later = w.earliest_read() as f64 - 1.0;
+            return self.pending.iter().fold(later, |m, &(_, s)| m.min(s));
+        }
+        let later = self.earliest_source() - psola::MAX_HALF_WINDOW_S * self.rate_hz - 1.0;
+        self.pending.iter().fold(later, |m, &(_, s)| m.min(s))
     }
 
     /// Lays every synthesis mark that can be laid and moves the final re-timed samples to
@@ -90,7 +142,11 @@ impl PsolaStream {
         len: usize,
         period_scale: impl Fn(f64) -> Option<f64>,
         excitation: &mut Tail,
+        positions: &mut Tail,
     ) -> usize {
+        if self.wsola.is_some() {
+            return self.advance_wsola(finished, len, excitation, positions);
+        }
         let residual_base = self.residual.base;
         let residual_end = self.residual.end();
         if !self.marks_complete {
@@ -130,9 +186,24 @@ impl PsolaStream {
                     let held = self.emitted.max(self.out.base);
                     let out_end = self.out.end().max(held);
                     self.out.cover(out_end);
-                    let out = &mut self.out.data[held - self.out.base..];
-                    self.missed +=
-                        psola::add_segment(&self.residual.data, residual_base, &segment, out, held);
+                    self.source_position.cover(out_end);
+                    self.source_weight.cover(out_end);
+                    let from = held - self.out.base;
+                    let out = &mut self.out.data[from..];
+                    let mut sums = SourceSums {
+                        position: &mut self.source_position.data[from..],
+                        weight: &mut self.source_weight.data[from..],
+                    };
+                    self.missed += psola::add_segment(
+                        &self.residual.data,
+                        residual_base,
+                        &segment,
+                        out,
+                        &mut sums,
+                        held,
+                    );
+                    let reach = (segment.centre - segment.halves.0).floor() - 1.0;
+                    self.pending.push_back((out_end, reach.max(0.0)));
                     self.ola = state;
                 }
             }
@@ -144,16 +215,7 @@ impl PsolaStream {
             let b = (self.ola.last_t - reach).floor();
             if b > 0.0 { (b as usize).min(len) } else { 0 }
         };
-        let from = self.emitted;
-        if bound > from {
-            self.out.cover(bound);
-            excitation.cover(bound);
-            excitation.data[from - excitation.base..bound - excitation.base]
-                .copy_from_slice(self.out.slice(from, bound));
-            self.emitted = bound;
-        }
-        // Forget what no later mark or segment reads.
-        self.out.forget_below(self.emitted);
+        self.emit(bound, excitation, positions);
         let j = self.ola.j;
         while self.marks_base + 1 < j && !self.marks.is_empty() {
             self.marks.pop_front();
@@ -170,6 +232,119 @@ impl PsolaStream {
         let keep = segments_from.min(self.track.keep_from());
         self.residual.forget_below(keep);
         self.emitted
+    }
+
+    /// [`Self::advance`] for WSOLA: lays every frame whose signal and residual are in.
+    fn advance_wsola(
+        &mut self,
+        finished: bool,
+        len: usize,
+        excitation: &mut Tail,
+        positions: &mut Tail,
+    ) -> usize {
+        let Some(w) = &mut self.wsola else {
+            return self.emitted;
+        };
+        // Once finished, both end with the input (zeros past it).
+        let known = self.signal.end().min(self.residual.end());
+        let signal = &self.signal;
+        let residual = &self.residual;
+        while !(finished && w.done(len)) {
+            let (lo, hi) = w.needs();
+            if !finished && (hi > known as isize || w.done(len)) {
+                break;
+            }
+            debug_assert!(lo < 0 || lo as usize >= signal.base.min(residual.base));
+            let frame = w.lay(|n| {
+                if n >= 0 && (n as usize) >= signal.base && (n as usize) < signal.end() {
+                    signal.data[n as usize - signal.base]
+                } else {
+                    0.0
+                }
+            });
+            let hi_out = frame.at + w.frame as isize;
+            if hi_out > 0 {
+                self.out.cover(hi_out as usize);
+            }
+            let held = self.emitted.max(self.out.base);
+            let out_end = self.out.end().max(held);
+            self.out.cover(out_end);
+            self.source_position.cover(out_end);
+            self.source_weight.cover(out_end);
+            let from = held - self.out.base;
+            let mut sums = SourceSums {
+                position: &mut self.source_position.data[from..],
+                weight: &mut self.source_weight.data[from..],
+            };
+            if frame.at < held as isize {
+                // Only the start of the first frame lies before the output: never a sample
+                // handed on.
+                debug_assert!(held == 0 || frame.at + (w.frame as isize) <= held as isize);
+            }
+            wsola::add_frame(
+                &residual.data,
+                residual.base,
+                if finished { residual.end() } else { usize::MAX },
+                &w.window,
+                frame,
+                &mut self.out.data[from..],
+                &mut sums,
+                held,
+            );
+            self.pending
+                .push_back((out_end, (frame.source - 1).max(0) as f64));
+        }
+        let bound = if finished && w.done(len) {
+            len
+        } else {
+            (w.final_below().max(0) as usize).min(len)
+        };
+        let keep = w.earliest_read().max(0) as usize;
+        self.emit(bound, excitation, positions);
+        self.residual.forget_below(keep);
+        self.signal.forget_below(keep);
+        self.emitted
+    }
+
+    /// Hands the re-timed samples `emitted..bound` on to `excitation`, their source positions
+    /// to `positions`, and forgets what no later frame or segment writes.
+    fn emit(&mut self, bound: usize, excitation: &mut Tail, positions: &mut Tail) {
+        let from = self.emitted;
+        if bound > from {
+            self.out.cover(bound);
+            self.source_position.cover(bound);
+            self.source_weight.cover(bound);
+            excitation.cover(bound);
+            excitation.data[from - excitation.base..bound - excitation.base]
+                .copy_from_slice(self.out.slice(from, bound));
+            positions.cover(bound);
+            for n in from..bound {
+                let i = n - self.out.base;
+                positions.data[n - positions.base] = SourceSums::position_of(
+                    self.source_position.data[i],
+                    self.source_weight.data[i],
+                    n,
+                    self.tempo,
+                );
+            }
+            self.emitted = bound;
+        }
+        while self
+            .pending
+            .front()
+            .is_some_and(|&(end, _)| end <= self.emitted)
+        {
+            self.pending.pop_front();
+        }
+        self.out.forget_below(self.emitted);
+        // The sums cover the samples `out` does and forget with it.
+        if self.source_position.base < self.out.base {
+            let drop = self.out.base - self.source_position.base;
+            self.source_position.data.drain(..drop);
+            self.source_weight.data.drain(..drop);
+            self.source_position.base = self.out.base;
+            self.source_weight.base = self.out.base;
+        }
     }
 }
 
@@ -242,15 +417,16 @@ mod tests {
             let len = (residual.len() as f64 / tempo).round() as usize;
             let scale_at = |_: f64| scale;
             let expected = psola::overlap_add(&residual, &marks, rate, tempo, len, scale_at);
-            let mut stream = PsolaStream::new(rate, grid, tempo);
+            let mut stream = PsolaStream::new(rate, grid, tempo, false);
             let mut got = Tail::default();
+            let mut positions = Tail::default();
             for &(s, e, f0) in &frames {
                 stream.push_frame(s, e, f0);
                 stream.residual.data.extend_from_slice(&residual[s..e]);
                 let held = (e as f64 / tempo).round() as usize;
-                stream.advance(false, held, |p| Some(scale_at(p)), &mut got);
+                stream.advance(false, held, |p| Some(scale_at(p)), &mut got, &mut positions);
             }
-            stream.advance(true, len, |p| Some(scale_at(p)), &mut got);
+            stream.advance(true, len, |p| Some(scale_at(p)), &mut got, &mut positions);
             assert_eq!(stream.missed, 0, "tempo {tempo}, scale {scale}");
             assert_eq!(got.base, 0);
             assert!(

@@ -24,25 +24,25 @@ pub(crate) fn synthesize(cfg: &SynthConfig, analysis: &Analysis) -> Vec<f64> {
     }
     let table = ReferenceFilters::new(analysis);
     let mu = analysis.pre_emphasis_coefficient();
-    let excitation = match cfg.excitation {
+    let (excitation, positions) = match cfg.excitation {
         Excitation::Residual => {
             // Always the analysis filters' residual; a formant shift changes only synthesis.
             let residual = table.residual(&analysis.signal, mu);
             if cfg.tempo == 1.0 && cfg.keeps_pitch() {
-                residual
+                (residual, None)
             } else {
                 stretched_residual(cfg, analysis, &residual)
             }
         }
         // The band voicing reads the analysis's own (frame-switched) residual.
-        _ => vocoder_excitation(analysis, cfg, &analysis.residual),
+        _ => (vocoder_excitation(analysis, cfg, &analysis.residual), None),
     };
     let table = if cfg.formant_shift == 1.0 {
         table
     } else {
         ReferenceFilters::shifted(analysis, cfg.formant_shift)
     };
-    let mut out = table.synthesize(&excitation, cfg.tempo);
+    let mut out = table.synthesize(&excitation, cfg.tempo, positions.as_deref());
     de_emphasis(&mut out, mu);
     let rate = f64::from(analysis.config.sample_rate_hz);
     if cfg.excitation != Excitation::Residual {
@@ -55,9 +55,20 @@ pub(crate) fn synthesize(cfg: &SynthConfig, analysis: &Analysis) -> Vec<f64> {
     out
 }
 
-/// The residual re-timed pitch-synchronously (LP-PSOLA) for the tempo and pitch controls.
-fn stretched_residual(cfg: &SynthConfig, analysis: &Analysis, residual: &[f64]) -> Vec<f64> {
+/// The residual re-timed for the tempo and pitch controls: by WSOLA with the pitch kept (and
+/// the source position of every output sample, which the synthesis filter follows), else
+/// pitch-synchronously (LP-PSOLA).
+fn stretched_residual(
+    cfg: &SynthConfig,
+    analysis: &Analysis,
+    residual: &[f64],
+) -> (Vec<f64>, Option<Vec<f64>>) {
     let rate = f64::from(analysis.config.sample_rate_hz);
+    if cfg.keeps_pitch() {
+        let len = cfg.output_len(residual.len());
+        let (e, p) = super::wsola::wsola_whole(&analysis.signal, residual, rate, cfg.tempo, len);
+        return (e, Some(p));
+    }
     let marks = psola::pitch_marks(analysis, residual);
     let grid = FrameGrid::new(&analysis.config);
     let count = analysis.frames.len();
@@ -71,7 +82,7 @@ fn stretched_residual(cfg: &SynthConfig, analysis: &Analysis, residual: &[f64]) 
             _ => 1.0,
         })
         .collect();
-    psola::overlap_add(
+    let excitation = psola::overlap_add(
         residual,
         &marks,
         rate,
@@ -81,7 +92,8 @@ fn stretched_residual(cfg: &SynthConfig, analysis: &Analysis, residual: &[f64]) 
             let at = grid.locate(pos, count);
             ratio[at.m0] + at.w * (ratio[at.m1] - ratio[at.m0])
         },
-    )
+    );
+    (excitation, None)
 }
 
 /// The lattice residual of an analysis (for tests of the parts that read it).
@@ -169,13 +181,19 @@ impl ReferenceFilters {
     }
 
     /// `excitation` through the synthesis lattice, output sample n reading the coefficients at
-    /// source position n · `tempo`.
-    fn synthesize(&self, excitation: &[f64], tempo: f64) -> Vec<f64> {
+    /// source position n · `tempo`, or, given the `positions` the excitation's samples came
+    /// from, at the position of each block's middle sample ([`block_source`]).
+    fn synthesize(&self, excitation: &[f64], tempo: f64, positions: Option<&[f64]>) -> Vec<f64> {
         let mut out = excitation.to_vec();
         let mut stages = StageCoefficients::identity(self.order);
         let mut filter = LatticeSynthesis::new(self.order);
+        let len = out.len();
         for (b, block) in out.chunks_mut(COEFFICIENT_BLOCK).enumerate() {
-            self.stages_at(block_position(b, tempo), &mut stages);
+            let pos = match positions {
+                Some(p) => p[super::residual::block_source(b, len)],
+                None => block_position(b, tempo),
+            };
+            self.stages_at(pos, &mut stages);
             for s in block {
                 *s = filter.tick(&stages, *s);
             }

@@ -17,6 +17,12 @@ pub(super) fn block_position(b: usize, tempo: f64) -> f64 {
     ((b * COEFFICIENT_BLOCK) as f64 + 0.5 * (COEFFICIENT_BLOCK - 1) as f64) * tempo
 }
 
+/// The output sample whose source position sets block `b`'s coefficients when the excitation is
+/// re-timed (its middle sample, or the last of a short final block of an output of `len`).
+pub(super) fn block_source(b: usize, len: usize) -> usize {
+    (b * COEFFICIENT_BLOCK + COEFFICIENT_BLOCK / 2).min(len.saturating_sub(1))
+}
+
 /// The signal through the inverse lattice, a block of [`COEFFICIENT_BLOCK`] samples at a time.
 #[derive(Debug)]
 pub(super) struct ResidualStage {

@@ -52,6 +52,9 @@ pub struct SynthStream {
     vocoder: Option<VocoderStage>,
     /// The excitation, final below `final_end`.
     excitation: Tail,
+    /// Re-timed by PSOLA: the source position each excitation sample came from (the synthesis
+    /// filter follows it).
+    positions: Tail,
     final_end: usize,
     output: OutputStage,
 }
@@ -109,7 +112,7 @@ impl Synthesizer {
         let mu = pre_emphasis_coefficient(analysis.pre_emphasis_hz, rate);
         let psola = cfg
             .retimes_residual()
-            .then(|| PsolaStream::new(rate, grid, cfg.tempo));
+            .then(|| PsolaStream::new(rate, grid, cfg.tempo, cfg.keeps_pitch()));
         // The band voicing reads the carried F0 even under a fixed pitch; PSOLA's period scale
         // reads the gap-filled F0.
         let fills_gaps = (matches!(cfg.excitation, Excitation::Vocoder | Excitation::Pulse)
@@ -127,6 +130,7 @@ impl Synthesizer {
             psola,
             vocoder,
             excitation: Tail::default(),
+            positions: Tail::default(),
             final_end: 0,
             output: OutputStage::new(&cfg, order, mu, rate),
             cfg,
@@ -146,6 +150,7 @@ impl SynthStream {
         } = hop;
         if let Some(psola) = &mut self.psola {
             psola.push_frame(frame.start_sample, frame.end_sample, frame.f0_hz);
+            psola.push_signal(hop_signal);
         }
         self.frames.push(frame);
         self.received += hop_signal.len();
@@ -230,6 +235,7 @@ impl SynthStream {
                             Some(a.ratio + at.w * (b.ratio - a.ratio))
                         },
                         &mut self.excitation,
+                        &mut self.positions,
                     );
                 }
                 None => {
@@ -241,15 +247,35 @@ impl SynthStream {
             self.final_end =
                 vocoder.advance(&self.frames, &mut self.excitation, self.final_end, len);
         }
-        self.output
-            .advance(&self.frames, &self.excitation, self.final_end, len, out);
+        let positions = self
+            .psola
+            .as_ref()
+            .is_some_and(|p| p.follows_source())
+            .then_some(&self.positions);
+        self.output.advance(
+            &self.frames,
+            &self.excitation,
+            positions,
+            self.final_end,
+            len,
+            out,
+        );
         // Forget what no later sample reads.
         let mut pos = self.output.position() as f64 * self.cfg.tempo;
         if let Some(psola) = &self.psola {
-            pos = pos.min(psola.earliest_source());
+            pos = pos.min(psola.earliest_source()).min(psola.earliest_read());
+            let held = self.output.position().max(self.positions.base)..self.final_end;
+            if !held.is_empty() {
+                pos = self
+                    .positions
+                    .slice(held.start, held.end)
+                    .iter()
+                    .fold(pos, |m, &p| m.min(p));
+            }
         }
         self.frames.forget_before(pos);
         self.excitation.forget_below(self.output.position());
+        self.positions.forget_below(self.output.position());
         if let Some(vocoder) = &mut self.vocoder {
             vocoder.forget(&self.frames);
         }
@@ -556,6 +582,8 @@ mod tests {
             tempo(0.5),
             tempo(0.8),
             tempo(2.0),
+            tempo(0.25),
+            tempo(4.0),
             pitch(0.7),
             SynthConfig {
                 tempo: 1.25,

@@ -251,6 +251,58 @@ fn aligned_f0(input: &[f64], output: &[f64], tempo: f64, expect: f64) -> (f64, f
     (median(ratios), within, whole)
 }
 
+/// The largest sample-to-sample step of `x`.
+fn max_step(x: &[f64]) -> f64 {
+    x.windows(2)
+        .map(|w| (w[1] - w[0]).abs())
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn a_stretch_adds_no_clicks_and_keeps_length_pitch_and_range_at_every_tempo() {
+    // Clicks or phase jumps at the splices would show as steps larger than any in the input;
+    // the output must not clip or go past the input's range either.
+    for name in ["slt-fox-16k-s16.wav", "ked-hello-16k-s16.wav"] {
+        let analysis = analyze(&sample(name), AnalysisConfig::default());
+        let hop = analysis.config.hop_samples();
+        let x = &analysis.signal;
+        let (step_in, peak_in) = (max_step(x), x.iter().fold(0.0f64, |m, v| m.max(v.abs())));
+        for tempo in [0.25, 0.5, 0.8, 0.95, 1.25, 2.0, 4.0] {
+            let cfg = SynthConfig {
+                tempo,
+                ..SynthConfig::default()
+            };
+            let out = Synthesizer::new(cfg).unwrap().synthesize(&analysis);
+            let what = format!("{name} x{tempo}");
+            let want = x.len() as f64 / tempo;
+            assert!(
+                (out.len() as f64 - want).abs() <= hop,
+                "{what}: {} samples for {want}",
+                out.len()
+            );
+            assert!(out.iter().all(|v| v.is_finite()), "{what}: not finite");
+            let peak = out.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            assert!(
+                peak <= 1.0 && peak <= 1.1 * peak_in,
+                "{what}: peak {peak} (input {peak_in})"
+            );
+            // A click or phase jump is a step of the size of the waveform itself; copied and
+            // spliced speech keeps the input's steps (measured: at most 1.01 times the input's,
+            // ked at x0.25, where the filter rings over more splices).
+            let step = max_step(&out);
+            assert!(
+                step <= 1.05 * step_in,
+                "{what}: largest step {step} (input {step_in})"
+            );
+            let (ratio, _, whole) = aligned_f0(x, &out, tempo, 1.0);
+            assert!(
+                (ratio - 1.0).abs() < 0.02 && (whole - 1.0).abs() < 0.02,
+                "{what}: aligned F0 ratio {ratio}, median F0 ratio {whole}"
+            );
+        }
+    }
+}
+
 #[test]
 fn tempo_changes_give_the_stated_length_and_keep_the_pitch() {
     for name in ["slt-fox-16k-s16.wav", "ked-hello-16k-s16.wav"] {
@@ -281,8 +333,14 @@ fn tempo_changes_give_the_stated_length_and_keep_the_pitch() {
                     (whole - 1.0).abs() < 0.02,
                     "{what}: median F0 ratio {whole}"
                 );
-                // Output frames see twice (half) the input's pitch movement per window.
-                let floor = if tempo < 1.0 { 0.8 } else { 0.6 };
+                // Output frames see twice (half) the input's pitch movement per window. At x0.5
+                // the residual's WSOLA splices (every 10 ms) cost some frames their 2 %: 0.74 of
+                // slt's frames (0.8 and more under LP-PSOLA), the median ratio stays within 1 %.
+                let floor = match (tempo < 1.0, excitation) {
+                    (true, Excitation::Residual) => 0.7,
+                    (true, _) => 0.8,
+                    _ => 0.6,
+                };
                 assert!(within > floor, "{what}: {within:.2} of frames within 2 %");
             }
         }
