@@ -45,6 +45,8 @@ pub(crate) struct Wsola {
     k: usize,
     /// The source start of the previous frame.
     previous: Option<isize>,
+    /// The signal over the next frame's [`Self::needs`] (reused).
+    scratch: Vec<f64>,
 }
 
 impl Wsola {
@@ -62,6 +64,7 @@ impl Wsola {
             tempo,
             k: 0,
             previous: None,
+            scratch: Vec::new(),
         }
     }
 
@@ -115,7 +118,15 @@ impl Wsola {
         let nominal = self.nominal(self.k);
         let source = match self.previous {
             None => nominal,
-            Some(p) => self.best_source(p + self.hop as isize, nominal, &signal),
+            Some(p) => {
+                let (lo, hi) = self.needs();
+                let mut scratch = std::mem::take(&mut self.scratch);
+                scratch.clear();
+                scratch.extend((lo..hi).map(&signal));
+                let best = self.best_source(p + self.hop as isize, nominal, lo, &scratch);
+                self.scratch = scratch;
+                best
+            }
         };
         self.previous = Some(source);
         self.k += 1;
@@ -125,21 +136,25 @@ impl Wsola {
     /// The start within `nominal` ± tolerance whose signal best matches the signal from
     /// `natural` (normalised cross-correlation over a frame); searched on every second lag and
     /// sample, then refined to the sample. Ties keep the natural continuation, so silence and
-    /// tempo 1 copy straight through.
-    fn best_source(&self, natural: isize, nominal: isize, signal: &impl Fn(isize) -> f64) -> isize {
+    /// tempo 1 copy straight through. `signal` holds the signal from source sample `lo`.
+    fn best_source(&self, natural: isize, nominal: isize, lo: isize, signal: &[f64]) -> isize {
         let t = self.tolerance as isize;
-        let (lo, hi) = (nominal - t, nominal + t);
-        let n = self.frame as isize;
-        let score = |p: isize, step: isize| {
-            let (mut xy, mut xx, mut yy) = (0.0, 0.0, 0.0);
-            let mut i = 0;
-            while i < n {
-                let a = signal(natural + i);
-                let b = signal(p + i);
+        let (first, last) = (nominal - t, nominal + t);
+        let n = self.frame;
+        let at = |p: isize| &signal[(p - lo) as usize..(p - lo) as usize + n];
+        let reference = at(natural);
+        let energy = |x: &[f64], step: usize| x.iter().step_by(step).map(|v| v * v).sum::<f64>();
+        let (xx1, xx2) = (energy(reference, 1), energy(reference, 2));
+        let score = |p: isize, step: usize| {
+            let (xx, candidate) = (if step == 1 { xx1 } else { xx2 }, at(p));
+            let (mut xy, mut yy) = (0.0, 0.0);
+            for (a, b) in reference
+                .iter()
+                .step_by(step)
+                .zip(candidate.iter().step_by(step))
+            {
                 xy += a * b;
-                xx += a * a;
                 yy += b * b;
-                i += step;
             }
             if xx <= 1e-20 || yy <= 1e-20 {
                 0.0
@@ -147,14 +162,14 @@ impl Wsola {
                 xy / (xx * yy).sqrt()
             }
         };
-        let in_range = natural >= lo && natural <= hi;
+        let in_range = natural >= first && natural <= last;
         let mut best = if in_range {
             (score(natural, 2), natural)
         } else {
             (f64::NEG_INFINITY, nominal)
         };
-        let mut p = lo;
-        while p <= hi {
+        let mut p = first;
+        while p <= last {
             let c = score(p, 2);
             if c > best.0 + 1e-12 {
                 best = (c, p);
@@ -168,7 +183,7 @@ impl Wsola {
         let coarse = best.1;
         let mut fine = (score(coarse, 1), coarse);
         for p in [coarse - 1, coarse + 1] {
-            if p >= lo && p <= hi {
+            if p >= first && p <= last {
                 let c = score(p, 1);
                 if c > fine.0 + 1e-12 {
                     fine = (c, p);
