@@ -6,10 +6,13 @@ use std::process::ExitCode;
 use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
 use lpvox::AnalysisConfig;
+use lpvox::lipsync::augment::AugmentKinds;
 use lpvox::lipsync::calibrate::{CalibrationConfig, calibrate};
 use lpvox::lipsync::data::read_labelled;
 use lpvox::lipsync::eval::EvalReport;
 use lpvox::lipsync::export::{Format, OutputInfo, render, render_to};
+use lpvox::lipsync::net::NetDecoder;
+use lpvox::lipsync::nettrain::{HiddenLayer, NetTraining};
 use lpvox::lipsync::references::DecoderSettings;
 use lpvox::lipsync::train::{
     PreparedUtterance, TrainingConfig, prepare_all, prepare_augmented, to_rounded_json, train,
@@ -64,8 +67,10 @@ impl FormatArg {
 /// Frame classifiers.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum ClassifierArg {
-    /// Gaussian mixtures when the reference set has them, else templates
+    /// The network when the reference set has one, else Gaussian mixtures, else templates
     Auto,
+    /// The phone network (the built-in set's default)
+    Net,
     /// Per-class Gaussian mixtures over LPC cepstra (the default set's)
     Gmm,
     /// The paper's nearest template (32-point log LPC spectra)
@@ -128,13 +133,38 @@ impl LipSyncArgs {
         }
         let classifier = match self.classifier {
             ClassifierArg::Auto => ClassifierKind::Auto,
+            ClassifierArg::Net => ClassifierKind::Network,
             ClassifierArg::Gmm => ClassifierKind::Mixture,
             ClassifierArg::Template => ClassifierKind::Template,
         };
         // Decoder overrides start from the settings the chosen model carries.
-        let use_models = classifier != ClassifierKind::Template && refs.has_models();
-        let (base_phoneme, base_shape) = match (refs.model_decoders(), use_models) {
-            (Some(d), true) => d,
+        let use_net = match classifier {
+            ClassifierKind::Network => true,
+            ClassifierKind::Auto => refs.has_network(),
+            _ => false,
+        };
+        let use_models = !use_net
+            && matches!(classifier, ClassifierKind::Auto | ClassifierKind::Mixture)
+            && refs.has_models();
+        let (base_phoneme, base_shape) = match (&refs.network, refs.model_decoders()) {
+            (Some(net), _) if use_net => {
+                let d = net.decoder;
+                (
+                    DecoderSettings {
+                        acoustic_scale: 1.0,
+                        switch_cost: d.class_switch_cost,
+                        min_frames: d.class_min_frames,
+                        prior_weight: 0.0,
+                    },
+                    DecoderSettings {
+                        acoustic_scale: 1.0,
+                        switch_cost: d.shape_switch_cost,
+                        min_frames: 2,
+                        prior_weight: 0.0,
+                    },
+                )
+            }
+            (_, Some(d)) if use_models => d,
             _ => (
                 lpvox::lipsync::TEMPLATE_DECODER,
                 lpvox::lipsync::TEMPLATE_DECODER,
@@ -243,6 +273,8 @@ pub struct LipsyncArgs {
     #[command(flatten)]
     pub lipsync: LipSyncArgs,
     #[command(flatten)]
+    pub decoder: NetDecoderArgs,
+    #[command(flatten)]
     pub analysis: AnalysisArgs,
     #[command(flatten)]
     pub batch: BatchArgs,
@@ -267,7 +299,10 @@ fn return_freed_blocks_to_the_os() {
 
 pub fn run_lipsync(args: LipsyncArgs) -> Result<ExitCode> {
     return_freed_blocks_to_the_os();
-    let refs = load_refs(args.lipsync.refs.as_deref())?;
+    let mut refs = load_refs(args.lipsync.refs.as_deref())?;
+    if refs.has_network() {
+        args.decoder.apply_to(refs.to_mut())?;
+    }
     let config = args.lipsync.config(&refs)?;
     let analysis_config = overlay(&args.analysis, config.analysis_for(&refs))?;
     lpvox::Analyzer::new(analysis_config)?; // a bad configuration fails once, before any file
@@ -304,7 +339,136 @@ pub fn run_lipsync(args: LipsyncArgs) -> Result<ExitCode> {
     }))
 }
 
-/// Train a reference set (templates and Gaussian mixtures) from labelled speech
+/// How a reference set is trained: shared by `train` and `eval`.
+#[derive(Args, Debug, Clone)]
+#[command(next_help_heading = "Training")]
+pub struct ModelArgs {
+    /// Mixture components per class
+    #[arg(long, value_name = "N", default_value_t = 8)]
+    pub components: usize,
+    /// Templates per class
+    #[arg(long, value_name = "N", default_value_t = 4)]
+    pub templates: usize,
+    /// Augmented copies of every training file (formant shift, tempo, reverb, noise, channel)
+    #[arg(long, value_name = "N", default_value_t = 4)]
+    pub augment: usize,
+    /// Transforms the copies may use: a comma-separated list of formant, tempo, reverb, noise, channel, or all
+    #[arg(long = "augment-kinds", value_name = "LIST", default_value = "all")]
+    pub augment_kinds: String,
+    /// Network training passes over the frames
+    #[arg(long, value_name = "N", default_value_t = 12)]
+    pub epochs: usize,
+    /// Seed of the network's initial weights and frame order
+    #[arg(long, value_name = "N", default_value_t = 1)]
+    pub seed: u64,
+    /// Network hidden layers: OFFSETS:WIDTH[:STRIDE] separated by ';', e.g. "-2,-1,0,1,2:128;-3,0,3:128;-6,0,6:128" [default: the built-in set's]
+    #[arg(long, value_name = "SPEC")]
+    pub layers: Option<String>,
+    /// Peak learning rate of the network
+    #[arg(long = "learning-rate", value_name = "X", default_value_t = 2e-3)]
+    pub learning_rate: f64,
+    /// Do not train the Gaussian mixtures
+    #[arg(long = "no-gmm")]
+    pub no_gmm: bool,
+    /// Do not train the network
+    #[arg(long = "no-net")]
+    pub no_net: bool,
+    /// Print each epoch's training loss
+    #[arg(long)]
+    pub verbose: bool,
+}
+
+/// Parses `--layers`.
+fn parse_layers(spec: &str) -> Result<Vec<HiddenLayer>> {
+    let mut out = Vec::new();
+    for part in spec.split(';').map(str::trim).filter(|p| !p.is_empty()) {
+        let fields: Vec<&str> = part.split(':').collect();
+        let (offsets, width, stride) = match fields[..] {
+            [o, w] => (o, w, "1"),
+            [o, w, s] => (o, w, s),
+            _ => bail!("invalid layer {part:?}: expected OFFSETS:WIDTH[:STRIDE], e.g. -3,0,3:128"),
+        };
+        let stride: usize = match stride.trim().parse() {
+            Ok(s @ 1..=4) => s,
+            _ => bail!("invalid layer stride {stride:?}: expected 1-4"),
+        };
+        let offsets: Vec<i32> = offsets
+            .split(',')
+            .map(|o| o.trim().parse::<i32>())
+            .collect::<std::result::Result<_, _>>()
+            .map_err(|_| anyhow::anyhow!("invalid layer offsets {offsets:?}: expected integers"))?;
+        let width: usize = width
+            .trim()
+            .parse()
+            .map_err(|_| anyhow::anyhow!("invalid layer width {width:?}"))?;
+        if !(1..=1024).contains(&width)
+            || offsets.is_empty()
+            || offsets.windows(2).any(|w| w[0] >= w[1])
+            || offsets.iter().any(|o| o.abs() > 50)
+        {
+            bail!("invalid layer {part:?}: ascending offsets within ±50 and a width of 1-1024");
+        }
+        out.push(HiddenLayer {
+            offsets,
+            width,
+            stride,
+        });
+    }
+    if out.is_empty() {
+        bail!("invalid --layers {spec:?}: no layers");
+    }
+    Ok(out)
+}
+
+impl ModelArgs {
+    fn config(&self, analysis: &AnalysisArgs) -> Result<TrainingConfig> {
+        if !(1..=64).contains(&self.components) {
+            bail!("invalid components {}: expected 1-64", self.components);
+        }
+        if !(1..=64).contains(&self.templates) {
+            bail!("invalid templates {}: expected 1-64", self.templates);
+        }
+        if self.augment > 16 {
+            bail!("invalid augment {}: expected 0-16 copies", self.augment);
+        }
+        if !(1..=200).contains(&self.epochs) {
+            bail!("invalid epochs {}: expected 1-200", self.epochs);
+        }
+        if !(self.learning_rate.is_finite() && self.learning_rate > 0.0 && self.learning_rate < 1.0)
+        {
+            bail!("invalid learning rate {}: expected 0-1", self.learning_rate);
+        }
+        if self.no_gmm && self.no_net {
+            bail!("--no-gmm and --no-net leave nothing but templates to train; drop one");
+        }
+        let mut config = TrainingConfig::default();
+        config.analysis = overlay(analysis, config.analysis)?;
+        config.gmm.components = self.components;
+        config.templates_per_class = self.templates;
+        config.augment = self.augment;
+        config.augment_kinds =
+            AugmentKinds::parse(&self.augment_kinds).map_err(anyhow::Error::msg)?;
+        config.mixtures = !self.no_gmm;
+        config.verbose = self.verbose;
+        config.network = if self.no_net {
+            None
+        } else {
+            let mut net = NetTraining {
+                epochs: self.epochs,
+                seed: self.seed,
+                learning_rate: self.learning_rate,
+                ..NetTraining::default()
+            };
+            if let Some(spec) = &self.layers {
+                net.hidden = parse_layers(spec)?;
+            }
+            Some(net)
+        };
+        Ok(config)
+    }
+}
+
+/// Train a reference set (templates, Gaussian mixtures, the phone network) from labelled speech
 #[derive(Args, Debug)]
 pub struct TrainArgs {
     /// Labelled folder(s) in the shared layout (metadata.tsv, wav/, align/), or their parent
@@ -313,35 +477,12 @@ pub struct TrainArgs {
     /// Output reference set (JSON)
     #[arg(short, long, value_name = "FILE")]
     pub output: PathBuf,
-    /// Mixture components per class
-    #[arg(long, value_name = "N", default_value_t = 8)]
-    pub components: usize,
-    /// Templates per class
-    #[arg(long, value_name = "N", default_value_t = 4)]
-    pub templates: usize,
-    /// Also train on N copies of every file with noise of random colour, 20-50 dB below the speech
-    #[arg(long, value_name = "N", default_value_t = 1)]
-    pub augment: usize,
+    #[command(flatten)]
+    pub model: ModelArgs,
+    #[command(flatten)]
+    pub decoder: NetDecoderArgs,
     #[command(flatten)]
     pub analysis: AnalysisArgs,
-}
-
-fn training_config(
-    args: &AnalysisArgs,
-    components: usize,
-    templates: usize,
-) -> Result<TrainingConfig> {
-    if !(1..=64).contains(&components) {
-        bail!("invalid components {components}: expected 1-64");
-    }
-    if !(1..=64).contains(&templates) {
-        bail!("invalid templates {templates}: expected 1-64");
-    }
-    let mut config = TrainingConfig::default();
-    config.analysis = overlay(args, config.analysis)?;
-    config.gmm.components = components;
-    config.templates_per_class = templates;
-    Ok(config)
 }
 
 /// The data folders' names (not their paths, so the file does not depend on where the
@@ -357,19 +498,22 @@ fn data_names(dirs: &[PathBuf]) -> Vec<String> {
 }
 
 pub fn run_train(args: TrainArgs) -> Result<()> {
-    let mut config = training_config(&args.analysis, args.components, args.templates)?;
+    let mut config = args.model.config(&args.analysis)?;
+    config.net_decoder = args.decoder.apply(config.net_decoder)?;
     let utterances = read_labelled(&args.data)?;
+    if utterances.is_empty() {
+        bail!("no labelled utterances in the --data folders");
+    }
     config.description = format!(
         "lpvox default reference set: trained by `lpvox train` on {} utterances",
         utterances.len()
     );
-    if args.augment > 8 {
-        bail!(
-            "invalid augment {}: expected 0-8 noisy copies",
-            args.augment
-        );
-    }
-    let prepared = prepare_augmented(&utterances, config.analysis, args.augment)?;
+    let prepared = prepare_augmented(
+        &utterances,
+        config.analysis,
+        config.augment,
+        &config.augment_kinds,
+    )?;
     let refs: Vec<&PreparedUtterance> = prepared.iter().collect();
     let set = train(&refs, &config, &data_names(&args.data))?;
     let inputs: Vec<&Path> = utterances.iter().map(|u| u.wav.as_path()).collect();
@@ -390,6 +534,83 @@ pub fn run_train(args: TrainArgs) -> Result<()> {
         args.output.display()
     );
     Ok(())
+}
+
+/// Decoder settings of the network, laid over the reference set's (`lipsync`, `eval`, `train`).
+#[derive(Args, Debug, Clone, Default)]
+#[command(next_help_heading = "Network decoder")]
+pub struct NetDecoderArgs {
+    /// Mouth shapes: exponent of the shape priors divided out of the posteriors (1 = balanced recall) [default: the set's]
+    #[arg(long = "shape-prior-exponent", value_name = "X")]
+    pub shape_prior_exponent: Option<f64>,
+    /// Phonetic script: exponent of the class priors divided out [default: the set's]
+    #[arg(long = "class-prior-exponent", value_name = "X")]
+    pub class_prior_exponent: Option<f64>,
+    /// Added to the log score of the closed shape A per 1/60 s [default: the set's]
+    #[arg(long = "closure-bias", value_name = "X")]
+    pub closure_bias: Option<f64>,
+    /// Frames this far below the loud level for --silence-gate-ms are rest [default: the set's, 40]
+    #[arg(long = "silence-gate-db", value_name = "DB")]
+    pub silence_gate_db: Option<f64>,
+    /// Shortest run of the silence gate, ms [default: the set's, 100]
+    #[arg(long = "silence-gate-ms", value_name = "MS")]
+    pub silence_gate_ms: Option<f64>,
+    /// A rest this short between other shapes is drawn B (a stop closure), ms; 0 = off [default: the set's, 100]
+    #[arg(long = "stop-closure-ms", value_name = "MS")]
+    pub stop_closure_ms: Option<f64>,
+    /// Scale of the frame scores in the mouth-shape decoder [default: the set's]
+    #[arg(long = "shape-scale", value_name = "X")]
+    pub shape_scale: Option<f64>,
+}
+
+impl NetDecoderArgs {
+    fn apply(&self, mut d: NetDecoder) -> Result<NetDecoder> {
+        let check = |name: &str, v: Option<f64>, lo: f64, hi: f64| -> Result<()> {
+            match v {
+                Some(x) if !(x.is_finite() && (lo..=hi).contains(&x)) => {
+                    bail!("invalid {name} {x}: expected {lo}-{hi}")
+                }
+                _ => Ok(()),
+            }
+        };
+        check("shape prior exponent", self.shape_prior_exponent, -2.0, 3.0)?;
+        check("class prior exponent", self.class_prior_exponent, -2.0, 3.0)?;
+        check("closure bias", self.closure_bias, -20.0, 20.0)?;
+        check("silence gate", self.silence_gate_db, 1.0, 120.0)?;
+        check("silence gate length", self.silence_gate_ms, 0.0, 5000.0)?;
+        check("stop closure length", self.stop_closure_ms, 0.0, 1000.0)?;
+        check("shape scale", self.shape_scale, 0.01, 100.0)?;
+        if let Some(x) = self.shape_prior_exponent {
+            d.shape_prior_exponent = x;
+        }
+        if let Some(x) = self.class_prior_exponent {
+            d.class_prior_exponent = x;
+        }
+        if let Some(x) = self.closure_bias {
+            d.closure_bias = x;
+        }
+        if let Some(x) = self.silence_gate_db {
+            d.silence_gate_db = x;
+        }
+        if let Some(x) = self.silence_gate_ms {
+            d.silence_gate_s = x / 1000.0;
+        }
+        if let Some(x) = self.stop_closure_ms {
+            d.stop_closure_s = x / 1000.0;
+        }
+        if let Some(x) = self.shape_scale {
+            d.shape_scale = x;
+        }
+        Ok(d)
+    }
+
+    /// `refs` with these settings laid over its network's (unchanged without a network).
+    fn apply_to(&self, refs: &mut ReferenceSet) -> Result<()> {
+        if let Some(net) = refs.network.as_mut() {
+            net.decoder = self.apply(net.decoder)?;
+        }
+        Ok(())
+    }
 }
 
 /// Make a reference set for one speaker from a recording of the calibration words
@@ -440,65 +661,90 @@ pub struct EvalArgs {
     /// Leave one speaker out: for each speaker, train on the others (and --train-data), score it
     #[arg(long)]
     pub loso: bool,
-    /// Extra labelled folders added to every training fold (with --loso)
+    /// Labelled folders to train on: added to every fold with --loso; without it, the only training data (--data is then scored whole)
     #[arg(long = "train-data", value_name = "DIR", num_args = 1..)]
     pub train_data: Vec<PathBuf>,
+    /// Train and score with N seeds (1..=N) and report the mean and spread
+    #[arg(long, value_name = "N", default_value_t = 1)]
+    pub seeds: u64,
+    /// Keep each trained set here (DIR/seed-S/SPEAKER.json, DIR/seed-S/all.json) and reuse sets already there
+    #[arg(long = "models-dir", value_name = "DIR")]
+    pub models_dir: Option<PathBuf>,
     /// Also write each file's lpvox JSON here (for ../shared/tools/eval_lipsync.py)
     #[arg(long = "pred-dir", value_name = "DIR")]
     pub pred_dir: Option<PathBuf>,
-    /// Mixture components per class (with --loso)
-    #[arg(long, value_name = "N", default_value_t = 8)]
-    pub components: usize,
-    /// Noisy training copies per file (with --loso; see `lpvox train --augment`)
-    #[arg(long, value_name = "N", default_value_t = 1)]
-    pub augment: usize,
+    /// Print the report as JSON (the keys of eval_lipsync.py --json, plus per_sex and summary)
+    #[arg(long)]
+    pub json: bool,
     /// Add white noise this many dB below the speech to every file scored (robustness)
     #[arg(long = "noise-db", value_name = "SNR")]
     pub noise_db: Option<f64>,
     #[command(flatten)]
     pub lipsync: LipSyncArgs,
     #[command(flatten)]
+    pub model: ModelArgs,
+    #[command(flatten)]
+    pub decoder: NetDecoderArgs,
+    #[command(flatten)]
     pub analysis: AnalysisArgs,
 }
 
-pub fn run_eval(args: EvalArgs) -> Result<()> {
-    if !args.train_data.is_empty() && !args.loso {
-        bail!("--train-data only applies with --loso");
+/// A trained set from `dir` if there, else trained by `make` and kept there.
+fn cached_set(
+    dir: Option<&Path>,
+    name: &str,
+    make: impl FnOnce() -> Result<ReferenceSet>,
+) -> Result<ReferenceSet> {
+    let Some(dir) = dir else { return make() };
+    let path = dir.join(format!("{name}.json"));
+    if path.is_file() {
+        return Ok(ReferenceSet::load(&path)?);
     }
+    let set = make()?;
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    lpvox::audio::write_atomic(&path, set.to_json().as_bytes())?;
+    Ok(set)
+}
+
+pub fn run_eval(args: EvalArgs) -> Result<()> {
     let utterances = read_labelled(&args.data)?;
     if utterances.is_empty() {
         bail!("no labelled utterances in the --data folders");
     }
-    let fixed_refs = if args.loso {
-        if args.lipsync.refs.is_some() {
-            bail!("--loso trains its own reference sets; it cannot be combined with --refs");
-        }
-        None
-    } else {
-        Some(load_refs(args.lipsync.refs.as_deref())?)
-    };
-    let train_config = training_config(&args.analysis, args.components, 4)?;
-    let base_refs: &ReferenceSet = fixed_refs.as_deref().unwrap_or(ReferenceSet::builtin());
-    let config = args.lipsync.config(base_refs)?;
-    let analysis_config = if args.loso {
-        AnalysisConfig {
-            frame_rate_hz: args.analysis.analysis_fps.unwrap_or(2.0 * config.fps),
-            ..train_config.analysis
-        }
-    } else {
-        overlay(&args.analysis, config.analysis_for(base_refs))?
-    };
-    if args.augment > 8 {
+    let training = args.loso || !args.train_data.is_empty();
+    if training && args.lipsync.refs.is_some() {
         bail!(
-            "invalid augment {}: expected 0-8 noisy copies",
-            args.augment
+            "--loso and --train-data train their own reference sets; they cannot be combined with --refs"
         );
+    }
+    if !(1..=20).contains(&args.seeds) {
+        bail!("invalid seeds {}: expected 1-20", args.seeds);
+    }
+    if args.seeds > 1 && !training {
+        bail!("--seeds needs training (--loso or --train-data)");
     }
     if let Some(db) = args.noise_db {
         if !(db.is_finite() && (0.0..=100.0).contains(&db)) {
             bail!("invalid noise level {db} dB: expected 0-100 (dB below the speech)");
         }
     }
+    let mut train_config = args.model.config(&args.analysis)?;
+    train_config.net_decoder = args.decoder.apply(train_config.net_decoder)?;
+    let fixed_refs = if training {
+        None
+    } else {
+        let mut refs = load_refs(args.lipsync.refs.as_deref())?.into_owned();
+        args.decoder.apply_to(&mut refs)?;
+        Some(refs)
+    };
+    // The analysis the sets are made and used with.
+    let analysis_config = match &fixed_refs {
+        Some(refs) => {
+            let config = args.lipsync.config(refs)?;
+            overlay(&args.analysis, config.analysis_for(refs))?
+        }
+        None => train_config.analysis,
+    };
     let prepared = match args.noise_db {
         None => prepare_all(&utterances, analysis_config)?,
         Some(db) => {
@@ -515,17 +761,23 @@ pub fn run_eval(args: EvalArgs) -> Result<()> {
                 .collect::<lpvox::Result<Vec<_>>>()?
         }
     };
-    let mut report = EvalReport::new();
-    let mut score = |refs: &ReferenceSet, test: &[&PreparedUtterance]| -> Result<()> {
+    let score = |refs: &ReferenceSet,
+                 test: &[&PreparedUtterance],
+                 pred_dir: Option<&Path>,
+                 report: &mut EvalReport|
+     -> Result<()> {
+        let config = args.lipsync.config(refs)?;
         for u in test {
             let result = lipsync_frames(&u.frames, &u.analysis, u.duration_s, refs, &config)?;
-            report.add(
+            report.add_segments(
                 &u.utterance.speaker,
+                &u.utterance.sex,
                 &u.utterance.phones,
                 u.duration_s,
-                &result,
+                &result.phonemes,
+                &result.mouth_cues,
             );
-            if let Some(dir) = &args.pred_dir {
+            if let Some(dir) = pred_dir {
                 let folder = dir.join(&u.utterance.set);
                 std::fs::create_dir_all(&folder)
                     .with_context(|| format!("creating {}", folder.display()))?;
@@ -539,54 +791,126 @@ pub fn run_eval(args: EvalArgs) -> Result<()> {
         }
         Ok(())
     };
-    if args.loso {
+    let seed_dir = |dir: Option<&PathBuf>, seed: u64| dir.map(|d| d.join(format!("seed-{seed}")));
+    let mut reports = Vec::new();
+    if let Some(refs) = &fixed_refs {
+        let mut report = EvalReport::new();
+        let test: Vec<&PreparedUtterance> = prepared.iter().collect();
+        score(refs, &test, args.pred_dir.as_deref(), &mut report)?;
+        reports.push(report);
+    } else {
+        // Training pools: the scored folders' files with their copies (for --loso) and the
+        // extra folders' (never scored).
+        let pool = if args.loso {
+            prepare_augmented(
+                &utterances,
+                train_config.analysis,
+                train_config.augment,
+                &train_config.augment_kinds,
+            )?
+        } else {
+            Vec::new()
+        };
         let extra_utts = if args.train_data.is_empty() {
             Vec::new()
         } else {
             read_labelled(&args.train_data)?
         };
-        let train_analysis = AnalysisConfig {
-            frame_rate_hz: train_config.analysis.frame_rate_hz,
-            ..analysis_config
-        };
-        // Training frames: clean (or augmented) at the training rate; scoring frames at
-        // 2 × fps, with --noise-db noise.
-        let train_main = if args.augment > 0 {
-            Some(prepare_augmented(
-                &utterances,
-                train_analysis,
-                args.augment,
-            )?)
-        } else if train_analysis == analysis_config && args.noise_db.is_none() {
-            None
-        } else {
-            Some(prepare_all(&utterances, train_analysis)?)
-        };
-        let extra = prepare_augmented(&extra_utts, train_analysis, args.augment)?;
-        let train_pool: &[PreparedUtterance] = train_main.as_deref().unwrap_or(&prepared);
+        let extra = prepare_augmented(
+            &extra_utts,
+            train_config.analysis,
+            train_config.augment,
+            &train_config.augment_kinds,
+        )?;
         let speakers: std::collections::BTreeSet<String> =
             utterances.iter().map(|u| u.speaker.clone()).collect();
-        for speaker in &speakers {
-            let mut train_set: Vec<&PreparedUtterance> = train_pool
-                .iter()
-                .filter(|u| &u.utterance.speaker != speaker)
-                .collect();
-            train_set.extend(extra.iter().filter(|u| &u.utterance.speaker != speaker));
-            let refs = train(&train_set, &train_config, &data_names(&args.data))?;
-            let test: Vec<&PreparedUtterance> = prepared
-                .iter()
-                .filter(|u| &u.utterance.speaker == speaker)
-                .collect();
-            score(&refs, &test)?;
-            eprintln!(
-                "lpvox: fold {speaker}: trained on {} files",
-                train_set.len()
-            );
+        let names = data_names(if args.loso {
+            &args.data
+        } else {
+            &args.train_data
+        });
+        for seed in 1..=args.seeds {
+            let mut config = train_config.clone();
+            if let Some(net) = config.network.as_mut() {
+                net.seed = if args.seeds == 1 { net.seed } else { seed };
+            }
+            let models = seed_dir(args.models_dir.as_ref(), seed);
+            let preds = if args.seeds == 1 {
+                args.pred_dir.clone()
+            } else {
+                seed_dir(args.pred_dir.as_ref(), seed)
+            };
+            let mut report = EvalReport::new();
+            if args.loso {
+                for speaker in &speakers {
+                    let mut refs = cached_set(models.as_deref(), speaker, || {
+                        let mut train_set: Vec<&PreparedUtterance> = pool
+                            .iter()
+                            .filter(|u| &u.utterance.speaker != speaker)
+                            .collect();
+                        train_set.extend(extra.iter().filter(|u| &u.utterance.speaker != speaker));
+                        eprintln!(
+                            "lpvox: seed {seed}, fold {speaker}: training on {} files",
+                            train_set.len()
+                        );
+                        Ok(train(&train_set, &config, &names)?)
+                    })?;
+                    args.decoder.apply_to(&mut refs)?;
+                    let test: Vec<&PreparedUtterance> = prepared
+                        .iter()
+                        .filter(|u| &u.utterance.speaker == speaker)
+                        .collect();
+                    score(&refs, &test, preds.as_deref(), &mut report)?;
+                }
+            } else {
+                let mut refs = cached_set(models.as_deref(), "all", || {
+                    let train_set: Vec<&PreparedUtterance> = extra.iter().collect();
+                    eprintln!("lpvox: seed {seed}: training on {} files", train_set.len());
+                    Ok(train(&train_set, &config, &names)?)
+                })?;
+                args.decoder.apply_to(&mut refs)?;
+                let test: Vec<&PreparedUtterance> = prepared.iter().collect();
+                score(&refs, &test, preds.as_deref(), &mut report)?;
+            }
+            if args.seeds > 1 && !args.json {
+                let s = report.summary();
+                let get = |k: &str| {
+                    s.iter()
+                        .find(|v| v.0 == k)
+                        .and_then(|v| v.1)
+                        .unwrap_or(f64::NAN)
+                };
+                eprintln!(
+                    "lpvox: seed {seed}: shapes {:.3} pooled / {:.3} macro, strict macro {:.3}, balanced recall {:.3}, closures {:.3} caught / {:.3} false",
+                    get("shape_pooled"),
+                    get("shape_macro"),
+                    get("strict_macro"),
+                    get("balanced_recall"),
+                    get("closures_caught"),
+                    get("closures_false")
+                );
+            }
+            reports.push(report);
         }
-    } else {
-        let test: Vec<&PreparedUtterance> = prepared.iter().collect();
-        score(base_refs, &test)?;
     }
-    print!("{}", report.table());
+    if args.json {
+        let value = if reports.len() == 1 {
+            reports[0].to_json()
+        } else {
+            serde_json::json!({"seeds": reports.iter().map(EvalReport::to_json).collect::<Vec<_>>()})
+        };
+        println!("{}", serde_json::to_string_pretty(&value)?);
+    } else if reports.len() == 1 {
+        print!("{}", reports[0].table());
+    } else {
+        let mut pooled = EvalReport::new();
+        for r in &reports {
+            pooled.merge(r);
+        }
+        println!("all seeds together:");
+        print!("{}", pooled.table());
+        println!();
+        print!("{}", lpvox::lipsync::eval::seed_summary(&reports));
+    }
     Ok(())
 }

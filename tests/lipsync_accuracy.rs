@@ -39,7 +39,13 @@ fn references_trained_on_other_speakers_beat_the_floor_and_the_templates() {
     let train_utts = read_labelled(&[dir.join("vctk-4spk")]).unwrap();
     let test_utts = read_labelled(&[dir.join("cmu-arctic-samples")]).unwrap();
     assert_eq!((train_utts.len(), test_utts.len()), (40, 6));
-    let train_set = prepare_augmented(&train_utts, config.analysis, config.augment).unwrap();
+    let train_set = prepare_augmented(
+        &train_utts,
+        config.analysis,
+        config.augment,
+        &config.augment_kinds,
+    )
+    .unwrap();
     let refs: Vec<&PreparedUtterance> = train_set.iter().collect();
     let set = train(&refs, &config, &["vctk-4spk".into()]).unwrap();
     let test_set = prepare_all(&test_utts, config.analysis).unwrap();

@@ -197,6 +197,7 @@ pub fn calibrate(
         },
         phoneme_model: None,
         shape_model: None,
+        network: None,
         training: Some(TrainingInfo {
             data: vec![source.to_owned()],
             speakers: vec![],

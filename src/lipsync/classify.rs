@@ -4,9 +4,12 @@
 
 use super::classes::{PhonemeClass, Shape};
 use super::decode::CostMatrix;
+use super::envelope::EnvelopeChunks;
 use super::features::{FeatureMatrix, SPECTRUM_POINTS, cepstral_feature_chunks, relative_level_db};
 use super::frames::FrameView;
 use super::gmm::{DiagonalGmm, GmmScorer, GmmScratch, fast_exp, fast_ln};
+use super::net::{NetScorer, NetScratch, Network};
+use super::phones::PHONE_COUNT;
 use super::references::{MixtureModel, TemplateSet};
 use crate::analysis::LpcSpectrum;
 
@@ -273,6 +276,152 @@ pub fn silence_shapes_by_level(shapes: &mut CostMatrix, level_db: &[f64], below_
                 UNAVAILABLE
             };
         }
+    }
+}
+
+/// The frames of silence by level: at least [`SILENCE_BY_LEVEL_DB`] under the loud level, or
+/// `gate_db` under it in a run of at least `min_frames` frames (the silence gate: steady
+/// low-level noise after speech, such as a synthesizer's tail 48 dB down, is rest, not a
+/// closure).
+pub fn silence_gate(level_db: &[f64], gate_db: f64, min_frames: usize) -> Vec<bool> {
+    let mut out: Vec<bool> = level_db
+        .iter()
+        .map(|&l| l <= -SILENCE_BY_LEVEL_DB)
+        .collect();
+    let mut t = 0;
+    while t < level_db.len() {
+        if level_db[t] >= -gate_db {
+            t += 1;
+            continue;
+        }
+        let start = t;
+        while t < level_db.len() && level_db[t] < -gate_db {
+            t += 1;
+        }
+        if t - start >= min_frames.max(1) {
+            out[start..t].fill(true);
+        }
+    }
+    out
+}
+
+/// The network classifier over the frames, a chunk of `chunk_frames` at a time: the envelope
+/// features of each chunk with the network's context around it ([`EnvelopeChunks`]), the
+/// phone log posteriors, and from them ([`NetScorer`]) the class costs, the Fig. 5 candidates
+/// (distance −ln posterior among the thirteen classes) and the shape costs, handed to
+/// `each(class costs, candidates, shape costs)`. Frames `gated` are silence and rest. After
+/// each chunk the frames are told which coefficients no later chunk reads.
+pub fn classify_network_chunks<F: FrameView>(
+    frames: &mut F,
+    level_db: &[f64],
+    gated: &[bool],
+    sample_rate_hz: u32,
+    net: &Network,
+    chunk_frames: usize,
+    mut each: impl FnMut(&CostMatrix, &[Candidates<PhonemeClass>], &CostMatrix),
+) {
+    let n = frames.len();
+    let dims = net.features.dims();
+    let (left, _) = net.context();
+    let stride = net.stride();
+    let scorer = NetScorer::new(net);
+    let mut chunks = EnvelopeChunks::new(
+        &*frames,
+        level_db,
+        sample_rate_hz,
+        &net.features,
+        &net.band_prior,
+    );
+    let mut input = Vec::new();
+    let mut out = Vec::new();
+    let mut lp = vec![0.0f32; PHONE_COUNT];
+    let mut scratch = NetScratch::default();
+    let nclass = PhonemeClass::ALL.len();
+    let nshape = Shape::ALL.len();
+    let mut distance = vec![0.0; nclass];
+    // Chunks start on output frames (multiples of the stride).
+    let chunk_frames = chunk_frames.max(1).div_ceil(stride) * stride;
+    for first in (0..n).step_by(chunk_frames) {
+        let end = (first + chunk_frames).min(n);
+        let rows = end - first;
+        // Outputs every `stride` frames from `first`, one past the chunk's last frame when
+        // frames in between are interpolated.
+        let outputs = if stride == 1 {
+            rows
+        } else {
+            (rows - 1) / stride + 2
+        };
+        let inputs = net.input_frames(outputs);
+        input.resize(inputs * dims, 0.0);
+        let from = first as isize - left as isize;
+        chunks.rows(&*frames, from, from + inputs as isize, &mut input);
+        net.standardise(&mut input);
+        out.resize(outputs * PHONE_COUNT, 0.0);
+        net.log_posteriors(&input, outputs, &mut scratch, &mut out);
+        let mut costs = CostMatrix::zeros(rows, nclass);
+        let mut shapes = CostMatrix::zeros(rows, nshape);
+        let mut candidates = Vec::with_capacity(rows);
+        for r in 0..rows {
+            let t = first + r;
+            let (j, part) = (r / stride, r % stride);
+            let a = &out[j * PHONE_COUNT..(j + 1) * PHONE_COUNT];
+            if part == 0 {
+                lp.copy_from_slice(a);
+            } else {
+                // Linear interpolation of the log posteriors between output frames.
+                let b = &out[(j + 1) * PHONE_COUNT..(j + 2) * PHONE_COUNT];
+                let w = part as f32 / stride as f32;
+                for ((v, x), y) in lp.iter_mut().zip(a).zip(b) {
+                    *v = (1.0 - w) * x + w * y;
+                }
+            }
+            let class_row = costs.row_mut(r);
+            let shape_row = shapes.row_mut(r);
+            scorer.score(&lp, class_row, &mut distance, shape_row);
+            let (mut i1, mut i2) = (0usize, usize::MAX);
+            for i in 1..nclass {
+                if distance[i] < distance[i1] {
+                    i2 = i1;
+                    i1 = i;
+                } else if i2 == usize::MAX || distance[i] < distance[i2] {
+                    i2 = i;
+                }
+            }
+            if i2 == usize::MAX {
+                i2 = i1;
+            }
+            let mut c = Candidates {
+                best: PhonemeClass::ALL[i1],
+                best_distance: distance[i1],
+                second: PhonemeClass::ALL[i2],
+                second_distance: distance[i2],
+            };
+            if gated[t] {
+                for (i, v) in class_row.iter_mut().enumerate() {
+                    *v = if i == PhonemeClass::Sil.index() {
+                        0.0
+                    } else {
+                        UNAVAILABLE
+                    };
+                }
+                for (i, v) in shape_row.iter_mut().enumerate() {
+                    *v = if i == Shape::X.index() {
+                        0.0
+                    } else {
+                        UNAVAILABLE
+                    };
+                }
+                if c.best != PhonemeClass::Sil {
+                    c.second = c.best;
+                    c.second_distance = c.best_distance;
+                }
+                c.best = PhonemeClass::Sil;
+                c.best_distance = 0.0;
+            }
+            candidates.push(c);
+        }
+        each(&costs, &candidates, &shapes);
+        frames.release_coefficients_before(end.saturating_sub(left));
     }
 }
 

@@ -177,6 +177,29 @@ pub fn anticipate_closures(path: &mut [Shape], anticipation: usize, min_hold: us
     }
 }
 
+/// Redraws every rest (X) of at most `longest` animation frames that has another shape on both
+/// sides as B: a short silence inside speech is usually a stop closure (t, k, d, g), whose
+/// mouth is the slightly open B, not the relaxed rest.
+pub fn stop_closures(path: &mut [Shape], longest: usize) {
+    if longest == 0 {
+        return;
+    }
+    let mut j = 0;
+    while j < path.len() {
+        if path[j] != Shape::X {
+            j += 1;
+            continue;
+        }
+        let start = j;
+        while j < path.len() && path[j] == Shape::X {
+            j += 1;
+        }
+        if start > 0 && j < path.len() && j - start <= longest {
+            path[start..j].fill(Shape::B);
+        }
+    }
+}
+
 /// Cues from one shape per animation frame: frame j spans [j / fps, (j + 1) / fps), the last
 /// ends at `duration_s`; shapes outside the allowed set become their basic substitutes.
 pub fn build_cues(path: &[Shape], duration_s: f64, timing: &CueTiming) -> Vec<Segment<Shape>> {
@@ -252,6 +275,18 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn short_rests_inside_speech_become_stop_closures() {
+        use Shape::*;
+        let mut p = vec![X, X, C, X, X, C, X, X, X, X, D, X, X];
+        stop_closures(&mut p, 3);
+        // The leading and trailing rests stay, the 2-frame one goes, the 4-frame one stays.
+        assert_eq!(p, vec![X, X, C, B, B, C, X, X, X, X, D, X, X]);
+        let mut q = vec![C, X, C];
+        stop_closures(&mut q, 0);
+        assert_eq!(q, vec![C, X, C]);
     }
 
     #[test]

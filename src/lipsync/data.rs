@@ -26,6 +26,8 @@ pub struct Utterance {
     pub speaker: String,
     /// Name of the labelled folder it came from.
     pub set: String,
+    /// The speaker's sex from the metadata (`M`, `F`; empty when not given).
+    pub sex: String,
     /// The audio file.
     pub wav: PathBuf,
     /// The phone alignment.
@@ -128,6 +130,7 @@ pub fn read_labelled(dirs: &[PathBuf]) -> Result<Vec<Utterance>> {
                 });
             };
             let speaker_col = col("speaker");
+            let sex_col = col("sex");
             for line in lines.filter(|l| !l.trim().is_empty()) {
                 let cols: Vec<&str> = line.split('\t').collect();
                 let Some(id) = cols.get(utt_col).map(|s| s.trim().to_owned()) else {
@@ -137,11 +140,16 @@ pub fn read_labelled(dirs: &[PathBuf]) -> Result<Vec<Utterance>> {
                     .and_then(|c| cols.get(c))
                     .map(|s| s.trim().to_owned())
                     .unwrap_or_else(|| name.clone());
+                let sex = sex_col
+                    .and_then(|c| cols.get(c))
+                    .map(|s| s.trim().to_owned())
+                    .unwrap_or_default();
                 let phones = read_alignment(&set.join("align").join(format!("{id}.tsv")))?;
                 out.push(Utterance {
                     wav: set.join("wav").join(format!("{id}.wav")),
                     id,
                     speaker,
+                    sex,
                     set: name.clone(),
                     phones,
                 });
@@ -170,8 +178,13 @@ mod tests {
         assert_eq!(utts.len(), 1);
         let u = &utts[0];
         assert_eq!(
-            (u.id.as_str(), u.speaker.as_str(), u.set.as_str()),
-            ("u1", "bob", "tiny")
+            (
+                u.id.as_str(),
+                u.speaker.as_str(),
+                u.set.as_str(),
+                u.sex.as_str()
+            ),
+            ("u1", "bob", "tiny", "M")
         );
         assert_eq!(u.phone_at(0.05), "sil");
         assert_eq!(u.phone_at(0.1), "HH");

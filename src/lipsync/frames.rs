@@ -36,6 +36,8 @@ pub trait FrameView {
     fn rms(&self, t: usize) -> f64;
     /// Voicing decision of frame `t`.
     fn voiced(&self, t: usize) -> bool;
+    /// F0 of frame `t` in Hz when voiced.
+    fn f0_hz(&self, t: usize) -> Option<f64>;
     /// A promise that the coefficients of frames before `t` will not be read again: a store
     /// may free them (a [`FrameTable`] does, a block at a time; a slice keeps them).
     fn release_coefficients_before(&mut self, t: usize) {
@@ -75,6 +77,9 @@ impl<T: FrameView + ?Sized> FrameView for &T {
     fn voiced(&self, t: usize) -> bool {
         (**self).voiced(t)
     }
+    fn f0_hz(&self, t: usize) -> Option<f64> {
+        (**self).f0_hz(t)
+    }
 }
 
 impl FrameView for [Frame] {
@@ -108,6 +113,9 @@ impl FrameView for [Frame] {
     fn voiced(&self, t: usize) -> bool {
         self[t].voiced
     }
+    fn f0_hz(&self, t: usize) -> Option<f64> {
+        self[t].f0_hz
+    }
 }
 
 /// Bytes of coefficients per block of a [`FrameTable`], the unit in which they are freed
@@ -135,6 +143,8 @@ pub struct FrameTable {
     voicing_error: Vec<f64>,
     rms: Vec<f64>,
     voiced: Vec<bool>,
+    /// F0 in Hz, NaN when the frame has none.
+    f0_hz: Vec<f64>,
 }
 
 impl FrameTable {
@@ -154,6 +164,7 @@ impl FrameTable {
             voicing_error: Vec::with_capacity(frames),
             rms: Vec::with_capacity(frames),
             voiced: Vec::with_capacity(frames),
+            f0_hz: Vec::with_capacity(frames),
         }
     }
 
@@ -193,6 +204,7 @@ impl FrameTable {
         self.voicing_error.push(frame.voicing_error);
         self.rms.push(frame.rms);
         self.voiced.push(frame.voiced);
+        self.f0_hz.push(frame.f0_hz.unwrap_or(f64::NAN));
     }
 
     /// Frees all the coefficients (the largest column); [`FrameView::coefficients`] panics
@@ -234,6 +246,9 @@ impl FrameView for FrameTable {
     fn voiced(&self, t: usize) -> bool {
         self.voiced[t]
     }
+    fn f0_hz(&self, t: usize) -> Option<f64> {
+        Some(self.f0_hz[t]).filter(|f| !f.is_nan())
+    }
     fn release_coefficients_before(&mut self, t: usize) {
         let whole = (t / self.block_frames).min(self.coefficients.len());
         for block in &mut self.coefficients[self.released_blocks.min(whole)..whole] {
@@ -259,7 +274,7 @@ mod tests {
                 voicing_error: 0.5 - 0.01 * n as f64,
                 rms: 0.3 * n as f64,
                 voiced: n % 2 == 0,
-                f0_hz: None,
+                f0_hz: (n % 2 == 0).then_some(100.0 + n as f64),
                 reflection: vec![0.1; 3],
                 coefficients: vec![n as f64, -(n as f64), 0.5 * n as f64],
             })
@@ -277,6 +292,7 @@ mod tests {
             assert_eq!(table.voicing_error(t), view.voicing_error(t));
             assert_eq!(table.rms(t), view.rms(t));
             assert_eq!(table.voiced(t), view.voiced(t));
+            assert_eq!(table.f0_hz(t), view.f0_hz(t));
         }
     }
 

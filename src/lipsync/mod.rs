@@ -23,6 +23,7 @@
 //! # Ok::<(), lpvox::Error>(())
 //! ```
 
+pub mod augment;
 pub mod calibrate;
 pub mod classes;
 pub mod classify;
@@ -30,12 +31,17 @@ pub mod cues;
 pub mod data;
 pub mod decimate;
 pub mod decode;
+pub mod envelope;
 pub mod eval;
 pub mod export;
 pub mod features;
 pub mod frames;
+mod gemm;
 pub mod gmm;
+pub mod net;
+pub mod nettrain;
 pub mod noise;
+pub mod phones;
 pub mod references;
 pub mod tracks;
 pub mod train;
@@ -58,9 +64,12 @@ use crate::error::{Error, Result};
 /// Which frame classifier to use.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum ClassifierKind {
-    /// The mixture models when the reference set has them, else the templates.
+    /// The network when the reference set has one, else the mixture models when it has them,
+    /// else the templates.
     #[default]
     Auto,
+    /// The time-delay network over the 40 phones ([`net`]).
+    Network,
     /// Per-class Gaussian mixtures over LPC cepstra.
     Mixture,
     /// The paper's nearest template.
@@ -72,6 +81,7 @@ impl ClassifierKind {
     pub fn name(self) -> &'static str {
         match self {
             ClassifierKind::Auto => "auto",
+            ClassifierKind::Network => "net",
             ClassifierKind::Mixture => "gmm",
             ClassifierKind::Template => "template",
         }
@@ -164,9 +174,13 @@ impl LipSyncConfig {
         Ok(())
     }
 
-    /// The analysis settings for a run with `refs`: the set's own, at twice the animation
-    /// rate (the paper's advice).
+    /// The analysis settings for a run with `refs`: the set's own. A set with a network
+    /// analyses at its own fixed frame rate whatever the animation rate; an older set without
+    /// one, at twice the animation rate (the paper's advice).
     pub fn analysis_for(&self, refs: &ReferenceSet) -> AnalysisConfig {
+        if refs.has_network() {
+            return refs.analysis;
+        }
         AnalysisConfig {
             frame_rate_hz: 2.0 * self.fps,
             window_ms: refs.analysis.window_ms,
@@ -246,6 +260,8 @@ struct Classified {
     /// Mouth-shape costs per analysis frame, in [`Shape`] order.
     shape_costs: decode::CostMatrix,
     shape_decoder: DecoderSettings,
+    /// A rest this short between other shapes becomes B (a stop closure), seconds.
+    stop_closure_s: f64,
 }
 
 /// A decoder fed a frame of costs at a time.
@@ -300,16 +316,25 @@ fn classify_frames<F: FrameView>(
             ),
         ));
     }
-    let classifier = match (config.classifier, refs.has_models()) {
-        (ClassifierKind::Auto, true) | (ClassifierKind::Mixture, true) => ClassifierKind::Mixture,
-        (ClassifierKind::Auto, false) | (ClassifierKind::Template, _) => ClassifierKind::Template,
-        (ClassifierKind::Mixture, false) => {
+    let classifier = match config.classifier {
+        ClassifierKind::Auto if refs.has_network() => ClassifierKind::Network,
+        ClassifierKind::Auto if refs.has_models() => ClassifierKind::Mixture,
+        ClassifierKind::Auto => ClassifierKind::Template,
+        ClassifierKind::Network if !refs.has_network() => {
+            return Err(Error::invalid(
+                "classifier",
+                "net",
+                "this reference set has no network: use --classifier gmm or template",
+            ));
+        }
+        ClassifierKind::Mixture if !refs.has_models() => {
             return Err(Error::invalid(
                 "classifier",
                 "gmm",
-                "this reference set has templates only (a calibration set): use --classifier template",
+                "this reference set has no Gaussian mixtures: use --classifier template",
             ));
         }
+        other => other,
     };
     let n = frames.len();
     let rate = analysis.frame_rate_hz;
@@ -324,7 +349,47 @@ fn classify_frames<F: FrameView>(
         PathDecoder::new(config.decoder, labels, n, &settings(&d, 1))
     };
     let chunk = classify::FEATURE_CHUNK_FRAMES;
+    let mut stop_closure_s = 0.0;
     let (labels, phoneme_path, shape_decoder) = match classifier {
+        ClassifierKind::Network => {
+            let net = refs.network.as_ref().expect("checked");
+            let d = net.decoder;
+            stop_closure_s = d.stop_closure_s;
+            let class_decoder = DecoderSettings {
+                acoustic_scale: 1.0,
+                switch_cost: d.class_switch_cost,
+                min_frames: d.class_min_frames,
+                prior_weight: 0.0,
+            };
+            let mut decoder = decoder_for(PhonemeClass::ALL.len(), class_decoder);
+            let gated = classify::silence_gate(
+                &level_db,
+                d.silence_gate_db,
+                (d.silence_gate_s * rate).round() as usize,
+            );
+            classify::classify_network_chunks(
+                frames,
+                &level_db,
+                &gated,
+                analysis.sample_rate_hz,
+                net,
+                chunk,
+                |costs, cands, shapes| {
+                    for t in 0..cands.len() {
+                        decoder.push(costs.row(t));
+                    }
+                    candidates.extend_from_slice(cands);
+                    shape_costs.data.extend_from_slice(&shapes.data);
+                },
+            );
+            let shape_decoder = DecoderSettings {
+                acoustic_scale: 1.0,
+                switch_cost: d.shape_switch_cost,
+                min_frames: 2,
+                prior_weight: 0.0,
+            };
+            (PhonemeClass::ALL.to_vec(), decoder.finish(), shape_decoder)
+        }
         ClassifierKind::Mixture => {
             let pm = refs.phoneme_model.as_ref().expect("checked");
             let sm = refs.shape_model.as_ref().expect("checked");
@@ -421,6 +486,7 @@ fn classify_frames<F: FrameView>(
         level_db,
         shape_costs,
         shape_decoder: config.shape_decoder.unwrap_or(shape_decoder),
+        stop_closure_s,
     })
 }
 
@@ -440,6 +506,7 @@ fn decode_frames<F: FrameView + ?Sized>(
         level_db,
         shape_costs,
         shape_decoder,
+        stop_closure_s,
     } = classified;
     let rate_hz = analysis.sample_rate_hz;
     // The phonetic script, at the analysis rate.
@@ -455,7 +522,11 @@ fn decode_frames<F: FrameView + ?Sized>(
         DecoderKind::Frame => (frame_decode(&anim), 0),
     };
     drop(anim);
-    let shape_labels: Vec<Shape> = shape_path.iter().map(|&i| Shape::ALL[i]).collect();
+    let mut shape_labels: Vec<Shape> = shape_path.iter().map(|&i| Shape::ALL[i]).collect();
+    if config.decoder == DecoderKind::Viterbi {
+        let longest = (stop_closure_s * config.fps + 1e-9).floor() as usize;
+        cues::stop_closures(&mut shape_labels, longest);
+    }
     let mouth_cues = build_cues(
         &shape_labels,
         duration_s,

@@ -14,6 +14,7 @@ use serde::{Deserialize, Serialize};
 use super::classes::{PhonemeClass, Shape};
 use super::features::{FeatureConfig, SPECTRUM_POINTS};
 use super::gmm::DiagonalGmm;
+use super::net::Network;
 use crate::analysis::AnalysisConfig;
 use crate::error::{Error, Result};
 
@@ -167,6 +168,9 @@ pub struct ReferenceSet {
     /// Mixtures over the nine mouth shapes, for the mouth cues.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub shape_model: Option<MixtureModel<Shape>>,
+    /// The network over the 40 phones (the default classifier when present).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub network: Option<Network>,
     /// Provenance.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub training: Option<TrainingInfo>,
@@ -255,6 +259,9 @@ impl ReferenceSet {
         if let Some(m) = &self.shape_model {
             m.validate("shapeModel")?;
         }
+        if let Some(n) = &self.network {
+            n.validate()?;
+        }
         Ok(())
     }
 
@@ -266,9 +273,14 @@ impl ReferenceSet {
         }
     }
 
-    /// Whether the set has the mixture models the default classifier needs.
+    /// Whether the set has the mixture models of the Gaussian-mixture classifier.
     pub fn has_models(&self) -> bool {
         self.phoneme_model.is_some() && self.shape_model.is_some()
+    }
+
+    /// Whether the set has the network classifier.
+    pub fn has_network(&self) -> bool {
+        self.network.is_some()
     }
 }
 

@@ -1,19 +1,26 @@
 //! Training a reference set from labelled speech (`lpvox train`): the paper's templates by
-//! k-means over each class's steady frames, and per-class diagonal Gaussian mixtures over the
-//! cepstral features for the thirteen classes and for the nine mouth shapes.
+//! k-means over each class's steady frames, per-class diagonal Gaussian mixtures over the
+//! cepstral features for the thirteen classes and for the nine mouth shapes, and the network
+//! over the 40 phones ([`super::nettrain`]).
 //!
-//! Everything is deterministic (seeded k-means++, frames in file order), so the built-in set
-//! is reproducible from the same data with the same command.
+//! Everything is deterministic (seeded k-means++ and network training, frames in file order,
+//! augmented copies seeded by each recording's name), so the built-in set is reproducible from
+//! the same data with the same command.
 
 use std::collections::BTreeSet;
 
+use super::augment::{AugmentKinds, Augmentation};
 use super::classes::{PhonemeClass, Shape};
 use super::data::Utterance;
+use super::envelope::{EnvelopeConfig, EnvelopeExtractor, envelope_features};
 use super::features::{
     FeatureConfig, FeatureMatrix, SPECTRUM_POINTS, cepstral_features, log_spectra,
     relative_level_db,
 };
 use super::gmm::{GmmTraining, kmeans, train_gmm};
+use super::net::NetDecoder;
+use super::nettrain::{IGNORE, NetSequence, NetTraining, SplitMix64, train_network_with};
+use super::phones::phone_index;
 use super::references::{
     ClassModel, ClassTemplates, DecoderSettings, FORMAT_TAG, FORMAT_VERSION, MixtureModel,
     ReferenceSet, TemplateSet, TrainingInfo,
@@ -42,8 +49,20 @@ pub struct TrainingConfig {
     pub phoneme_decoder: DecoderSettings,
     /// Decoder settings stored with the shape model (animation-rate frames).
     pub shape_decoder: DecoderSettings,
-    /// Noisy copies of every training file ([`prepare_augmented`]); the built-in set uses one.
+    /// Augmented copies of every training file ([`prepare_augmented`]).
     pub augment: usize,
+    /// The transforms the copies may use.
+    pub augment_kinds: AugmentKinds,
+    /// Train the Gaussian mixtures.
+    pub mixtures: bool,
+    /// Features of the network.
+    pub envelope: EnvelopeConfig,
+    /// Network training, if a network is trained.
+    pub network: Option<NetTraining>,
+    /// Decoder settings stored with the network.
+    pub net_decoder: NetDecoder,
+    /// Report each epoch's loss on standard error.
+    pub verbose: bool,
     /// Free text stored in the set.
     pub description: String,
 }
@@ -70,17 +89,27 @@ impl Default for TrainingConfig {
                 min_frames: 2,
                 prior_weight: 0.5,
             },
-            augment: 1,
+            augment: 4,
+            augment_kinds: AugmentKinds::ALL,
+            mixtures: true,
+            envelope: EnvelopeConfig::default(),
+            network: Some(NetTraining::default()),
+            net_decoder: NetDecoder::default(),
+            verbose: false,
             description: String::new(),
         }
     }
 }
 
-/// The analysis settings lip-sync references are made with by default: 8 kHz, order 12
-/// (P = fs / 1000 + 4), 60 frames/s. Leave-one-speaker-out accuracy on the shared speech is
-/// the same from 8 to 20 kHz (the README, "Lip-sync"), and 8 kHz costs a third of 20 kHz.
+/// The analysis settings lip-sync references are made with by default: 16 kHz (the envelope
+/// sees the fricative noise up to 8 kHz), order 20 (P = fs / 1000 + 4), at a fixed
+/// 100 frames/s with a 25 ms window, whatever the animation rate.
 pub fn default_analysis() -> AnalysisConfig {
-    AnalysisConfig::for_rate(8_000)
+    AnalysisConfig {
+        frame_rate_hz: 100.0,
+        window_ms: Some(25.0),
+        ..AnalysisConfig::for_rate(16_000)
+    }
 }
 
 /// One utterance analysed and labelled frame by frame, ready for training or scoring.
@@ -112,36 +141,82 @@ impl PreparedUtterance {
         analyzer: &mut Analyzer,
     ) -> Result<Self> {
         let at_rate = super::decimate::to_rate(audio, analyzer.config().sample_rate_hz)?;
-        let analysis = analyzer.analyze(&at_rate.samples);
+        Ok(Self::from_analysis_rate(
+            utterance,
+            &at_rate,
+            audio.duration_s(),
+            analyzer,
+        ))
+    }
+
+    /// Analyses `at_rate` (already at the analysis rate) as the recording of `utterance`.
+    fn from_analysis_rate(
+        utterance: &Utterance,
+        at_rate: &Audio,
+        duration_s: f64,
+        analyzer: &mut Analyzer,
+    ) -> Self {
+        let mut analysis = analyzer.analyze(&at_rate.samples);
         let phones = analysis
             .frames
             .iter()
             .map(|f| super::classes::normalise_phone(utterance.phone_at(f.time_s)))
             .collect();
-        Ok(PreparedUtterance {
+        // The lip-sync never reads the reflection coefficients.
+        for f in &mut analysis.frames {
+            f.reflection = Vec::new();
+        }
+        PreparedUtterance {
             utterance: utterance.clone(),
-            duration_s: audio.duration_s(),
+            duration_s,
             analysis: analysis.config,
             frames: analysis.frames,
             phones,
-        })
+        }
     }
 }
 
-/// Reads every utterance and analyses it plus `copies` noisy copies of it
-/// ([`super::noise::noisy_copies`], seeded by the utterance's position).
+/// A seed from a recording's folder and name (FNV-1a), so its copies do not depend on which
+/// other recordings are read with it.
+pub fn name_seed(u: &Utterance) -> u64 {
+    let mut h = 0xcbf2_9ce4_8422_2325u64;
+    for b in u.set.bytes().chain([b'/']).chain(u.id.bytes()) {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    h
+}
+
+/// Reads every utterance and analyses it plus `copies` augmented copies of it
+/// ([`Augmentation::random`] over `kinds`, seeded by the recording's name).
 pub fn prepare_augmented(
     utterances: &[Utterance],
     analysis: AnalysisConfig,
     copies: usize,
+    kinds: &AugmentKinds,
 ) -> Result<Vec<PreparedUtterance>> {
     let mut analyzer = Analyzer::new(analysis)?;
     let mut out = Vec::new();
-    for (i, u) in utterances.iter().enumerate() {
+    for u in utterances {
         let audio = read_audio(&u.wav)?;
-        out.push(PreparedUtterance::from_audio(u, &audio, &mut analyzer)?);
-        for noisy in super::noise::noisy_copies(&audio, copies, 0x5eed + i as u64) {
-            out.push(PreparedUtterance::from_audio(u, &noisy, &mut analyzer)?);
+        let at_rate = super::decimate::to_rate(&audio, analysis.sample_rate_hz)?;
+        out.push(PreparedUtterance::from_analysis_rate(
+            u,
+            &at_rate,
+            audio.duration_s(),
+            &mut analyzer,
+        ));
+        let mut rng = SplitMix64(name_seed(u));
+        for _ in 0..copies {
+            let aug = Augmentation::random(kinds, &mut rng);
+            let (copy, labels) = aug.apply(&at_rate, u)?;
+            let seconds = copy.duration_s();
+            out.push(PreparedUtterance::from_analysis_rate(
+                &labels,
+                &copy,
+                seconds,
+                &mut analyzer,
+            ));
         }
     }
     Ok(out)
@@ -271,6 +346,10 @@ pub fn train(
         train_gmm(&data, dims, &settings).map(Some)
     };
     let mut phoneme_classes = Vec::new();
+    if !config.mixtures {
+        feats_by_class.iter_mut().for_each(Vec::clear);
+        feats_by_shape.iter_mut().for_each(Vec::clear);
+    }
     for class in PhonemeClass::ALL {
         let data = std::mem::take(&mut feats_by_class[class.index()]);
         if let Some(m) = mixture(data, config.gmm.seed + 100 + class.index() as u64)? {
@@ -292,6 +371,10 @@ pub fn train(
             });
         }
     }
+    let network = match &config.network {
+        Some(net) => Some(train_net(utterances, config, net)?),
+        None => None,
+    };
     let set = ReferenceSet {
         format: FORMAT_TAG.into(),
         version: FORMAT_VERSION,
@@ -313,6 +396,7 @@ pub fn train(
             decoder: config.shape_decoder,
             classes: shape_classes,
         }),
+        network,
         training: Some(TrainingInfo {
             data: data_names.to_vec(),
             speakers: speakers.into_iter().collect(),
@@ -326,6 +410,79 @@ pub fn train(
         reason,
     })?;
     Ok(set)
+}
+
+/// The network's training data: the band prior (the mean of the mel bands over every speech
+/// frame of `utterances`) and each utterance's features and phone labels.
+pub fn network_sequences(
+    utterances: &[&PreparedUtterance],
+    envelope: &EnvelopeConfig,
+) -> (Vec<f64>, Vec<NetSequence>) {
+    let bands = envelope.mel_bands;
+    let mut sum = vec![0.0f64; bands];
+    let mut n = 0usize;
+    let mut mel = vec![0.0; bands];
+    if let Some(first) = utterances.first() {
+        let mut x = EnvelopeExtractor::new(envelope, first.analysis.sample_rate_hz);
+        for u in utterances {
+            let level = relative_level_db(u.frames.as_slice());
+            for (t, &l) in level.iter().enumerate() {
+                if l > -envelope.speech_floor_db {
+                    x.mel_envelope(&u.frames[t].coefficients, &mut mel);
+                    for (s, m) in sum.iter_mut().zip(&mel) {
+                        *s += m;
+                    }
+                    n += 1;
+                }
+            }
+        }
+    }
+    let prior: Vec<f64> = sum.iter().map(|s| s / n.max(1) as f64).collect();
+    let seqs = utterances
+        .iter()
+        .map(|u| NetSequence {
+            features: envelope_features(
+                u.frames.as_slice(),
+                u.analysis.sample_rate_hz,
+                envelope,
+                &prior,
+            ),
+            labels: u
+                .phones
+                .iter()
+                .map(|p| phone_index(p).map_or(IGNORE, |i| i as u8))
+                .collect(),
+        })
+        .collect();
+    (prior, seqs)
+}
+
+/// Trains the network of a set on `utterances`.
+fn train_net(
+    utterances: &[&PreparedUtterance],
+    config: &TrainingConfig,
+    training: &NetTraining,
+) -> Result<super::net::Network> {
+    config.envelope.validate()?;
+    let (prior, seqs) = network_sequences(utterances, &config.envelope);
+    let frames: usize = seqs.iter().map(|s| s.labels.len()).sum();
+    let start = std::time::Instant::now();
+    train_network_with(
+        &seqs,
+        &config.envelope,
+        &prior,
+        training,
+        config.net_decoder,
+        |epoch, loss| {
+            if config.verbose {
+                eprintln!(
+                    "lpvox: network epoch {}: loss {loss:.4} ({frames} frames, {:.0} s)",
+                    epoch + 1,
+                    start.elapsed().as_secs_f64()
+                );
+            }
+        },
+    )
 }
 
 /// The set as rounded JSON (6 significant digits) with every list of numbers on one line, as

@@ -1,0 +1,619 @@
+//! The network classifier: a time-delay neural network (Waibel et al. 1989; Peddinti, Povey &
+//! Khudanpur 2015) over the envelope features ([`super::envelope`]) that scores the 40 phones
+//! of the shared labels ([`super::phones`]) at every analysis frame.
+//!
+//! Each layer splices its input at a few frame offsets (e.g. −2…2, then −3, 0, 3, then −6, 0, 6)
+//! and applies an affine map and a rectifier, so three layers see ±11 frames (±110 ms at
+//! 100 frames/s) with a fraction of the weights a flat window would need. The last layer gives
+//! the phones' logits; the log-softmax is the frame's log posterior. Inference is plain Rust
+//! over chunks of frames ([`super::gemm`]); the weights travel in the reference set as
+//! base64 little-endian f32, so a trained set is bit-exact.
+
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+use super::envelope::EnvelopeConfig;
+use super::gemm::gemm_acc;
+use super::phones::PHONE_COUNT;
+
+fn one() -> usize {
+    1
+}
+
+/// One spliced affine layer: out[j] = b + Σ_o W_o · in[stride·j + left + o] (left = −the
+/// lowest offset), rectified when `relu`. A stride of 2 computes every other frame (frame
+/// subsampling, as Kaldi's TDNNs do above their first layers), halving the cost of the layers
+/// above it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct NetLayer {
+    /// Offsets of the spliced inputs, in the input's rows, ascending.
+    pub offsets: Vec<i32>,
+    /// Input rows per output row.
+    #[serde(default = "one")]
+    pub stride: usize,
+    /// Values per input frame.
+    pub inputs: usize,
+    /// Values per output frame.
+    pub outputs: usize,
+    /// Rectified linear output (hidden layers) or linear (the logits).
+    pub relu: bool,
+    /// `(offsets × inputs) × outputs`, row-major: row `o · inputs + i` holds the weights from
+    /// input `i` at offset `offsets[o]` to every output.
+    #[serde(with = "base64_f32")]
+    pub weights: Vec<f32>,
+    /// One per output.
+    #[serde(with = "base64_f32")]
+    pub bias: Vec<f32>,
+}
+
+impl NetLayer {
+    /// Frames of context before and after (−min offset, max offset).
+    pub fn context(&self) -> (usize, usize) {
+        let lo = self.offsets.first().copied().unwrap_or(0).min(0);
+        let hi = self.offsets.last().copied().unwrap_or(0).max(0);
+        (lo.unsigned_abs() as usize, hi as usize)
+    }
+
+    /// Output rows from `rows_in` input rows.
+    pub fn rows_out(&self, rows_in: usize) -> usize {
+        let (l, r) = self.context();
+        if rows_in <= l + r {
+            0
+        } else {
+            (rows_in - 1 - l - r) / self.stride + 1
+        }
+    }
+
+    /// out (`rows_out × outputs`) from the input rows it reads (at least
+    /// `stride · (rows_out − 1) + left + right + 1`).
+    pub fn forward(&self, input: &[f32], rows_out: usize, out: &mut [f32]) {
+        let (left, _) = self.context();
+        let (k, n) = (self.inputs, self.outputs);
+        let out = &mut out[..rows_out * n];
+        for row in out.chunks_exact_mut(n) {
+            row.copy_from_slice(&self.bias);
+        }
+        for (o, &off) in self.offsets.iter().enumerate() {
+            let first = (left as i64 + i64::from(off)) as usize;
+            gemm_acc(
+                &input[first * k..],
+                self.stride * k,
+                rows_out,
+                k,
+                &self.weights[o * k * n..(o + 1) * k * n],
+                n,
+                out,
+                n,
+            );
+        }
+        if self.relu {
+            for v in out.iter_mut() {
+                *v = v.max(0.0);
+            }
+        }
+    }
+
+    /// Number of weights and biases.
+    pub fn parameters(&self) -> usize {
+        self.weights.len() + self.bias.len()
+    }
+}
+
+/// Decoding settings that go with a network: how its phone posteriors become the costs of the
+/// phonetic-script and mouth-shape decoders ([`NetScorer`]), and the level rules.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "camelCase", default)]
+pub struct NetDecoder {
+    /// Exponent of the training priors divided out of the class posteriors for the script
+    /// (0: posteriors, 1: scaled likelihoods).
+    pub class_prior_exponent: f64,
+    /// The same for the mouth shapes: 1 aims at balanced per-shape recall.
+    pub shape_prior_exponent: f64,
+    /// Scale of the per-frame log scores in the script's Viterbi.
+    pub class_scale: f64,
+    /// Cost of a change of class in the script, in scaled log units.
+    pub class_switch_cost: f64,
+    /// Shortest script segment, analysis frames.
+    pub class_min_frames: usize,
+    /// Scale of the per-frame log scores in the mouth-shape Viterbi (per 1/60 s of evidence).
+    pub shape_scale: f64,
+    /// Cost of a change of mouth shape, in scaled log units.
+    pub shape_switch_cost: f64,
+    /// Added to the log score of shape A (closed lips), per 1/60 s: > 0 keeps closures.
+    pub closure_bias: f64,
+    /// Silence gate: frames this far below the loud level, in a run of at least
+    /// `silence_gate_s`, are rest (X) and silence, dB.
+    pub silence_gate_db: f64,
+    /// Shortest run of the silence gate, seconds.
+    pub silence_gate_s: f64,
+    /// A rest (X) this short between two other shapes is a stop closure and drawn B, seconds
+    /// (0: off).
+    pub stop_closure_s: f64,
+}
+
+impl Default for NetDecoder {
+    fn default() -> Self {
+        NetDecoder {
+            class_prior_exponent: 0.5,
+            shape_prior_exponent: 0.7,
+            class_scale: 1.0,
+            class_switch_cost: 3.0,
+            class_min_frames: 3,
+            shape_scale: 1.0,
+            shape_switch_cost: 3.0,
+            closure_bias: 0.0,
+            silence_gate_db: 40.0,
+            silence_gate_s: 0.1,
+            stop_closure_s: 0.1,
+        }
+    }
+}
+
+/// A trained network with its input normalisation and the priors of its training frames.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "camelCase")]
+pub struct Network {
+    /// The features it reads.
+    pub features: EnvelopeConfig,
+    /// Training mean of the mel bands (before the utterance mean is taken out): the prior of
+    /// every utterance's mean.
+    pub band_prior: Vec<f64>,
+    /// Per feature: subtracted, then multiplied by `input_scale` (the training frames' mean
+    /// and 1 / standard deviation).
+    #[serde(with = "base64_f32")]
+    pub input_mean: Vec<f32>,
+    /// See `input_mean`.
+    #[serde(with = "base64_f32")]
+    pub input_scale: Vec<f32>,
+    /// The layers, input first; the last gives one logit per phone.
+    pub layers: Vec<NetLayer>,
+    /// Share of each phone among the training frames.
+    pub phone_prior: Vec<f64>,
+    /// Decoder settings tuned with this network.
+    pub decoder: NetDecoder,
+}
+
+/// Buffers for [`Network::log_posteriors`], reused across chunks.
+#[derive(Clone, Debug, Default)]
+pub struct NetScratch {
+    a: Vec<f32>,
+    b: Vec<f32>,
+}
+
+impl Network {
+    /// Frames of context the whole network reads before and after each output frame.
+    pub fn context(&self) -> (usize, usize) {
+        let mut spacing = 1;
+        let (mut l, mut r) = (0, 0);
+        for layer in &self.layers {
+            let (a, b) = layer.context();
+            l += a * spacing;
+            r += b * spacing;
+            spacing *= layer.stride;
+        }
+        (l, r)
+    }
+
+    /// Frames between output frames (the product of the strides).
+    pub fn stride(&self) -> usize {
+        self.layers.iter().map(|l| l.stride).product()
+    }
+
+    /// Input frames needed for `outputs` output frames `stride()` apart.
+    pub fn input_frames(&self, outputs: usize) -> usize {
+        let (l, r) = self.context();
+        self.stride() * outputs.saturating_sub(1) + l + r + 1
+    }
+
+    /// Number of weights and biases.
+    pub fn parameters(&self) -> usize {
+        self.layers.iter().map(NetLayer::parameters).sum()
+    }
+
+    /// Multiply-adds per frame.
+    pub fn multiply_adds(&self) -> usize {
+        self.layers.iter().map(|l| l.weights.len()).sum()
+    }
+
+    /// Checks the shapes and values (for sets read from files).
+    pub fn validate(&self) -> std::result::Result<(), String> {
+        self.features
+            .validate()
+            .map_err(|e| format!("network: {e}"))?;
+        let dims = self.features.dims();
+        if self.input_mean.len() != dims || self.input_scale.len() != dims {
+            return Err(format!("network: input normalisation is not {dims} values"));
+        }
+        if self.band_prior.len() != self.features.mel_bands {
+            return Err("network: band prior does not match the mel bands".into());
+        }
+        if self.phone_prior.len() != PHONE_COUNT
+            || self
+                .phone_prior
+                .iter()
+                .any(|p| !(p.is_finite() && *p > 0.0))
+        {
+            return Err(format!(
+                "network: expected {PHONE_COUNT} positive phone priors"
+            ));
+        }
+        let finite = |v: &[f32]| v.iter().all(|x| x.is_finite());
+        if !finite(&self.input_mean) || !finite(&self.input_scale) {
+            return Err("network: non-finite input normalisation".into());
+        }
+        let mut width = dims;
+        if self.layers.is_empty() {
+            return Err("network: no layers".into());
+        }
+        for (i, l) in self.layers.iter().enumerate() {
+            let sorted = l.offsets.windows(2).all(|w| w[0] < w[1]);
+            if l.offsets.is_empty() || !sorted || l.offsets.iter().any(|o| o.abs() > 100) {
+                return Err(format!(
+                    "network: layer {i} offsets must ascend within ±100"
+                ));
+            }
+            if !(1..=4).contains(&l.stride) {
+                return Err(format!("network: layer {i} stride must be 1-4"));
+            }
+            if l.inputs != width || l.outputs == 0 || l.outputs > 4096 {
+                return Err(format!(
+                    "network: layer {i} takes {} values, expected {width}",
+                    l.inputs
+                ));
+            }
+            if l.weights.len() != l.offsets.len() * l.inputs * l.outputs
+                || l.bias.len() != l.outputs
+                || !finite(&l.weights)
+                || !finite(&l.bias)
+            {
+                return Err(format!(
+                    "network: layer {i} weights are the wrong size or not finite"
+                ));
+            }
+            width = l.outputs;
+        }
+        if width != PHONE_COUNT || self.layers.last().is_some_and(|l| l.relu) {
+            return Err(format!(
+                "network: the last layer must give {PHONE_COUNT} linear phone scores"
+            ));
+        }
+        let d = &self.decoder;
+        let ok = [
+            d.class_prior_exponent,
+            d.shape_prior_exponent,
+            d.class_scale,
+            d.class_switch_cost,
+            d.shape_scale,
+            d.shape_switch_cost,
+            d.closure_bias,
+            d.silence_gate_db,
+            d.silence_gate_s,
+            d.stop_closure_s,
+        ]
+        .iter()
+        .all(|v| v.is_finite())
+            && d.class_scale > 0.0
+            && d.shape_scale > 0.0
+            && d.class_switch_cost >= 0.0
+            && d.shape_switch_cost >= 0.0
+            && (1..=100).contains(&d.class_min_frames)
+            && d.silence_gate_db > 0.0
+            && d.silence_gate_s >= 0.0
+            && d.stop_closure_s >= 0.0;
+        if !ok {
+            return Err("network: invalid decoder settings".into());
+        }
+        Ok(())
+    }
+
+    /// Standardises feature rows in place.
+    pub fn standardise(&self, rows: &mut [f32]) {
+        let d = self.input_mean.len();
+        for row in rows.chunks_exact_mut(d) {
+            for ((v, m), s) in row.iter_mut().zip(&self.input_mean).zip(&self.input_scale) {
+                *v = (*v - m) * s;
+            }
+        }
+    }
+
+    /// Log posteriors of the phones (`rows_out × 40`, natural log) at `rows_out` frames
+    /// [`Network::stride`] apart, from the standardised features of
+    /// [`Network::input_frames`]`(rows_out)` consecutive frames starting
+    /// [`Network::context`]`.0` frames before the first.
+    pub fn log_posteriors(
+        &self,
+        input: &[f32],
+        rows_out: usize,
+        scratch: &mut NetScratch,
+        out: &mut [f32],
+    ) {
+        let mut rows = self.input_frames(rows_out);
+        debug_assert!(input.len() >= rows * self.features.dims());
+        let NetScratch { a, b } = scratch;
+        a.clear();
+        a.extend_from_slice(&input[..rows * self.features.dims()]);
+        for layer in &self.layers {
+            rows = layer.rows_out(rows);
+            b.resize(rows * layer.outputs, 0.0);
+            layer.forward(a, rows, b);
+            std::mem::swap(a, b);
+        }
+        debug_assert_eq!(rows, rows_out);
+        log_softmax_rows(&mut a[..rows_out * PHONE_COUNT], PHONE_COUNT);
+        out[..rows_out * PHONE_COUNT].copy_from_slice(&a[..rows_out * PHONE_COUNT]);
+    }
+}
+
+/// Turns a frame's 40 phone log posteriors into the decoders' costs: per class,
+/// ln Σ P(phone) over its phones renormalised over the thirteen (the script scores only them),
+/// minus `class_prior_exponent` × ln prior; per shape, ln Σ P(phone) over the phones drawn with
+/// it, minus `shape_prior_exponent` × ln prior, plus the closure bias for A. Dividing the
+/// posterior by the prior (exponent 1) gives a scaled likelihood, the decision that maximises
+/// the mean per-shape recall.
+#[derive(Clone, Debug)]
+pub struct NetScorer {
+    class_of: [Option<usize>; PHONE_COUNT],
+    shape_of: [usize; PHONE_COUNT],
+    class_offset: [f64; 13],
+    shape_offset: [f64; 9],
+    class_scale: f64,
+    shape_scale: f64,
+}
+
+impl NetScorer {
+    /// The scorer of `net` with its decoder settings.
+    pub fn new(net: &Network) -> Self {
+        use super::classes::PhonemeClass;
+        use super::phones::{phone_class, phone_shape};
+        let d = &net.decoder;
+        let class_of = std::array::from_fn(|p| phone_class(p).map(PhonemeClass::index));
+        let shape_of = std::array::from_fn(|p| phone_shape(p).index());
+        let mut class_prior = [0.0f64; 13];
+        let mut shape_prior = [0.0f64; 9];
+        for (p, &prior) in net.phone_prior.iter().enumerate() {
+            if let Some(c) = class_of[p] {
+                class_prior[c] += prior;
+            }
+            shape_prior[shape_of[p]] += prior;
+        }
+        let class_total: f64 = class_prior.iter().sum();
+        let class_offset = std::array::from_fn(|c| {
+            -d.class_prior_exponent * (class_prior[c] / class_total).max(1e-12).ln()
+        });
+        let shape_offset = std::array::from_fn(|s| {
+            let bias = if s == super::classes::Shape::A.index() {
+                d.closure_bias
+            } else {
+                0.0
+            };
+            -d.shape_prior_exponent * shape_prior[s].max(1e-12).ln() + bias
+        });
+        NetScorer {
+            class_of,
+            shape_of,
+            class_offset,
+            shape_offset,
+            class_scale: d.class_scale,
+            shape_scale: d.shape_scale,
+        }
+    }
+
+    /// Costs of one frame from its log posteriors `lp`: the thirteen class costs (best 0) into
+    /// `class_cost`, the nine shape costs (best 0) into `shape_cost`; returns each class's
+    /// −ln posterior among the thirteen into `class_distance`.
+    pub fn score(
+        &self,
+        lp: &[f32],
+        class_cost: &mut [f64],
+        class_distance: &mut [f64],
+        shape_cost: &mut [f64],
+    ) {
+        let mut class_sum = [0.0f64; 13];
+        let mut shape_sum = [0.0f64; 9];
+        let max = lp.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+        for (p, &l) in lp.iter().enumerate() {
+            let e = f64::from(l - max).exp();
+            if let Some(c) = self.class_of[p] {
+                class_sum[c] += e;
+            }
+            shape_sum[self.shape_of[p]] += e;
+        }
+        let total: f64 = class_sum.iter().sum::<f64>().max(1e-300);
+        let mut best = f64::NEG_INFINITY;
+        for c in 0..13 {
+            let post = (class_sum[c].max(1e-300) / total).ln();
+            class_distance[c] = -post;
+            class_cost[c] = post + self.class_offset[c];
+            best = best.max(class_cost[c]);
+        }
+        for v in class_cost.iter_mut() {
+            *v = self.class_scale * (best - *v);
+        }
+        let mut best = f64::NEG_INFINITY;
+        for s in 0..9 {
+            shape_cost[s] = shape_sum[s].max(1e-300).ln() + self.shape_offset[s];
+            best = best.max(shape_cost[s]);
+        }
+        for v in shape_cost.iter_mut() {
+            *v = self.shape_scale * (best - *v);
+        }
+    }
+}
+
+/// Replaces each row of logits by its log-softmax (in f64 for the sum).
+pub fn log_softmax_rows(v: &mut [f32], width: usize) {
+    for row in v.chunks_exact_mut(width) {
+        let max = row.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+        let sum: f64 = row.iter().map(|&x| f64::from(x - max).exp()).sum();
+        let norm = max + sum.ln() as f32;
+        for x in row.iter_mut() {
+            *x -= norm;
+        }
+    }
+}
+
+/// Serde for `Vec<f32>` as base64 of its little-endian bytes (RFC 4648, with padding).
+pub mod base64_f32 {
+    use super::*;
+
+    const ALPHABET: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+
+    /// Base64 of the values' little-endian bytes.
+    pub fn encode(values: &[f32]) -> String {
+        let bytes: Vec<u8> = values.iter().flat_map(|v| v.to_le_bytes()).collect();
+        let mut s = String::with_capacity(bytes.len().div_ceil(3) * 4);
+        for chunk in bytes.chunks(3) {
+            let b = [
+                chunk[0],
+                chunk.get(1).copied().unwrap_or(0),
+                chunk.get(2).copied().unwrap_or(0),
+            ];
+            let n = (u32::from(b[0]) << 16) | (u32::from(b[1]) << 8) | u32::from(b[2]);
+            for i in 0..4 {
+                if i <= chunk.len() {
+                    s.push(ALPHABET[(n >> (18 - 6 * i) & 63) as usize] as char);
+                } else {
+                    s.push('=');
+                }
+            }
+        }
+        s
+    }
+
+    /// The values back, or a message.
+    pub fn decode(text: &str) -> std::result::Result<Vec<f32>, String> {
+        let text = text.trim_end_matches('=');
+        let mut bytes = Vec::with_capacity(text.len() * 3 / 4);
+        let (mut acc, mut bits) = (0u32, 0u32);
+        for c in text.bytes() {
+            let v = ALPHABET
+                .iter()
+                .position(|&a| a == c)
+                .ok_or_else(|| format!("invalid base64 character {:?}", c as char))?;
+            acc = (acc << 6) | v as u32;
+            bits += 6;
+            if bits >= 8 {
+                bits -= 8;
+                bytes.push((acc >> bits) as u8);
+                acc &= (1 << bits) - 1;
+            }
+        }
+        if bytes.len() % 4 != 0 {
+            return Err("base64 data is not a whole number of f32 values".into());
+        }
+        Ok(bytes
+            .chunks_exact(4)
+            .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+            .collect())
+    }
+
+    /// Serialises as base64.
+    pub fn serialize<S: Serializer>(values: &[f32], s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(&encode(values))
+    }
+
+    /// Deserialises from base64.
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<f32>, D::Error> {
+        let text = String::deserialize(d)?;
+        decode(&text).map_err(serde::de::Error::custom)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn base64_round_trips_every_bit_pattern() {
+        let values = [
+            0.0f32,
+            -0.0,
+            1.5,
+            f32::MIN_POSITIVE,
+            -3.25e-7,
+            123456.78,
+            f32::MAX,
+        ];
+        for n in 0..values.len() {
+            let s = base64_f32::encode(&values[..n]);
+            assert_eq!(s.len() % 4, 0);
+            let back = base64_f32::decode(&s).unwrap();
+            let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&back), bits(&values[..n]));
+        }
+        // RFC 4648's examples, through bytes: "foob" → "Zm9vYg==".
+        assert_eq!(
+            base64_f32::encode(&[f32::from_le_bytes(*b"foob")]),
+            "Zm9vYg=="
+        );
+        assert!(base64_f32::decode("Zm9v!g==").is_err());
+        assert!(
+            base64_f32::decode("Zm9v").is_err(),
+            "3 bytes are not an f32"
+        );
+    }
+
+    #[test]
+    fn a_spliced_layer_is_the_sum_over_its_offsets() {
+        // 2 inputs, 3 outputs, offsets −1 and 2: out[t] = b + W_{−1} in[t−1] + W_2 in[t+2].
+        let layer = NetLayer {
+            offsets: vec![-1, 2],
+            stride: 1,
+            inputs: 2,
+            outputs: 3,
+            relu: true,
+            weights: vec![1.0, 0.0, -1.0, 0.0, 2.0, 0.0, 0.5, 0.5, 0.5, -1.0, 0.0, 1.0],
+            bias: vec![0.1, 0.2, 0.3],
+        };
+        assert_eq!(layer.context(), (1, 2));
+        let input: Vec<f32> = (0..12).map(|v| v as f32).collect(); // 6 rows of 2
+        let mut out = vec![0.0; 9];
+        layer.forward(&input, 3, &mut out);
+        for t in 0..3 {
+            // Output row t reads input rows t (offset −1) and t + 3 (offset 2).
+            let (x, y) = (
+                &input[2 * t..2 * t + 2],
+                &input[2 * (t + 3)..2 * (t + 3) + 2],
+            );
+            let want = [
+                0.1 + x[0] + 0.5 * y[0] - y[1],
+                0.2 + 2.0 * x[1] + 0.5 * y[0],
+                0.3 - x[0] + 0.5 * y[0] + y[1],
+            ];
+            for j in 0..3 {
+                assert!((out[3 * t + j] - want[j].max(0.0)).abs() < 1e-5, "{t} {j}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_strided_layer_computes_every_other_frame() {
+        let layer = NetLayer {
+            offsets: vec![-1, 0, 1],
+            stride: 2,
+            inputs: 1,
+            outputs: 1,
+            relu: false,
+            weights: vec![1.0, 10.0, 100.0],
+            bias: vec![0.0],
+        };
+        let input: Vec<f32> = (0..7).map(|v| v as f32).collect();
+        assert_eq!(layer.rows_out(7), 3);
+        let mut out = vec![0.0; 3];
+        layer.forward(&input, 3, &mut out);
+        // Rows centred on inputs 1, 3, 5.
+        for (j, c) in [1.0f32, 3.0, 5.0].iter().enumerate() {
+            assert_eq!(out[j], (c - 1.0) + 10.0 * c + 100.0 * (c + 1.0));
+        }
+    }
+
+    #[test]
+    fn log_softmax_rows_normalise() {
+        let mut v = vec![1.0f32, 2.0, 3.0, -1000.0, 0.0, 1000.0];
+        log_softmax_rows(&mut v, 3);
+        for row in v.chunks(3) {
+            let s: f64 = row.iter().map(|&x| f64::from(x).exp()).sum();
+            assert!((s - 1.0).abs() < 1e-6, "{row:?}");
+        }
+        assert!((v[2] - v[1] - 1.0).abs() < 1e-6);
+    }
+}
