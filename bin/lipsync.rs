@@ -7,7 +7,7 @@ use anyhow::{Context, Result, bail};
 use clap::{Args, ValueEnum};
 use lpvox::AnalysisConfig;
 use lpvox::lipsync::augment::AugmentKinds;
-use lpvox::lipsync::calibrate::{CalibrationConfig, calibrate};
+use lpvox::lipsync::calibrate::{CalibrationConfig, calibrate, calibrate_network};
 use lpvox::lipsync::data::read_labelled;
 use lpvox::lipsync::eval::EvalReport;
 use lpvox::lipsync::export::{Format, OutputInfo, render, render_to};
@@ -15,7 +15,8 @@ use lpvox::lipsync::net::NetDecoder;
 use lpvox::lipsync::nettrain::{HiddenLayer, NetTraining};
 use lpvox::lipsync::references::DecoderSettings;
 use lpvox::lipsync::train::{
-    PreparedUtterance, TrainingConfig, prepare_all, prepare_augmented, to_rounded_json, train,
+    Adaptation, PreparedUtterance, TrainingConfig, adapt_network, prepare_all, prepare_augmented,
+    to_rounded_json, train,
 };
 use lpvox::lipsync::{
     ClassifierKind, DecoderKind, LipSyncConfig, ReferenceSet, ShapeSet, lipsync_file,
@@ -367,6 +368,9 @@ pub struct ModelArgs {
     /// Peak learning rate of the network
     #[arg(long = "learning-rate", value_name = "X", default_value_t = 2e-3)]
     pub learning_rate: f64,
+    /// Corner of the front end's high-pass, Hz (0: none) [default: 60]
+    #[arg(long = "high-pass", value_name = "HZ")]
+    pub high_pass: Option<f64>,
     /// Do not train the Gaussian mixtures
     #[arg(long = "no-gmm")]
     pub no_gmm: bool,
@@ -449,6 +453,12 @@ impl ModelArgs {
         config.augment_kinds =
             AugmentKinds::parse(&self.augment_kinds).map_err(anyhow::Error::msg)?;
         config.mixtures = !self.no_gmm;
+        if let Some(hz) = self.high_pass {
+            if !(hz.is_finite() && (0.0..=500.0).contains(&hz)) {
+                bail!("invalid high-pass {hz} Hz: expected 0-500");
+            }
+            config.high_pass_hz = hz;
+        }
         config.verbose = self.verbose;
         config.network = if self.no_net {
             None
@@ -477,6 +487,12 @@ pub struct TrainArgs {
     /// Output reference set (JSON)
     #[arg(short, long, value_name = "FILE")]
     pub output: PathBuf,
+    /// More labelled folders to train on, with their own number of augmented copies (e.g. synthetic voices)
+    #[arg(long = "extra-data", value_name = "DIR", num_args = 1..)]
+    pub extra_data: Vec<PathBuf>,
+    /// Augmented copies of each --extra-data file [default: --augment]
+    #[arg(long = "extra-augment", value_name = "N")]
+    pub extra_augment: Option<usize>,
     #[command(flatten)]
     pub model: ModelArgs,
     #[command(flatten)]
@@ -504,19 +520,44 @@ pub fn run_train(args: TrainArgs) -> Result<()> {
     if utterances.is_empty() {
         bail!("no labelled utterances in the --data folders");
     }
-    config.description = format!(
-        "lpvox default reference set: trained by `lpvox train` on {} utterances",
-        utterances.len()
-    );
-    let prepared = prepare_augmented(
+    if args.extra_augment.is_some_and(|n| n > 16) {
+        bail!("invalid extra augment: expected 0-16 copies");
+    }
+    let extra_utts = if args.extra_data.is_empty() {
+        Vec::new()
+    } else {
+        read_labelled(&args.extra_data)?
+    };
+    let mut prepared = prepare_augmented(
         &utterances,
         config.analysis,
+        config.high_pass_hz,
         config.augment,
         &config.augment_kinds,
     )?;
+    prepared.extend(prepare_augmented(
+        &extra_utts,
+        config.analysis,
+        config.high_pass_hz,
+        args.extra_augment.unwrap_or(config.augment),
+        &config.augment_kinds,
+    )?);
+    config.description = format!(
+        "lpvox reference set: trained by `lpvox train` on {} utterances with {} augmented copies each, and {} more with {} each",
+        utterances.len(),
+        config.augment,
+        extra_utts.len(),
+        args.extra_augment.unwrap_or(config.augment)
+    );
     let refs: Vec<&PreparedUtterance> = prepared.iter().collect();
-    let set = train(&refs, &config, &data_names(&args.data))?;
-    let inputs: Vec<&Path> = utterances.iter().map(|u| u.wav.as_path()).collect();
+    let mut names = data_names(&args.data);
+    names.extend(data_names(&args.extra_data));
+    let set = train(&refs, &config, &names)?;
+    let inputs: Vec<&Path> = utterances
+        .iter()
+        .chain(&extra_utts)
+        .map(|u| u.wav.as_path())
+        .collect();
     emit(
         Some(&args.output),
         &inputs,
@@ -613,41 +654,158 @@ impl NetDecoderArgs {
     }
 }
 
-/// Make a reference set for one speaker from a recording of the calibration words
+/// Adapt the lip-sync to one speaker: from a recording of the calibration words, or from labelled speech
 ///
-/// Say, in order, with a pause of about half a second after each:
-/// hate hat hot heed head hit hoe hug hoot, then a held "mmm", "sss" and "fff".
+/// Calibration words: say, in order, with a pause of about half a second after each:
+/// hate hat hot heed head hit hoe hug hoot, then a held "mmm", "sss" and "fff". The result has
+/// the speaker's templates (the paper's matcher) and the reference set's network adapted to the
+/// speaker on those items.
+///
+/// Labelled speech (--data: folders in the shared layout, one speaker): the network is adapted
+/// on every labelled frame; the templates and mixtures are the reference set's.
 #[derive(Args, Debug)]
 pub struct CalibrateArgs {
-    /// The calibration recording
-    pub input: PathBuf,
+    /// The calibration recording (the calibration words; not with --data)
+    #[arg(required_unless_present = "data", conflicts_with = "data")]
+    pub input: Option<PathBuf>,
+    /// Labelled speech of the speaker instead (folders in the shared layout, or their parent)
+    #[arg(long, value_name = "DIR", num_args = 1..)]
+    pub data: Vec<PathBuf>,
     /// Output reference set (JSON)
     #[arg(short, long, value_name = "FILE")]
     pub output: PathBuf,
-    /// Templates per class
+    /// Reference set to adapt [default: built in]
+    #[arg(long, value_name = "FILE")]
+    pub refs: Option<PathBuf>,
+    /// Templates per class (calibration words)
     #[arg(long, value_name = "N", default_value_t = 3)]
     pub templates: usize,
     #[command(flatten)]
+    pub adapt: AdaptArgs,
+    #[command(flatten)]
     pub analysis: AnalysisArgs,
+}
+
+/// How the network is adapted to a speaker (`calibrate`, and `eval --calibrate-seconds`).
+#[derive(Args, Debug, Clone)]
+#[command(next_help_heading = "Adaptation")]
+pub struct AdaptArgs {
+    /// Passes over the speaker's frames (0: only the band prior is re-estimated)
+    #[arg(long = "adapt-epochs", value_name = "N", default_value_t = 8)]
+    pub adapt_epochs: usize,
+    /// Peak learning rate of the adaptation
+    #[arg(long = "adapt-learning-rate", value_name = "X", default_value_t = 5e-4)]
+    pub adapt_learning_rate: f64,
+    /// Layers retrained: last (the phone layer) or all
+    #[arg(long = "adapt-layers", value_name = "WHICH", default_value = "last")]
+    pub adapt_layers: String,
+    /// Pull of the weights back to the original network's, per step (times the learning rate)
+    #[arg(long = "adapt-anchor", value_name = "X", default_value_t = 1.0)]
+    pub adapt_anchor: f64,
+}
+
+impl AdaptArgs {
+    fn config(&self) -> Result<Adaptation> {
+        if self.adapt_epochs > 100 {
+            bail!("invalid adapt epochs {}: expected 0-100", self.adapt_epochs);
+        }
+        if !(self.adapt_learning_rate.is_finite()
+            && self.adapt_learning_rate > 0.0
+            && self.adapt_learning_rate < 1.0)
+        {
+            bail!(
+                "invalid adapt learning rate {}: expected 0-1",
+                self.adapt_learning_rate
+            );
+        }
+        if !(self.adapt_anchor.is_finite() && (0.0..=1000.0).contains(&self.adapt_anchor)) {
+            bail!(
+                "invalid adapt anchor {}: expected 0-1000",
+                self.adapt_anchor
+            );
+        }
+        let first_layer = match self.adapt_layers.as_str() {
+            "last" => None,
+            "all" => Some(0),
+            other => bail!("invalid adapt layers {other:?}: expected last or all"),
+        };
+        Ok(Adaptation {
+            epochs: self.adapt_epochs,
+            learning_rate: self.adapt_learning_rate,
+            first_layer,
+            anchor_decay: self.adapt_anchor,
+            ..Adaptation::default()
+        })
+    }
 }
 
 pub fn run_calibrate(args: CalibrateArgs) -> Result<()> {
     if !(1..=16).contains(&args.templates) {
         bail!("invalid templates {}: expected 1-16", args.templates);
     }
-    let base = ReferenceSet::builtin().analysis;
-    let analysis_config = overlay(&args.analysis, base)?;
-    let audio = lpvox::read_audio(&args.input)?;
-    let at_rate = lpvox::lipsync::decimate::to_rate(&audio, analysis_config.sample_rate_hz)?;
+    let adaptation = args.adapt.config()?;
+    let base = load_refs(args.refs.as_deref())?;
+    let analysis_config = overlay(&args.analysis, base.analysis)?;
+    if !args.data.is_empty() {
+        let Some(net) = &base.network else {
+            bail!(
+                "calibrating from labelled speech adapts the network, and this reference set has none"
+            );
+        };
+        if analysis_config != base.analysis {
+            bail!(
+                "calibrating from labelled speech uses the reference set's analysis; drop the analysis flags"
+            );
+        }
+        let utterances = read_labelled(&args.data)?;
+        if utterances.is_empty() {
+            bail!("no labelled utterances in the --data folders");
+        }
+        let prepared = prepare_all(&utterances, analysis_config, base.high_pass_hz)?;
+        let refs: Vec<&PreparedUtterance> = prepared.iter().collect();
+        let adapted = adapt_network(net, &refs, &adaptation)?;
+        let seconds: f64 = prepared.iter().map(|u| u.duration_s).sum();
+        let mut set = base.into_owned();
+        set.description = format!(
+            "{}; network adapted by `lpvox calibrate` to {:.1} s of labelled speech ({})",
+            set.description,
+            seconds,
+            data_names(&args.data).join(", ")
+        );
+        set.network = Some(adapted);
+        let inputs: Vec<&Path> = utterances.iter().map(|u| u.wav.as_path()).collect();
+        return emit(
+            Some(&args.output),
+            &inputs,
+            to_rounded_json(&set).as_bytes(),
+        );
+    }
+    let input = args
+        .input
+        .as_ref()
+        .expect("clap requires an input without --data");
+    let audio = lpvox::read_audio(input)?;
+    let at_rate = lpvox::lipsync::decimate::front_end(
+        &audio,
+        analysis_config.sample_rate_hz,
+        base.high_pass_hz,
+    )?;
     let analysis = lpvox::Analyzer::new(analysis_config)?.analyze(&at_rate.samples);
     let config = CalibrationConfig {
         templates_per_class: args.templates,
         ..CalibrationConfig::default()
     };
-    let set = calibrate(&analysis, &args.input.to_string_lossy(), &config)?;
+    let source = input.to_string_lossy();
+    let set = if base.has_network() && analysis_config == base.analysis {
+        calibrate_network(&analysis, &source, &config, &base, &adaptation)?
+    } else {
+        let mut set = calibrate(&analysis, &source, &config)?;
+        set.high_pass_hz = base.high_pass_hz;
+        set
+    };
     emit(
         Some(&args.output),
-        &[&args.input],
+        &[input],
         to_rounded_json(&set).as_bytes(),
     )
 }
@@ -667,6 +825,12 @@ pub struct EvalArgs {
     /// Train and score with N seeds (1..=N) and report the mean and spread
     #[arg(long, value_name = "N", default_value_t = 1)]
     pub seeds: u64,
+    /// Folds trained at once with --loso (each fold's set is the same whatever this is)
+    #[arg(long, value_name = "N", default_value_t = 1)]
+    pub jobs: usize,
+    /// Augmented copies of each --train-data file [default: --augment]
+    #[arg(long = "train-data-augment", value_name = "N")]
+    pub train_data_augment: Option<usize>,
     /// Keep each trained set here (DIR/seed-S/SPEAKER.json, DIR/seed-S/all.json) and reuse sets already there
     #[arg(long = "models-dir", value_name = "DIR")]
     pub models_dir: Option<PathBuf>,
@@ -679,6 +843,11 @@ pub struct EvalArgs {
     /// Add white noise this many dB below the speech to every file scored (robustness)
     #[arg(long = "noise-db", value_name = "SNR")]
     pub noise_db: Option<f64>,
+    /// With --loso: adapt each fold's network to its speaker on the speaker's first files up to this many seconds (as `lpvox calibrate --data`), and score the rest with and without the adaptation (speakers with less than twice this are left out)
+    #[arg(long = "calibrate-seconds", value_name = "S")]
+    pub calibrate_seconds: Option<f64>,
+    #[command(flatten)]
+    pub adapt: AdaptArgs,
     #[command(flatten)]
     pub lipsync: LipSyncArgs,
     #[command(flatten)]
@@ -720,6 +889,12 @@ pub fn run_eval(args: EvalArgs) -> Result<()> {
     if !(1..=20).contains(&args.seeds) {
         bail!("invalid seeds {}: expected 1-20", args.seeds);
     }
+    if !(1..=64).contains(&args.jobs) {
+        bail!("invalid jobs {}: expected 1-64", args.jobs);
+    }
+    if args.train_data_augment.is_some_and(|n| n > 16) {
+        bail!("invalid train-data augment: expected 0-16 copies");
+    }
     if args.seeds > 1 && !training {
         bail!("--seeds needs training (--loso or --train-data)");
     }
@@ -738,15 +913,18 @@ pub fn run_eval(args: EvalArgs) -> Result<()> {
         Some(refs)
     };
     // The analysis the sets are made and used with.
-    let analysis_config = match &fixed_refs {
+    let (analysis_config, high_pass_hz) = match &fixed_refs {
         Some(refs) => {
             let config = args.lipsync.config(refs)?;
-            overlay(&args.analysis, config.analysis_for(refs))?
+            (
+                overlay(&args.analysis, config.analysis_for(refs))?,
+                refs.high_pass_hz,
+            )
         }
-        None => train_config.analysis,
+        None => (train_config.analysis, train_config.high_pass_hz),
     };
     let prepared = match args.noise_db {
-        None => prepare_all(&utterances, analysis_config)?,
+        None => prepare_all(&utterances, analysis_config, high_pass_hz)?,
         Some(db) => {
             let mut analyzer = lpvox::Analyzer::new(analysis_config)?;
             utterances
@@ -756,7 +934,7 @@ pub fn run_eval(args: EvalArgs) -> Result<()> {
                     let audio = lpvox::read_audio(&u.wav)?;
                     let noisy =
                         lpvox::lipsync::noise::add_noise(&audio, db, 0.0, 0xe7a1 + i as u64);
-                    PreparedUtterance::from_audio(u, &noisy, &mut analyzer)
+                    PreparedUtterance::from_audio(u, &noisy, &mut analyzer, high_pass_hz)
                 })
                 .collect::<lpvox::Result<Vec<_>>>()?
         }
@@ -805,6 +983,7 @@ pub fn run_eval(args: EvalArgs) -> Result<()> {
             prepare_augmented(
                 &utterances,
                 train_config.analysis,
+                train_config.high_pass_hz,
                 train_config.augment,
                 &train_config.augment_kinds,
             )?
@@ -819,7 +998,8 @@ pub fn run_eval(args: EvalArgs) -> Result<()> {
         let extra = prepare_augmented(
             &extra_utts,
             train_config.analysis,
-            train_config.augment,
+            train_config.high_pass_hz,
+            args.train_data_augment.unwrap_or(train_config.augment),
             &train_config.augment_kinds,
         )?;
         let speakers: std::collections::BTreeSet<String> =
@@ -841,9 +1021,11 @@ pub fn run_eval(args: EvalArgs) -> Result<()> {
                 seed_dir(args.pred_dir.as_ref(), seed)
             };
             let mut report = EvalReport::new();
+            let mut adapted_report = EvalReport::new();
             if args.loso {
-                for speaker in &speakers {
-                    let mut refs = cached_set(models.as_deref(), speaker, || {
+                // The folds train independently (each reproducible on its own), --jobs at once.
+                let fold = |speaker: &String| -> Result<ReferenceSet> {
+                    cached_set(models.as_deref(), speaker, || {
                         let mut train_set: Vec<&PreparedUtterance> = pool
                             .iter()
                             .filter(|u| &u.utterance.speaker != speaker)
@@ -854,13 +1036,53 @@ pub fn run_eval(args: EvalArgs) -> Result<()> {
                             train_set.len()
                         );
                         Ok(train(&train_set, &config, &names)?)
-                    })?;
+                    })
+                };
+                let speaker_list: Vec<&String> = speakers.iter().collect();
+                let sets: Vec<Result<ReferenceSet>> = rayon::ThreadPoolBuilder::new()
+                    .num_threads(args.jobs)
+                    .build()
+                    .context("starting the fold threads")?
+                    .install(|| {
+                        use rayon::prelude::*;
+                        speaker_list.par_iter().map(|s| fold(s)).collect()
+                    });
+                for (speaker, refs) in speakers.iter().zip(sets) {
+                    let mut refs = refs?;
                     args.decoder.apply_to(&mut refs)?;
                     let test: Vec<&PreparedUtterance> = prepared
                         .iter()
                         .filter(|u| &u.utterance.speaker == speaker)
                         .collect();
-                    score(&refs, &test, preds.as_deref(), &mut report)?;
+                    let Some(calibration_s) = args.calibrate_seconds else {
+                        score(&refs, &test, preds.as_deref(), &mut report)?;
+                        continue;
+                    };
+                    // The speaker's first files up to `calibration_s` adapt, the rest are scored.
+                    let total: f64 = test.iter().map(|u| u.duration_s).sum();
+                    if total < 2.0 * calibration_s {
+                        eprintln!(
+                            "lpvox: {speaker}: {total:.1} s, too little to calibrate on {calibration_s} s and test"
+                        );
+                        continue;
+                    }
+                    let mut used = 0.0;
+                    let split = test
+                        .iter()
+                        .position(|u| {
+                            used += u.duration_s;
+                            used >= calibration_s
+                        })
+                        .map_or(test.len(), |i| i + 1);
+                    let (calib, rest) = test.split_at(split);
+                    let net = refs
+                        .network
+                        .as_ref()
+                        .context("--calibrate-seconds adapts the network: train one")?;
+                    let mut adapted = refs.clone();
+                    adapted.network = Some(adapt_network(net, calib, &args.adapt.config()?)?);
+                    score(&refs, rest, None, &mut report)?;
+                    score(&adapted, rest, preds.as_deref(), &mut adapted_report)?;
                 }
             } else {
                 let mut refs = cached_set(models.as_deref(), "all", || {
@@ -890,8 +1112,23 @@ pub fn run_eval(args: EvalArgs) -> Result<()> {
                     get("closures_false")
                 );
             }
+            if args.calibrate_seconds.is_some() {
+                println!(
+                    "seed {seed}: the files after each speaker's calibration part, not adapted:"
+                );
+                print!("{}", report.table());
+                println!();
+                println!("seed {seed}: the same files, network adapted to each speaker:");
+                print!("{}", adapted_report.table());
+                println!();
+                reports.push(adapted_report);
+                continue;
+            }
             reports.push(report);
         }
+    }
+    if args.calibrate_seconds.is_some() && !args.loso {
+        bail!("--calibrate-seconds needs --loso");
     }
     if args.json {
         let value = if reports.len() == 1 {

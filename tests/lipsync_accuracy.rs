@@ -1,21 +1,23 @@
-//! An honest, cheap accuracy floor: references trained on the four VCTK speakers of the
-//! shared speech (British, 4.8 min) score the two CMU ARCTIC speakers (US and Indian English,
-//! six files) they never heard, on the evaluator's 10 ms grid. Measured with
-//! `lpvox train --data ../shared/data/speech/vctk-4spk -o vctk.json` and
-//! `lpvox eval --data ../shared/data/speech/cmu-arctic-samples --refs vctk.json`:
-//! shapes 0.553 pooled, strict 0.576, the paper's template matcher 0.363 on shapes. The
-//! floors leave room for small changes, not for a broken classifier.
+//! An honest, cheap accuracy floor: a reduced training on the four VCTK speakers of the shared
+//! speech (British, 4.8 min, one augmented copy of each file, four epochs of the network)
+//! scores the two CMU ARCTIC speakers (US and Indian English, six files) it never heard, on
+//! the evaluator's 10 ms grid. The floors sit below what this reduced run measures (printed
+//! by the test) and above what a broken classifier or decoder could reach; the full model's
+//! figures are the README's.
+//!
+//! Skips with one line when the shared speech is not there.
 
 use std::path::PathBuf;
 
 use lpvox::lipsync::data::read_labelled;
 use lpvox::lipsync::eval::EvalReport;
+use lpvox::lipsync::nettrain::NetTraining;
 use lpvox::lipsync::train::{
     PreparedUtterance, TrainingConfig, prepare_all, prepare_augmented, train,
 };
 use lpvox::lipsync::{ClassifierKind, LipSyncConfig, lipsync_frames};
 
-fn speech_dir() -> PathBuf {
+fn speech_dir() -> Option<PathBuf> {
     let dir = std::env::var_os("LPVOX_SPEECH_DIR")
         .map(PathBuf::from)
         .unwrap_or_else(|| {
@@ -24,31 +26,43 @@ fn speech_dir() -> PathBuf {
                 "/../shared/data/speech"
             ))
         });
-    assert!(
-        dir.is_dir(),
-        "the shared speech set is needed at {} (set LPVOX_SPEECH_DIR)",
-        dir.display()
-    );
-    dir
+    if dir.is_dir() {
+        Some(dir)
+    } else {
+        eprintln!(
+            "skipped: no shared speech set at {} (set LPVOX_SPEECH_DIR)",
+            dir.display()
+        );
+        None
+    }
 }
 
 #[test]
-fn references_trained_on_other_speakers_beat_the_floor_and_the_templates() {
-    let dir = speech_dir();
-    let config = TrainingConfig::default();
+fn a_set_trained_on_other_speakers_beats_the_floors_and_the_older_classifiers() {
+    let Some(dir) = speech_dir() else { return };
+    let default = TrainingConfig::default();
+    let config = TrainingConfig {
+        augment: 1,
+        network: Some(NetTraining {
+            epochs: 4,
+            ..default.network.clone().unwrap()
+        }),
+        ..default
+    };
     let train_utts = read_labelled(&[dir.join("vctk-4spk")]).unwrap();
     let test_utts = read_labelled(&[dir.join("cmu-arctic-samples")]).unwrap();
     assert_eq!((train_utts.len(), test_utts.len()), (40, 6));
     let train_set = prepare_augmented(
         &train_utts,
         config.analysis,
+        config.high_pass_hz,
         config.augment,
         &config.augment_kinds,
     )
     .unwrap();
     let refs: Vec<&PreparedUtterance> = train_set.iter().collect();
     let set = train(&refs, &config, &["vctk-4spk".into()]).unwrap();
-    let test_set = prepare_all(&test_utts, config.analysis).unwrap();
+    let test_set = prepare_all(&test_utts, config.analysis, config.high_pass_hz).unwrap();
     let score = |classifier| {
         let mut report = EvalReport::new();
         let lipsync = LipSyncConfig {
@@ -59,33 +73,53 @@ fn references_trained_on_other_speakers_beat_the_floor_and_the_templates() {
             let r = lipsync_frames(&u.frames, &u.analysis, u.duration_s, &set, &lipsync).unwrap();
             report.add(&u.utterance.speaker, &u.utterance.phones, u.duration_s, &r);
         }
-        report
+        report.pooled()
     };
+    let net = score(ClassifierKind::Network);
     let gmm = score(ClassifierKind::Mixture);
     let template = score(ClassifierKind::Template);
-    let shapes = gmm.shapes.accuracy().unwrap();
-    let strict = gmm.strict.accuracy().unwrap();
+    let shapes = net.shapes.accuracy().unwrap();
+    let strict = net.strict.accuracy().unwrap();
+    let balanced = net.balanced_recall().unwrap();
+    let gmm_shapes = gmm.shapes.accuracy().unwrap();
     let template_shapes = template.shapes.accuracy().unwrap();
-    eprintln!("shapes {shapes:.3} strict {strict:.3} template shapes {template_shapes:.3}");
-    assert!(
-        shapes >= 0.50,
-        "mouth-shape accuracy {shapes:.3} below the 0.50 floor"
+    eprintln!(
+        "network: shapes {shapes:.3}, strict {strict:.3}, balanced recall {balanced:.3}, closures {:?} caught / {:?} false; mixtures {gmm_shapes:.3}; templates {template_shapes:.3}",
+        net.closures.caught_rate(),
+        net.closures.false_rate()
     );
     assert!(
-        strict >= 0.50,
-        "13-class accuracy {strict:.3} below the 0.50 floor"
+        shapes >= 0.55,
+        "mouth-shape accuracy {shapes:.3} below the 0.55 floor"
+    );
+    assert!(
+        strict >= 0.55,
+        "13-class accuracy {strict:.3} below the 0.55 floor"
+    );
+    assert!(
+        balanced >= 0.40,
+        "balanced shape recall {balanced:.3} below the 0.40 floor"
+    );
+    assert!(
+        net.closures.caught_rate().unwrap() >= 0.4,
+        "closures caught {:?}",
+        net.closures.caught_rate()
     );
     assert!(
         shapes >= template_shapes + 0.10,
-        "mixtures {shapes:.3} should clearly beat the templates {template_shapes:.3}"
+        "the network {shapes:.3} should clearly beat the templates {template_shapes:.3}"
     );
-    // Always drawing the majority shape B scores 0.402 on these files.
-    let majority = gmm.shape_confusion[lpvox::lipsync::Shape::B.index()]
+    assert!(
+        gmm_shapes >= template_shapes + 0.05,
+        "mixtures {gmm_shapes:.3}"
+    );
+    // Always drawing the majority shape B scores about 0.40 on these files.
+    let majority = net.shape_confusion[lpvox::lipsync::Shape::B.index()]
         .iter()
         .sum::<usize>() as f64
-        / gmm.shapes.frames as f64;
+        / net.shapes.frames as f64;
     assert!(
-        shapes > majority + 0.10,
+        shapes > majority + 0.12,
         "{shapes:.3} vs majority {majority:.3}"
     );
 }

@@ -6,7 +6,7 @@
 //! * tempo ×0.9–1.1 by LP-PSOLA, the labels' times scaled with it (Ko et al. 2015 perturb speed
 //!   for the same reason);
 //! * reverb (the synthesizer's room, hall and plate);
-//! * added noise of random colour 10–40 dB below the speech ([`super::noise`]);
+//! * added noise of random colour 3–35 dB below the speech ([`super::noise`]);
 //! * band-limiting to 4–6 kHz (a low sample rate somewhere upstream);
 //! * telephone-like coding: 300–3400 Hz at 8 kHz through 8-bit µ-law (ITU-T G.711);
 //! * level: a slowly wandering gain (±3–12 dB, a talker moving about the microphone) and a
@@ -132,7 +132,7 @@ impl Augmentation {
                     Some([ReverbKind::Room, ReverbKind::Hall, ReverbKind::Plate][rng.below(3)]);
             }
             if kinds.noise && rng.uniform() < 0.5 {
-                a.noise = Some((10.0 + 30.0 * rng.uniform(), 1.9 * rng.uniform() - 0.95));
+                a.noise = Some((3.0 + 32.0 * rng.uniform(), 1.9 * rng.uniform() - 0.95));
             }
             if kinds.channel && rng.uniform() < 0.5 {
                 if rng.uniform() < 0.5 {

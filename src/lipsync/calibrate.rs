@@ -188,6 +188,7 @@ pub fn calibrate(
             CALIBRATION_WORDS.map(|w| w.0).join(" ")
         ),
         analysis: analysis.config,
+        high_pass_hz: 0.0,
         templates: TemplateSet {
             points: SPECTRUM_POINTS,
             spectrum: "logShape".into(),
@@ -205,6 +206,91 @@ pub fn calibrate(
             frames: frames.len(),
             seconds: (analysis.duration_s() * 1000.0).round() / 1000.0,
         }),
+    };
+    set.validate().map_err(|reason| Error::Parse {
+        path: source.into(),
+        reason,
+    })?;
+    Ok(set)
+}
+
+/// The phone each calibration item holds in its steady part (the vowel of the word; the held
+/// consonant).
+pub const CALIBRATION_PHONES: [&str; 12] = [
+    "EY", "AE", "AA", "IY", "EH", "IH", "OW", "AH", "UW", "M", "S", "F",
+];
+
+/// Frame labels of a calibration recording for adapting the network: each item's steady
+/// frames its phone, the pauses (away from the items) `sil`, every other frame `spn` (not
+/// trained on).
+pub fn word_labels(
+    frames: &[Frame],
+    words: &[WordSpan],
+    frame_rate_hz: f64,
+    config: &CalibrationConfig,
+) -> Vec<String> {
+    let mut labels = vec!["spn".to_owned(); frames.len()];
+    let margin = (0.05 * frame_rate_hz).round() as usize;
+    for (t, l) in labels.iter_mut().enumerate() {
+        if words
+            .iter()
+            .all(|w| t + margin < w.first || t >= w.end + margin)
+        {
+            *l = "sil".to_owned();
+        }
+    }
+    for (span, (&(_, class), phone)) in words
+        .iter()
+        .zip(CALIBRATION_WORDS.iter().zip(CALIBRATION_PHONES))
+    {
+        for t in steady_frames(frames, *span, class, config.steady_fraction) {
+            labels[t] = phone.to_owned();
+        }
+    }
+    labels
+}
+
+/// A calibration for a set with a network: `base` with its network adapted to the speaker
+/// (see [`super::train::adapt_network`]) on the calibration items and pauses
+/// ([`word_labels`]), and the speaker's own templates from [`calibrate`] in place of the
+/// base set's; the mixtures are left out (they are not adapted).
+pub fn calibrate_network(
+    analysis: &Analysis,
+    source: &str,
+    config: &CalibrationConfig,
+    base: &ReferenceSet,
+    adaptation: &super::train::Adaptation,
+) -> Result<ReferenceSet> {
+    let templates = calibrate(analysis, source, config)?;
+    let Some(net) = &base.network else {
+        return Ok(templates);
+    };
+    let rate = analysis.config.frame_rate_hz;
+    let words = segment_words(&analysis.frames, rate, config);
+    let phones = word_labels(&analysis.frames, &words, rate, config);
+    let prepared = super::train::PreparedUtterance {
+        utterance: super::data::Utterance {
+            id: source.to_owned(),
+            speaker: String::new(),
+            set: String::new(),
+            sex: String::new(),
+            wav: source.into(),
+            phones: Vec::new(),
+        },
+        duration_s: analysis.duration_s(),
+        analysis: analysis.config,
+        frames: analysis.frames.clone(),
+        phones,
+    };
+    let adapted = super::train::adapt_network(net, &[&prepared], adaptation)?;
+    let set = ReferenceSet {
+        description: format!(
+            "{}; the built-in network adapted to the speaker on the same items",
+            templates.description
+        ),
+        high_pass_hz: base.high_pass_hz,
+        network: Some(adapted),
+        ..templates
     };
     set.validate().map_err(|reason| Error::Parse {
         path: source.into(),

@@ -138,6 +138,91 @@ pub fn animation_costs<F: FrameView + ?Sized>(
     out
 }
 
+/// [`animation_costs`] built a frame at a time: each analysis frame's costs are added into the
+/// animation frames its hop overlaps as they come, so the analysis-rate cost matrix is never
+/// held. The same sums in the same order, so the same numbers.
+#[derive(Clone, Debug)]
+pub struct AnimationCosts {
+    out: CostMatrix,
+    weights: Vec<f64>,
+    last_row: Vec<f64>,
+    rate: f64,
+    fps: f64,
+    duration_s: f64,
+    frames: usize,
+    pushed: usize,
+}
+
+impl AnimationCosts {
+    /// An accumulator of `labels` costs for `frames` analysis frames at `sample_rate_hz` of a
+    /// file `duration_s` long, animated at `fps`.
+    pub fn new(
+        labels: usize,
+        frames: usize,
+        sample_rate_hz: u32,
+        duration_s: f64,
+        fps: f64,
+    ) -> Self {
+        let count = animation_frames(duration_s, fps);
+        AnimationCosts {
+            out: CostMatrix::zeros(count, labels),
+            weights: vec![0.0; count],
+            last_row: vec![0.0; labels],
+            rate: f64::from(sample_rate_hz),
+            fps,
+            duration_s,
+            frames,
+            pushed: 0,
+        }
+    }
+
+    /// Adds the next analysis frame, which owns samples `start_sample..end_sample`.
+    pub fn push(&mut self, start_sample: usize, end_sample: usize, row: &[f64]) {
+        let n = self.pushed;
+        let start = if n == 0 {
+            0.0
+        } else {
+            start_sample as f64 / self.rate
+        };
+        let end = if n + 1 == self.frames {
+            self.duration_s.max(start)
+        } else {
+            end_sample as f64 / self.rate
+        };
+        let count = self.weights.len();
+        let mut j = ((start * self.fps).floor() as usize).saturating_sub(1);
+        while j < count {
+            let a = j as f64 / self.fps;
+            if a >= end {
+                break;
+            }
+            let b = ((j + 1) as f64 / self.fps).min(self.duration_s.max(a));
+            let w = (end.min(b) - start.max(a)).max(0.0) * 60.0;
+            if w > 0.0 {
+                self.weights[j] += w;
+                for (o, c) in self.out.row_mut(j).iter_mut().zip(row) {
+                    *o += w * c;
+                }
+            }
+            j += 1;
+        }
+        self.last_row.copy_from_slice(row);
+        self.pushed += 1;
+    }
+
+    /// The animation-rate costs (an animation frame no hop reaches gets the last frame's).
+    pub fn finish(mut self) -> CostMatrix {
+        if self.pushed > 0 {
+            for j in 0..self.weights.len() {
+                if self.weights[j] == 0.0 {
+                    self.out.row_mut(j).copy_from_slice(&self.last_row);
+                }
+            }
+        }
+        self.out
+    }
+}
+
 /// Mouth-cue timing.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CueTiming {
@@ -272,6 +357,35 @@ mod tests {
                     (anim.row(j)[k] - want).abs() < 1e-9,
                     "{j} {k}: {:?}",
                     anim.row(j)
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn the_accumulated_costs_are_the_box_filtered_costs() {
+        // Hops of 160 samples at 16 kHz (100 frames/s) animated at 24, 30 and 60 fps, and
+        // 60 frames/s hops at 30 fps; durations that end inside and past the last hop.
+        for (hop, rate, n, duration) in [
+            (160usize, 16_000u32, 57usize, 0.5655),
+            (160, 16_000, 3, 0.03),
+            (267, 16_000, 40, 0.667),
+        ] {
+            let f = frames(n, hop);
+            let costs = CostMatrix {
+                labels: 3,
+                data: (0..n * 3).map(|i| ((i * 37) % 11) as f64 - 4.5).collect(),
+            };
+            for fps in [24.0, 30.0, 60.0] {
+                let whole = animation_costs(&costs, f.as_slice(), rate, duration, fps);
+                let mut acc = AnimationCosts::new(3, n, rate, duration, fps);
+                for (t, fr) in f.iter().enumerate() {
+                    acc.push(fr.start_sample, fr.end_sample, costs.row(t));
+                }
+                assert_eq!(
+                    acc.finish(),
+                    whole,
+                    "hop {hop}, {n} frames, {duration} s, {fps} fps"
                 );
             }
         }

@@ -154,6 +154,103 @@ impl RateConvert for RateStream {
     }
 }
 
+/// A fourth-order Butterworth high-pass as two biquad sections (bilinear transform with
+/// pre-warping, Q = 0.5412 and 1.3066; transposed direct form II), run sample by sample so a
+/// signal filtered a block at a time is filtered exactly as a whole. The lip-sync's front end
+/// uses it to take out rumble below the voice (wind, handling, a table knocked): a recording
+/// whose energy is mostly below 80 Hz otherwise has its level and LPC envelope set by it.
+#[derive(Clone, Debug)]
+pub struct HighPass {
+    /// Per section: b0, b1, b2, a1, a2.
+    coefficients: [[f64; 5]; 2],
+    state: [[f64; 2]; 2],
+}
+
+impl HighPass {
+    /// A high-pass at `corner_hz` for samples at `sample_rate_hz`.
+    pub fn new(corner_hz: f64, sample_rate_hz: u32) -> Self {
+        let k = (std::f64::consts::PI * corner_hz / f64::from(sample_rate_hz)).tan();
+        let section = |q: f64| {
+            let norm = 1.0 / (1.0 + k / q + k * k);
+            [
+                norm,
+                -2.0 * norm,
+                norm,
+                2.0 * (k * k - 1.0) * norm,
+                (1.0 - k / q + k * k) * norm,
+            ]
+        };
+        HighPass {
+            coefficients: [
+                section(0.541_196_100_146_197),
+                section(1.306_562_964_876_376_5),
+            ],
+            state: [[0.0; 2]; 2],
+        }
+    }
+
+    /// Filters `x` in place, carrying the state on from the previous call.
+    pub fn process(&mut self, x: &mut [f64]) {
+        for v in x.iter_mut() {
+            let mut y = *v;
+            for (c, s) in self.coefficients.iter().zip(self.state.iter_mut()) {
+                let out = c[0] * y + s[0];
+                s[0] = c[1] * y - c[3] * out + s[1];
+                s[1] = c[2] * y - c[4] * out;
+                y = out;
+            }
+            *v = y;
+        }
+    }
+}
+
+/// The lip-sync's front end: `audio` at `rate_hz` ([`to_rate`]), high-passed at
+/// `high_pass_hz` when it is above zero.
+pub fn front_end(audio: &Audio, rate_hz: u32, high_pass_hz: f64) -> Result<Audio> {
+    let mut out = to_rate(audio, rate_hz)?;
+    if high_pass_hz > 0.0 {
+        HighPass::new(high_pass_hz, rate_hz).process(&mut out.samples);
+    }
+    Ok(out)
+}
+
+/// [`front_end`] a block at a time: the same samples, whatever the blocks.
+#[derive(Debug)]
+pub struct FrontEndStream {
+    rate: RateStream,
+    high_pass: Option<HighPass>,
+}
+
+impl FrontEndStream {
+    /// The front end from `from_hz` to `rate_hz`, high-passed at `high_pass_hz` (0: none).
+    pub fn new(from_hz: u32, rate_hz: u32, high_pass_hz: f64) -> Result<Self> {
+        Ok(FrontEndStream {
+            rate: RateStream::new(from_hz, rate_hz)?,
+            high_pass: (high_pass_hz > 0.0).then(|| HighPass::new(high_pass_hz, rate_hz)),
+        })
+    }
+}
+
+impl RateConvert for FrontEndStream {
+    fn push(&mut self, input: &[f64], out: &mut Vec<f64>) -> Result<()> {
+        let from = out.len();
+        self.rate.push(input, out)?;
+        if let Some(h) = &mut self.high_pass {
+            h.process(&mut out[from..]);
+        }
+        Ok(())
+    }
+
+    fn finish(&mut self, out: &mut Vec<f64>) -> Result<()> {
+        let from = out.len();
+        self.rate.finish(out)?;
+        if let Some(h) = &mut self.high_pass {
+            h.process(&mut out[from..]);
+        }
+        Ok(())
+    }
+}
+
 /// [`decimate`] a block at a time.
 #[derive(Debug)]
 pub struct StreamDecimator {
@@ -231,6 +328,40 @@ impl StreamDecimator {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_high_pass_cuts_rumble_keeps_the_voice_and_streams() {
+        let rate = 16_000;
+        let tone = |hz: f64| -> Vec<f64> {
+            (0..16_000)
+                .map(|i| (std::f64::consts::TAU * hz * i as f64 / f64::from(rate)).sin())
+                .collect()
+        };
+        let gain_db = |hz: f64| {
+            let mut x = tone(hz);
+            HighPass::new(70.0, rate).process(&mut x);
+            let tail = &x[8000..];
+            let rms = (tail.iter().map(|v| v * v).sum::<f64>() / tail.len() as f64).sqrt();
+            20.0 * (rms * 2f64.sqrt()).log10()
+        };
+        // Butterworth: −3 dB at the corner, 24 dB per octave below it, flat above.
+        assert!((gain_db(70.0) + 3.01).abs() < 0.1, "{}", gain_db(70.0));
+        assert!(gain_db(17.5) < -46.0, "{}", gain_db(17.5));
+        assert!(gain_db(300.0).abs() < 0.05, "{}", gain_db(300.0));
+        assert!(gain_db(4000.0).abs() < 0.01, "{}", gain_db(4000.0));
+        // Blocks of any size give the whole-signal output.
+        let x = tone(50.0);
+        let mut whole = x.clone();
+        HighPass::new(70.0, rate).process(&mut whole);
+        let mut h = HighPass::new(70.0, rate);
+        let mut parts = Vec::new();
+        for block in x.chunks(97) {
+            let mut b = block.to_vec();
+            h.process(&mut b);
+            parts.extend(b);
+        }
+        assert_eq!(parts, whole);
+    }
     use std::f64::consts::TAU;
 
     fn sine(freq: f64, rate: f64, n: usize) -> Vec<f64> {

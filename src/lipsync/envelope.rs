@@ -219,6 +219,27 @@ impl EnvelopeExtractor {
         }
     }
 
+    /// [`EnvelopeExtractor::mel_envelope`] rounded to single precision: the values the
+    /// network's features are made of, whether a frame store keeps them or they are computed
+    /// again.
+    pub fn mel_f32(&mut self, a: &[f64], out: &mut [f32]) {
+        let mut mel = [0.0f64; 80];
+        let bands = self.config.mel_bands;
+        self.mel_envelope(a, &mut mel[..bands]);
+        for (o, m) in out.iter_mut().zip(&mel[..bands]) {
+            *o = *m as f32;
+        }
+    }
+
+    /// Frame `t`'s log mel envelope into `out`: the store's copy if it keeps one, else
+    /// computed from its coefficients.
+    pub fn mel_of<F: FrameView + ?Sized>(&mut self, frames: &F, t: usize, out: &mut [f32]) {
+        match frames.mel_bands(t) {
+            Some(m) => out.copy_from_slice(m),
+            None => self.mel_f32(frames.coefficients(t), out),
+        }
+    }
+
     /// Frame `t`'s features, not yet mean-normalised, into `out` (`dims` values), given its
     /// level re the loud level and the file's [`level_references`].
     pub fn frame<F: FrameView + ?Sized>(
@@ -230,11 +251,7 @@ impl EnvelopeExtractor {
         out: &mut [f32],
     ) {
         let bands = self.config.mel_bands;
-        let mut mel = [0.0f64; 80];
-        self.mel_envelope(frames.coefficients(t), &mut mel[..bands]);
-        for (o, m) in out.iter_mut().zip(&mel[..bands]) {
-            *o = *m as f32;
-        }
+        self.mel_of(frames, t, &mut out[..bands]);
         let db = |v: f64| (v.clamp(-80.0, 80.0) / 20.0) as f32;
         out[bands] = db(level_db);
         out[bands + 1] = db(level_db - references[0]);
@@ -259,7 +276,7 @@ pub fn utterance_mean<F: FrameView + ?Sized>(
     let config = extractor.config;
     let bands = config.mel_bands;
     let mut sum = vec![0.0; bands];
-    let mut mel = vec![0.0; bands];
+    let mut mel = vec![0.0f32; bands];
     let speech = level_db
         .iter()
         .filter(|&&l| l > -config.speech_floor_db)
@@ -268,9 +285,9 @@ pub fn utterance_mean<F: FrameView + ?Sized>(
     let mut n = 0usize;
     for (t, &l) in level_db.iter().enumerate() {
         if all || l > -config.speech_floor_db {
-            extractor.mel_envelope(frames.coefficients(t), &mut mel);
+            extractor.mel_of(frames, t, &mut mel);
             for (s, m) in sum.iter_mut().zip(&mel) {
-                *s += m;
+                *s += f64::from(*m);
             }
             n += 1;
         }
@@ -442,8 +459,8 @@ mod tests {
             ..EnvelopeConfig::default()
         };
         let mut x = EnvelopeExtractor::new(&config, 16_000);
-        let mut own = vec![0.0; 24];
-        x.mel_envelope(&a, &mut own);
+        let mut own = vec![0.0f32; 24];
+        x.mel_f32(&a, &mut own);
         let prior = vec![1.0; 24];
         for n in [10usize, 1000] {
             let frames: Vec<Frame> = (0..n).map(|_| frame(a.clone(), 0.1)).collect();
@@ -451,7 +468,7 @@ mod tests {
             let mean = utterance_mean(frames.as_slice(), &level, &mut x, &prior);
             let w = n as f64 / (n as f64 + 10.0);
             for b in 0..24 {
-                let want = w * own[b] + (1.0 - w) * 1.0;
+                let want = w * f64::from(own[b]) + (1.0 - w) * 1.0;
                 assert!((mean[b] - want).abs() < 1e-9, "{n} frames, band {b}");
             }
         }

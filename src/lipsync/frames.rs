@@ -8,6 +8,7 @@
 //! coefficient and reflection blocks) and can let go of the coefficients once the frames are
 //! classified.
 
+use super::envelope::{EnvelopeConfig, EnvelopeExtractor};
 use crate::analysis::Frame;
 
 /// Read access to a sequence of analysis frames, by index.
@@ -38,6 +39,12 @@ pub trait FrameView {
     fn voiced(&self, t: usize) -> bool;
     /// F0 of frame `t` in Hz when voiced.
     fn f0_hz(&self, t: usize) -> Option<f64>;
+    /// The log mel envelope of frame `t` when the store keeps it instead of computing it from
+    /// the coefficients ([`super::envelope::EnvelopeExtractor::mel_f32`]).
+    fn mel_bands(&self, t: usize) -> Option<&[f32]> {
+        let _ = t;
+        None
+    }
     /// A promise that the coefficients of frames before `t` will not be read again: a store
     /// may free them (a [`FrameTable`] does, a block at a time; a slice keeps them).
     fn release_coefficients_before(&mut self, t: usize) {
@@ -79,6 +86,9 @@ impl<T: FrameView + ?Sized> FrameView for &T {
     }
     fn f0_hz(&self, t: usize) -> Option<f64> {
         (**self).f0_hz(t)
+    }
+    fn mel_bands(&self, t: usize) -> Option<&[f32]> {
+        (**self).mel_bands(t)
     }
 }
 
@@ -125,14 +135,30 @@ impl FrameView for [Frame] {
 /// before.)
 pub const COEFFICIENT_BLOCK_BYTES: usize = if cfg!(test) { 48 * 96 } else { 2 << 20 };
 
+/// The log mel envelopes a [`FrameTable`] keeps for the network instead of the coefficients.
+#[derive(Debug)]
+struct MelStore {
+    extractor: EnvelopeExtractor,
+    bands: usize,
+    /// Frames per block.
+    block_frames: usize,
+    /// Blocks of `block_frames` frames' bands; freed blocks are empty.
+    blocks: Vec<Vec<f32>>,
+    scratch: Vec<f32>,
+}
+
 /// The lip-sync's columns of a file's analysis frames (see the module docs).
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Debug, Default)]
 pub struct FrameTable {
     order: usize,
     /// Frames per block of coefficients.
     block_frames: usize,
+    /// Whether the coefficients are kept (not when only the network reads the frames).
+    keep_coefficients: bool,
     /// Blocks of `block_frames` frames' coefficients; freed blocks are empty.
     coefficients: Vec<Vec<f64>>,
+    /// The log mel envelopes, for the network.
+    mel: Option<MelStore>,
     /// Blocks before this one are freed.
     released_blocks: usize,
     time_s: Vec<f64>,
@@ -154,7 +180,9 @@ impl FrameTable {
         FrameTable {
             order,
             block_frames,
+            keep_coefficients: true,
             coefficients: Vec::with_capacity(frames.div_ceil(block_frames)),
+            mel: None,
             released_blocks: 0,
             time_s: Vec::with_capacity(frames),
             start_sample: Vec::with_capacity(frames),
@@ -166,6 +194,28 @@ impl FrameTable {
             voiced: Vec::with_capacity(frames),
             f0_hz: Vec::with_capacity(frames),
         }
+    }
+
+    /// A table for the network classifier: it keeps each frame's log mel envelope
+    /// (`envelope`'s bands, computed as the frame arrives, 4 bytes a band) instead of its
+    /// coefficients, so [`FrameView::coefficients`] panics.
+    pub fn for_network(
+        order: usize,
+        frames: usize,
+        envelope: &EnvelopeConfig,
+        sample_rate_hz: u32,
+    ) -> Self {
+        let mut table = FrameTable::with_capacity(order, frames);
+        table.keep_coefficients = false;
+        let bands = envelope.mel_bands;
+        table.mel = Some(MelStore {
+            extractor: EnvelopeExtractor::new(envelope, sample_rate_hz),
+            bands,
+            block_frames: (COEFFICIENT_BLOCK_BYTES / (4 * bands.max(1))).max(1),
+            blocks: Vec::new(),
+            scratch: vec![0.0; bands],
+        });
+        table
     }
 
     /// The table of `frames` (all of one order, as an analysis makes them).
@@ -185,16 +235,16 @@ impl FrameTable {
             self.order,
             "an analysis makes frames of one order"
         );
-        let block_values = self.block_frames * self.order;
-        match self.coefficients.last_mut() {
-            Some(block) if block.len() < block_values => {
-                block.extend_from_slice(&frame.coefficients)
-            }
-            _ => {
-                let mut block = Vec::with_capacity(block_values);
-                block.extend_from_slice(&frame.coefficients);
-                self.coefficients.push(block);
-            }
+        if self.keep_coefficients {
+            push_blocked(
+                &mut self.coefficients,
+                self.block_frames * self.order,
+                &frame.coefficients,
+            );
+        }
+        if let Some(mel) = &mut self.mel {
+            mel.extractor.mel_f32(&frame.coefficients, &mut mel.scratch);
+            push_blocked(&mut mel.blocks, mel.block_frames * mel.bands, &mel.scratch);
         }
         self.time_s.push(frame.time_s);
         self.start_sample.push(frame.start_sample);
@@ -207,11 +257,37 @@ impl FrameTable {
         self.f0_hz.push(frame.f0_hz.unwrap_or(f64::NAN));
     }
 
-    /// Frees all the coefficients (the largest column); [`FrameView::coefficients`] panics
-    /// after.
+    /// Frees all the coefficients and envelopes (the largest columns);
+    /// [`FrameView::coefficients`] and [`FrameView::mel_bands`] panic after.
     pub fn release_coefficients(&mut self) {
         self.coefficients = Vec::new();
+        if let Some(mel) = &mut self.mel {
+            mel.blocks = Vec::new();
+        }
     }
+}
+
+/// Appends `values` to the last block when it has room for them (blocks hold `block_values`),
+/// else to a new block.
+fn push_blocked<T: Copy>(blocks: &mut Vec<Vec<T>>, block_values: usize, values: &[T]) {
+    match blocks.last_mut() {
+        Some(block) if block.len() < block_values => block.extend_from_slice(values),
+        _ => {
+            let mut block = Vec::with_capacity(block_values);
+            block.extend_from_slice(values);
+            blocks.push(block);
+        }
+    }
+}
+
+/// Empties the blocks wholly before frame `t` (blocks of `block_frames` frames), from
+/// `*released` on.
+fn release_blocks<T>(blocks: &mut [Vec<T>], block_frames: usize, released: &mut usize, t: usize) {
+    let whole = (t / block_frames).min(blocks.len());
+    for block in &mut blocks[(*released).min(whole)..whole] {
+        *block = Vec::new();
+    }
+    *released = (*released).max(whole);
 }
 
 impl FrameView for FrameTable {
@@ -249,12 +325,20 @@ impl FrameView for FrameTable {
     fn f0_hz(&self, t: usize) -> Option<f64> {
         Some(self.f0_hz[t]).filter(|f| !f.is_nan())
     }
+    fn mel_bands(&self, t: usize) -> Option<&[f32]> {
+        let mel = self.mel.as_ref()?;
+        let (block, i) = (t / mel.block_frames, t % mel.block_frames);
+        Some(&mel.blocks[block][i * mel.bands..(i + 1) * mel.bands])
+    }
     fn release_coefficients_before(&mut self, t: usize) {
-        let whole = (t / self.block_frames).min(self.coefficients.len());
-        for block in &mut self.coefficients[self.released_blocks.min(whole)..whole] {
-            *block = Vec::new();
+        let mut released = self.released_blocks;
+        release_blocks(&mut self.coefficients, self.block_frames, &mut released, t);
+        if let Some(mel) = &mut self.mel {
+            // The same frame boundary in the envelope's blocks.
+            let mut done = 0;
+            release_blocks(&mut mel.blocks, mel.block_frames, &mut done, t);
         }
-        self.released_blocks = self.released_blocks.max(whole);
+        self.released_blocks = released;
     }
 }
 

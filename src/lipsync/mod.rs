@@ -244,7 +244,7 @@ pub fn lipsync_frames(
     refs: &ReferenceSet,
     config: &LipSyncConfig,
 ) -> Result<LipSyncResult> {
-    let classified = classify_frames(&mut { frames }, analysis, refs, config)?;
+    let classified = classify_frames(&mut { frames }, analysis, duration_s, refs, config)?;
     Ok(decode_frames(
         frames, classified, analysis, duration_s, config,
     ))
@@ -257,8 +257,8 @@ struct Classified {
     candidates: Vec<Candidates<PhonemeClass>>,
     phonemes: Vec<PhonemeClass>,
     level_db: Vec<f64>,
-    /// Mouth-shape costs per analysis frame, in [`Shape`] order.
-    shape_costs: decode::CostMatrix,
+    /// Mouth-shape costs per animation frame, in [`Shape`] order.
+    anim: decode::CostMatrix,
     shape_decoder: DecoderSettings,
     /// A rest this short between other shapes becomes B (a stop closure), seconds.
     stop_closure_s: f64,
@@ -302,6 +302,7 @@ impl PathDecoder {
 fn classify_frames<F: FrameView>(
     frames: &mut F,
     analysis: &AnalysisConfig,
+    duration_s: f64,
     refs: &ReferenceSet,
     config: &LipSyncConfig,
 ) -> Result<Classified> {
@@ -340,9 +341,24 @@ fn classify_frames<F: FrameView>(
     let rate = analysis.frame_rate_hz;
     let level_db = features::relative_level_db(&*frames);
     let mut candidates = Vec::with_capacity(n);
-    let mut shape_costs = decode::CostMatrix {
-        labels: Shape::ALL.len(),
-        data: Vec::with_capacity(n * Shape::ALL.len()),
+    // Shape costs go straight into the animation-rate sums, by each frame's hop.
+    let hops: Vec<(usize, usize)> = (0..n)
+        .map(|t| (frames.start_sample(t), frames.end_sample(t)))
+        .collect();
+    let mut anim = cues::AnimationCosts::new(
+        Shape::ALL.len(),
+        n,
+        analysis.sample_rate_hz,
+        duration_s,
+        config.fps,
+    );
+    let mut pushed = 0usize;
+    let mut push_shapes = |costs: &decode::CostMatrix| {
+        for r in 0..costs.frames() {
+            let (a, b) = hops[pushed];
+            anim.push(a, b, costs.row(r));
+            pushed += 1;
+        }
     };
     let decoder_for = |labels: usize, d: DecoderSettings| {
         let d = config.phoneme_decoder.unwrap_or(d);
@@ -379,7 +395,7 @@ fn classify_frames<F: FrameView>(
                         decoder.push(costs.row(t));
                     }
                     candidates.extend_from_slice(cands);
-                    shape_costs.data.extend_from_slice(&shapes.data);
+                    push_shapes(shapes);
                 },
             );
             let shape_decoder = DecoderSettings {
@@ -415,7 +431,7 @@ fn classify_frames<F: FrameView>(
                 }
                 let level = &level_db[first..first + rows];
                 classify::silence_shapes_by_level(&mut costs, level, classify::SILENCE_BY_LEVEL_DB);
-                shape_costs.data.extend_from_slice(&costs.data);
+                push_shapes(&costs);
             };
             // Features a chunk at a time (the whole matrix is never held), and each chunk's
             // coefficients let go once no later chunk reads them.
@@ -467,9 +483,7 @@ fn classify_frames<F: FrameView>(
                     decoder.push(ps.costs.row(t));
                 }
                 candidates.extend_from_slice(&ps.candidates);
-                shape_costs
-                    .data
-                    .extend_from_slice(&shape_costs_from_classes(&ps).data);
+                push_shapes(&shape_costs_from_classes(&ps));
                 frames.release_coefficients_before(range.end);
             }
             (
@@ -484,7 +498,7 @@ fn classify_frames<F: FrameView>(
         candidates,
         phonemes: phoneme_path.iter().map(|&i| labels[i]).collect(),
         level_db,
-        shape_costs,
+        anim: anim.finish(),
         shape_decoder: config.shape_decoder.unwrap_or(shape_decoder),
         stop_closure_s,
     })
@@ -504,7 +518,7 @@ fn decode_frames<F: FrameView + ?Sized>(
         candidates,
         phonemes,
         level_db,
-        shape_costs,
+        anim,
         shape_decoder,
         stop_closure_s,
     } = classified;
@@ -512,8 +526,6 @@ fn decode_frames<F: FrameView + ?Sized>(
     // The phonetic script, at the analysis rate.
     let phonemes = frame_segments(&phonemes, frames, rate_hz, duration_s);
     // Mouth shapes, decoded at the animation rate.
-    let anim = animation_costs(&shape_costs, frames, rate_hz, duration_s, config.fps);
-    drop(shape_costs);
     let (shape_path, anticipation) = match config.decoder {
         DecoderKind::Viterbi => (
             viterbi(&anim, &settings(&shape_decoder, config.min_hold_frames)),
@@ -607,7 +619,7 @@ pub fn lipsync_audio(
 ) -> Result<LipSyncResult> {
     config.validate()?;
     let analysis_config = config.analysis_for(refs);
-    let at_rate = decimate::to_rate(audio, analysis_config.sample_rate_hz)?;
+    let at_rate = decimate::front_end(audio, analysis_config.sample_rate_hz, refs.high_pass_hz)?;
     let analysis = Analyzer::new(analysis_config)?.analyze(&at_rate.samples);
     lipsync_analysis(&analysis, audio.duration_s(), refs, config)
 }
@@ -626,18 +638,30 @@ pub fn lipsync_file(
     config.validate()?;
     let mut analyzer = Analyzer::new(analysis)?;
     let rate = analysis.sample_rate_hz;
+    // Only the network reads the frames: keep their envelopes, not their coefficients.
+    let network = match config.classifier {
+        ClassifierKind::Auto | ClassifierKind::Network => refs.network.as_ref(),
+        _ => None,
+    };
     let (info, mut frames) = crate::analysis::analyze_file_with(
         path,
         &mut analyzer,
-        |from| decimate::RateStream::new(from, rate),
-        |info| Ok(FrameTable::with_capacity(analysis.order, info.frames)),
+        |from| decimate::FrontEndStream::new(from, rate, refs.high_pass_hz),
+        |info| {
+            Ok(match network {
+                Some(net) => {
+                    FrameTable::for_network(analysis.order, info.frames, &net.features, rate)
+                }
+                None => FrameTable::with_capacity(analysis.order, info.frames),
+            })
+        },
         |frames: &mut FrameTable, frame, _, _| {
             frames.push(&frame);
             Ok(())
         },
     )?;
     let duration_s = info.input_samples as f64 / f64::from(info.input_sample_rate_hz);
-    let classified = classify_frames(&mut frames, &analysis, refs, config)?;
+    let classified = classify_frames(&mut frames, &analysis, duration_s, refs, config)?;
     // The decoders read the frames' timing and script values only.
     frames.release_coefficients();
     Ok(decode_frames(

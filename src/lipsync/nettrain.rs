@@ -100,10 +100,12 @@ pub struct NetTraining {
 impl Default for NetTraining {
     fn default() -> Self {
         NetTraining {
+            // ±10 frames (±100 ms at 100 frames/s): the first layer spans ±2 frames and
+            // computes every other one; the next two see ±1 and ±3 of its outputs.
             hidden: vec![
-                HiddenLayer::new(&[-2, -1, 0, 1, 2], 128, 1),
-                HiddenLayer::new(&[-3, 0, 3], 128, 1),
-                HiddenLayer::new(&[-6, 0, 6], 128, 1),
+                HiddenLayer::new(&[-2, -1, 0, 1, 2], 96, 2),
+                HiddenLayer::new(&[-1, 0, 1], 96, 1),
+                HiddenLayer::new(&[-3, 0, 3], 96, 1),
             ],
             epochs: 12,
             chunk_frames: 64,

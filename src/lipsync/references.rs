@@ -160,6 +160,9 @@ pub struct ReferenceSet {
     pub description: String,
     /// The analysis settings the references were made with (the frame rate may differ at use).
     pub analysis: AnalysisConfig,
+    /// Corner of the high-pass the audio goes through before the analysis, Hz (0: none).
+    #[serde(default)]
+    pub high_pass_hz: f64,
     /// The paper's templates.
     pub templates: TemplateSet,
     /// Mixtures over the thirteen classes, for the phonetic script.
@@ -226,6 +229,10 @@ impl ReferenceSet {
             ));
         }
         self.analysis.validate().map_err(|e| e.to_string())?;
+        let nyquist = f64::from(self.analysis.sample_rate_hz) / 2.0;
+        if !(self.high_pass_hz.is_finite() && (0.0..nyquist / 4.0).contains(&self.high_pass_hz)) {
+            return Err(format!("highPassHz {} is out of range", self.high_pass_hz));
+        }
         let t = &self.templates;
         if t.points != SPECTRUM_POINTS {
             return Err(format!(

@@ -35,6 +35,8 @@ use crate::error::{Error, Result};
 pub struct TrainingConfig {
     /// Analysis settings the references are made with.
     pub analysis: AnalysisConfig,
+    /// Corner of the front end's high-pass, Hz (0: none).
+    pub high_pass_hz: f64,
     /// Features of the mixture models.
     pub features: FeatureConfig,
     /// Templates per class (k of the k-means).
@@ -71,6 +73,7 @@ impl Default for TrainingConfig {
     fn default() -> Self {
         TrainingConfig {
             analysis: default_analysis(),
+            high_pass_hz: DEFAULT_HIGH_PASS_HZ,
             features: FeatureConfig::default(),
             templates_per_class: 4,
             gmm: GmmTraining::default(),
@@ -101,6 +104,10 @@ impl Default for TrainingConfig {
     }
 }
 
+/// The front end's high-pass: below the lowest voice's F0 (the analysis searches from 77 Hz),
+/// above wind and handling rumble.
+pub const DEFAULT_HIGH_PASS_HZ: f64 = 60.0;
+
 /// The analysis settings lip-sync references are made with by default: 16 kHz (the envelope
 /// sees the fricative noise up to 8 kHz), order 20 (P = fs / 1000 + 4), at a fixed
 /// 100 frames/s with a 25 ms window, whatever the animation rate.
@@ -128,19 +135,26 @@ pub struct PreparedUtterance {
 }
 
 impl PreparedUtterance {
-    /// Reads and analyses `utterance` with `analysis`.
-    pub fn prepare(utterance: &Utterance, analyzer: &mut Analyzer) -> Result<Self> {
+    /// Reads and analyses `utterance` with `analyzer`, through the front end's high-pass at
+    /// `high_pass_hz` (0: none).
+    pub fn prepare(
+        utterance: &Utterance,
+        analyzer: &mut Analyzer,
+        high_pass_hz: f64,
+    ) -> Result<Self> {
         let audio = read_audio(&utterance.wav)?;
-        Self::from_audio(utterance, &audio, analyzer)
+        Self::from_audio(utterance, &audio, analyzer, high_pass_hz)
     }
 
-    /// Analyses `audio` as the recording of `utterance`.
+    /// Analyses `audio` as the recording of `utterance` (see [`PreparedUtterance::prepare`]).
     pub fn from_audio(
         utterance: &Utterance,
         audio: &Audio,
         analyzer: &mut Analyzer,
+        high_pass_hz: f64,
     ) -> Result<Self> {
-        let at_rate = super::decimate::to_rate(audio, analyzer.config().sample_rate_hz)?;
+        let at_rate =
+            super::decimate::front_end(audio, analyzer.config().sample_rate_hz, high_pass_hz)?;
         Ok(Self::from_analysis_rate(
             utterance,
             &at_rate,
@@ -188,21 +202,25 @@ pub fn name_seed(u: &Utterance) -> u64 {
 }
 
 /// Reads every utterance and analyses it plus `copies` augmented copies of it
-/// ([`Augmentation::random`] over `kinds`, seeded by the recording's name).
+/// ([`Augmentation::random`] over `kinds`, seeded by the recording's name), each through the
+/// front end's high-pass at `high_pass_hz` after the transforms (as a recording is heard).
 pub fn prepare_augmented(
     utterances: &[Utterance],
     analysis: AnalysisConfig,
+    high_pass_hz: f64,
     copies: usize,
     kinds: &AugmentKinds,
 ) -> Result<Vec<PreparedUtterance>> {
     let mut analyzer = Analyzer::new(analysis)?;
     let mut out = Vec::new();
+    let rate = analysis.sample_rate_hz;
     for u in utterances {
         let audio = read_audio(&u.wav)?;
-        let at_rate = super::decimate::to_rate(&audio, analysis.sample_rate_hz)?;
+        let at_rate = super::decimate::to_rate(&audio, rate)?;
+        let filtered = super::decimate::front_end(&at_rate, rate, high_pass_hz)?;
         out.push(PreparedUtterance::from_analysis_rate(
             u,
-            &at_rate,
+            &filtered,
             audio.duration_s(),
             &mut analyzer,
         ));
@@ -211,6 +229,7 @@ pub fn prepare_augmented(
             let aug = Augmentation::random(kinds, &mut rng);
             let (copy, labels) = aug.apply(&at_rate, u)?;
             let seconds = copy.duration_s();
+            let copy = super::decimate::front_end(&copy, rate, high_pass_hz)?;
             out.push(PreparedUtterance::from_analysis_rate(
                 &labels,
                 &copy,
@@ -222,15 +241,16 @@ pub fn prepare_augmented(
     Ok(out)
 }
 
-/// Reads and analyses every utterance.
+/// Reads and analyses every utterance (through the front end's high-pass at `high_pass_hz`).
 pub fn prepare_all(
     utterances: &[Utterance],
     analysis: AnalysisConfig,
+    high_pass_hz: f64,
 ) -> Result<Vec<PreparedUtterance>> {
     let mut analyzer = Analyzer::new(analysis)?;
     utterances
         .iter()
-        .map(|u| PreparedUtterance::prepare(u, &mut analyzer))
+        .map(|u| PreparedUtterance::prepare(u, &mut analyzer, high_pass_hz))
         .collect()
 }
 
@@ -380,6 +400,7 @@ pub fn train(
         version: FORMAT_VERSION,
         description: config.description.clone(),
         analysis: config.analysis,
+        high_pass_hz: config.high_pass_hz,
         templates: TemplateSet {
             points: SPECTRUM_POINTS,
             spectrum: "logShape".into(),
@@ -421,16 +442,16 @@ pub fn network_sequences(
     let bands = envelope.mel_bands;
     let mut sum = vec![0.0f64; bands];
     let mut n = 0usize;
-    let mut mel = vec![0.0; bands];
+    let mut mel = vec![0.0f32; bands];
     if let Some(first) = utterances.first() {
         let mut x = EnvelopeExtractor::new(envelope, first.analysis.sample_rate_hz);
         for u in utterances {
             let level = relative_level_db(u.frames.as_slice());
             for (t, &l) in level.iter().enumerate() {
                 if l > -envelope.speech_floor_db {
-                    x.mel_envelope(&u.frames[t].coefficients, &mut mel);
+                    x.mel_f32(&u.frames[t].coefficients, &mut mel);
                     for (s, m) in sum.iter_mut().zip(&mel) {
-                        *s += m;
+                        *s += f64::from(*m);
                     }
                     n += 1;
                 }
@@ -455,6 +476,94 @@ pub fn network_sequences(
         })
         .collect();
     (prior, seqs)
+}
+
+/// How [`adapt_network`] adapts a network to one speaker.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Adaptation {
+    /// Passes over the speaker's frames.
+    pub epochs: usize,
+    /// Peak learning rate.
+    pub learning_rate: f64,
+    /// The first layer retrained (the last one only by default).
+    pub first_layer: Option<usize>,
+    /// Pull of every weight back towards the original network's, per step, times the learning
+    /// rate.
+    pub anchor_decay: f64,
+    /// Re-estimate the band prior (the mean every file's envelope is shrunk towards) from the
+    /// speaker's frames.
+    pub band_prior: bool,
+    /// Seed of the frame order.
+    pub seed: u64,
+}
+
+impl Default for Adaptation {
+    fn default() -> Self {
+        Adaptation {
+            epochs: 8,
+            learning_rate: 5e-4,
+            first_layer: None,
+            anchor_decay: 1.0,
+            band_prior: true,
+            seed: 1,
+        }
+    }
+}
+
+/// `net` adapted to the speaker of `utterances` (labelled, analysed with the network's
+/// settings): its band prior becomes the speaker's mean envelope, and the chosen layers are
+/// retrained on the speaker's frames from the network's own weights, pulled back towards them.
+pub fn adapt_network(
+    net: &super::net::Network,
+    utterances: &[&PreparedUtterance],
+    config: &Adaptation,
+) -> Result<super::net::Network> {
+    let (speaker_prior, seqs) = network_sequences(utterances, &net.features);
+    let mut adapted = net.clone();
+    if config.band_prior {
+        adapted.band_prior = speaker_prior;
+    }
+    // Features normalised as the adapted network will see them.
+    let seqs: Vec<NetSequence> = utterances
+        .iter()
+        .zip(seqs)
+        .map(|(u, s)| NetSequence {
+            features: envelope_features(
+                u.frames.as_slice(),
+                u.analysis.sample_rate_hz,
+                &net.features,
+                &adapted.band_prior,
+            ),
+            labels: s.labels,
+        })
+        .collect();
+    let training = NetTraining {
+        epochs: config.epochs,
+        learning_rate: config.learning_rate,
+        warmup_steps: 10,
+        weight_decay: config.anchor_decay,
+        seed: config.seed,
+        ..NetTraining::default()
+    };
+    let fitting = super::nettrain::Fitting {
+        first_layer: config
+            .first_layer
+            .unwrap_or(net.layers.len() - 1)
+            .min(net.layers.len() - 1),
+        anchor: Some(net.clone()),
+    };
+    if config.epochs > 0 {
+        let mut rng = SplitMix64(config.seed ^ 0xada9);
+        super::nettrain::fit(
+            &mut adapted,
+            &seqs,
+            &training,
+            &fitting,
+            &mut rng,
+            |_, _| {},
+        )?;
+    }
+    Ok(adapted)
 }
 
 /// Trains the network of a set on `utterances`.
