@@ -398,37 +398,53 @@ fn calibration_round_trip_picks_each_words_class() {
         me.to_str().unwrap(),
     ]);
     let set = lpvox::lipsync::ReferenceSet::load(&me).unwrap();
-    assert!(!set.has_models(), "a calibration set holds templates only");
-    let v = lipsync_json(&[rec.to_str().unwrap(), "--refs", me.to_str().unwrap()]);
-    let phonemes = segments(&v, "phonemes", "phoneme");
+    assert!(!set.has_models(), "a calibration holds no mixtures");
+    let builtin = lpvox::lipsync::ReferenceSet::builtin();
+    let (ours, base) = (set.network.as_ref().unwrap(), builtin.network.as_ref().unwrap());
+    assert_ne!(ours.layers.last(), base.layers.last(), "the phone layer is adapted");
+    assert_eq!(ours.layers[0], base.layers[0], "the lower layers are kept");
     // The words, found the way calibration finds them.
     let audio = lpvox::read_audio(&rec).unwrap();
-    let at_rate = lpvox::lipsync::decimate::to_rate(&audio, set.analysis.sample_rate_hz).unwrap();
+    let at_rate =
+        lpvox::lipsync::decimate::front_end(&audio, set.analysis.sample_rate_hz, set.high_pass_hz)
+            .unwrap();
     let analysis = lpvox::Analyzer::new(set.analysis)
         .unwrap()
         .analyze(&at_rate.samples);
+    let rate = set.analysis.frame_rate_hz;
     let words = lpvox::lipsync::calibrate::segment_words(
         &analysis.frames,
-        60.0,
+        rate,
         &lpvox::lipsync::calibrate::CalibrationConfig::default(),
     );
     assert_eq!(words.len(), 12);
-    for (span, (word, class)) in words
-        .iter()
-        .zip(lpvox::lipsync::calibrate::CALIBRATION_WORDS)
-    {
-        // Time of each phoneme label over the word's middle half.
-        let (a, b) = (span.first as f64 / 60.0, span.end as f64 / 60.0);
-        let (a, b) = (a + 0.25 * (b - a), b - 0.25 * (b - a));
-        let mut time: std::collections::BTreeMap<&str, f64> = Default::default();
-        for p in &phonemes {
-            let overlap = p.1.min(b) - p.0.max(a);
-            if overlap > 0.0 {
-                *time.entry(p.2.as_str()).or_default() += overlap;
+    // With the adapted network and with the speaker's templates, every item's middle half is
+    // mostly its own class.
+    for classifier in ["net", "template"] {
+        let v = lipsync_json(&[
+            rec.to_str().unwrap(),
+            "--refs",
+            me.to_str().unwrap(),
+            "--classifier",
+            classifier,
+        ]);
+        let phonemes = segments(&v, "phonemes", "phoneme");
+        for (span, (word, class)) in words
+            .iter()
+            .zip(lpvox::lipsync::calibrate::CALIBRATION_WORDS)
+        {
+            let (a, b) = (span.first as f64 / rate, span.end as f64 / rate);
+            let (a, b) = (a + 0.25 * (b - a), b - 0.25 * (b - a));
+            let mut time: std::collections::BTreeMap<&str, f64> = Default::default();
+            for p in &phonemes {
+                let overlap = p.1.min(b) - p.0.max(a);
+                if overlap > 0.0 {
+                    *time.entry(p.2.as_str()).or_default() += overlap;
+                }
             }
+            let best = time.iter().max_by(|x, y| x.1.total_cmp(y.1)).unwrap().0;
+            assert_eq!(*best, class.name(), "{classifier}, {word}: {time:?}");
         }
-        let best = time.iter().max_by(|x, y| x.1.total_cmp(y.1)).unwrap().0;
-        assert_eq!(*best, class.name(), "{word}: {time:?}");
     }
     // The calibrated set has no mixtures, so asking for them is an error.
     one_line_error(
@@ -440,7 +456,7 @@ fn calibration_round_trip_picks_each_words_class() {
             "--classifier",
             "gmm",
         ],
-        "templates only",
+        "no Gaussian mixtures",
     );
 }
 

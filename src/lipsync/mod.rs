@@ -673,6 +673,35 @@ pub fn lipsync_file(
 mod tests {
     use super::*;
 
+    /// The built-in set with a network (its own, or an untrained one of the default shape when
+    /// it has none): the streaming tests need every classifier.
+    fn with_network() -> ReferenceSet {
+        let builtin = ReferenceSet::builtin();
+        if builtin.has_network() {
+            return builtin.clone();
+        }
+        use crate::lipsync::envelope::EnvelopeConfig;
+        use crate::lipsync::nettrain::{NetSequence, NetTraining, train_network};
+        let env = EnvelopeConfig::default();
+        let frames = 64;
+        let seqs = vec![NetSequence {
+            features: (0..frames * env.dims())
+                .map(|i| ((i * 7919) % 101) as f32 / 50.0 - 1.0)
+                .collect(),
+            labels: (0..frames).map(|t| (t % 40) as u8).collect(),
+        }];
+        let training = NetTraining {
+            epochs: 1,
+            ..NetTraining::default()
+        };
+        let net = train_network(&seqs, &env, &[0.0; 24], &training, Default::default()).unwrap();
+        ReferenceSet {
+            network: Some(net),
+            high_pass_hz: 60.0,
+            ..builtin.clone()
+        }
+    }
+
     /// The streamed front end (a compact frame table whose coefficients are released block by
     /// block as the chunks are classified; in unit tests 16-frame chunks and 48-frame blocks,
     /// so this file spans several of each) gives the result of the whole-file analysis, for
@@ -684,8 +713,12 @@ mod tests {
             "/samples/slt-fox-16k-s16.wav"
         ));
         let audio = crate::read_audio(path).unwrap();
-        let refs = ReferenceSet::builtin();
-        for classifier in [ClassifierKind::Auto, ClassifierKind::Template] {
+        let refs = &with_network();
+        for classifier in [
+            ClassifierKind::Auto,
+            ClassifierKind::Mixture,
+            ClassifierKind::Template,
+        ] {
             for decoder in [DecoderKind::Viterbi, DecoderKind::Frame] {
                 let config = LipSyncConfig {
                     classifier,
@@ -710,7 +743,7 @@ mod tests {
         fn the_streamed_lipsync_is_the_whole_file_lipsync_for_any_file(
             len in 1usize..40_000,
             pieces in proptest::collection::vec((0u8..4, 0.0f64..1.0, 50.0f64..3000.0), 1..6),
-            template in proptest::bool::ANY,
+            classifier in 0usize..3,
             frame_decoder in proptest::bool::ANY,
             seed in proptest::prelude::any::<u64>(),
         ) {
@@ -734,9 +767,9 @@ mod tests {
             let path = dir.path().join("x.wav");
             crate::audio::write_wav(&path, &samples, rate, crate::audio::WavFormat::Pcm16).unwrap();
             let audio = crate::read_audio(&path).unwrap();
-            let refs = ReferenceSet::builtin();
+            let refs = &with_network();
             let config = LipSyncConfig {
-                classifier: if template { ClassifierKind::Template } else { ClassifierKind::Auto },
+                classifier: [ClassifierKind::Network, ClassifierKind::Mixture, ClassifierKind::Template][classifier],
                 decoder: if frame_decoder { DecoderKind::Frame } else { DecoderKind::Viterbi },
                 ..LipSyncConfig::default()
             };

@@ -410,8 +410,12 @@ impl NetScorer {
         let mut class_sum = [0.0f64; 13];
         let mut shape_sum = [0.0f64; 9];
         let max = lp.iter().copied().fold(f32::NEG_INFINITY, f32::max);
-        for (p, &l) in lp.iter().enumerate() {
-            let e = f64::from(l - max).exp();
+        let mut e = [0.0f64; PHONE_COUNT];
+        for (v, &l) in e.iter_mut().zip(lp) {
+            *v = f64::from(l - max);
+        }
+        super::gmm::exp_in_place(&mut e);
+        for (p, &e) in e.iter().enumerate() {
             if let Some(c) = self.class_of[p] {
                 class_sum[c] += e;
             }
@@ -420,7 +424,7 @@ impl NetScorer {
         let total: f64 = class_sum.iter().sum::<f64>().max(1e-300);
         let mut best = f64::NEG_INFINITY;
         for c in 0..13 {
-            let post = (class_sum[c].max(1e-300) / total).ln();
+            let post = super::gmm::fast_ln(class_sum[c].max(1e-300) / total);
             class_distance[c] = -post;
             class_cost[c] = post + self.class_offset[c];
             best = best.max(class_cost[c]);
@@ -430,7 +434,7 @@ impl NetScorer {
         }
         let mut best = f64::NEG_INFINITY;
         for s in 0..9 {
-            shape_cost[s] = shape_sum[s].max(1e-300).ln() + self.shape_offset[s];
+            shape_cost[s] = super::gmm::fast_ln(shape_sum[s].max(1e-300)) + self.shape_offset[s];
             best = best.max(shape_cost[s]);
         }
         for v in shape_cost.iter_mut() {
@@ -482,14 +486,18 @@ pub mod base64_f32 {
     /// The values back, or a message.
     pub fn decode(text: &str) -> std::result::Result<Vec<f32>, String> {
         let text = text.trim_end_matches('=');
+        let mut value = [u8::MAX; 256];
+        for (i, &a) in ALPHABET.iter().enumerate() {
+            value[a as usize] = i as u8;
+        }
         let mut bytes = Vec::with_capacity(text.len() * 3 / 4);
         let (mut acc, mut bits) = (0u32, 0u32);
         for c in text.bytes() {
-            let v = ALPHABET
-                .iter()
-                .position(|&a| a == c)
-                .ok_or_else(|| format!("invalid base64 character {:?}", c as char))?;
-            acc = (acc << 6) | v as u32;
+            let v = value[c as usize];
+            if v == u8::MAX {
+                return Err(format!("invalid base64 character {:?}", c as char));
+            }
+            acc = (acc << 6) | u32::from(v);
             bits += 6;
             if bits >= 8 {
                 bits -= 8;

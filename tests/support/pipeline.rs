@@ -171,7 +171,8 @@ fn lipsync(audio: &Audio, selector: Selector) {
     };
     // What `lpvox lipsync` does.
     let analysis_config = config.analysis_for(refs);
-    let at_rate = decimate::to_rate(audio, analysis_config.sample_rate_hz).expect("to_rate");
+    let at_rate = decimate::front_end(audio, analysis_config.sample_rate_hz, refs.high_pass_hz)
+        .expect("front end");
     assert!(at_rate.samples.iter().all(|s| s.is_finite()), "decimated");
     let analysis = Analyzer::new(analysis_config)
         .expect("the lip-sync analysis settings are valid")
