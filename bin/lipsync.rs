@@ -457,7 +457,7 @@ impl ModelArgs {
             if !(hz.is_finite() && (0.0..=500.0).contains(&hz)) {
                 bail!("invalid high-pass {hz} Hz: expected 0-500");
             }
-            config.high_pass_hz = hz;
+            config.analysis.high_pass_hz = hz;
         }
         config.verbose = self.verbose;
         config.network = if self.no_net {
@@ -531,14 +531,12 @@ pub fn run_train(args: TrainArgs) -> Result<()> {
     let mut prepared = prepare_augmented(
         &utterances,
         config.analysis,
-        config.high_pass_hz,
         config.augment,
         &config.augment_kinds,
     )?;
     prepared.extend(prepare_augmented(
         &extra_utts,
         config.analysis,
-        config.high_pass_hz,
         args.extra_augment.unwrap_or(config.augment),
         &config.augment_kinds,
     )?);
@@ -761,7 +759,7 @@ pub fn run_calibrate(args: CalibrateArgs) -> Result<()> {
         if utterances.is_empty() {
             bail!("no labelled utterances in the --data folders");
         }
-        let prepared = prepare_all(&utterances, analysis_config, base.high_pass_hz)?;
+        let prepared = prepare_all(&utterances, analysis_config)?;
         let refs: Vec<&PreparedUtterance> = prepared.iter().collect();
         let adapted = adapt_network(net, &refs, &adaptation)?;
         let seconds: f64 = prepared.iter().map(|u| u.duration_s).sum();
@@ -785,11 +783,7 @@ pub fn run_calibrate(args: CalibrateArgs) -> Result<()> {
         .as_ref()
         .expect("clap requires an input without --data");
     let audio = lpvox::read_audio(input)?;
-    let at_rate = lpvox::lipsync::decimate::front_end(
-        &audio,
-        analysis_config.sample_rate_hz,
-        base.high_pass_hz,
-    )?;
+    let at_rate = lpvox::audio::resample(&audio, analysis_config.sample_rate_hz)?;
     let analysis = lpvox::Analyzer::new(analysis_config)?.analyze(&at_rate.samples);
     let config = CalibrationConfig {
         templates_per_class: args.templates,
@@ -799,9 +793,7 @@ pub fn run_calibrate(args: CalibrateArgs) -> Result<()> {
     let set = if base.has_network() && analysis_config == base.analysis {
         calibrate_network(&analysis, &source, &config, &base, &adaptation)?
     } else {
-        let mut set = calibrate(&analysis, &source, &config)?;
-        set.high_pass_hz = base.high_pass_hz;
-        set
+        calibrate(&analysis, &source, &config)?
     };
     emit(
         Some(&args.output),
@@ -913,18 +905,15 @@ pub fn run_eval(args: EvalArgs) -> Result<()> {
         Some(refs)
     };
     // The analysis the sets are made and used with.
-    let (analysis_config, high_pass_hz) = match &fixed_refs {
+    let analysis_config = match &fixed_refs {
         Some(refs) => {
             let config = args.lipsync.config(refs)?;
-            (
-                overlay(&args.analysis, config.analysis_for(refs))?,
-                refs.high_pass_hz,
-            )
+            overlay(&args.analysis, config.analysis_for(refs))?
         }
-        None => (train_config.analysis, train_config.high_pass_hz),
+        None => train_config.analysis,
     };
     let prepared = match args.noise_db {
-        None => prepare_all(&utterances, analysis_config, high_pass_hz)?,
+        None => prepare_all(&utterances, analysis_config)?,
         Some(db) => {
             let mut analyzer = lpvox::Analyzer::new(analysis_config)?;
             utterances
@@ -934,7 +923,7 @@ pub fn run_eval(args: EvalArgs) -> Result<()> {
                     let audio = lpvox::read_audio(&u.wav)?;
                     let noisy =
                         lpvox::lipsync::noise::add_noise(&audio, db, 0.0, 0xe7a1 + i as u64);
-                    PreparedUtterance::from_audio(u, &noisy, &mut analyzer, high_pass_hz)
+                    PreparedUtterance::from_audio(u, &noisy, &mut analyzer)
                 })
                 .collect::<lpvox::Result<Vec<_>>>()?
         }
@@ -983,7 +972,6 @@ pub fn run_eval(args: EvalArgs) -> Result<()> {
             prepare_augmented(
                 &utterances,
                 train_config.analysis,
-                train_config.high_pass_hz,
                 train_config.augment,
                 &train_config.augment_kinds,
             )?
@@ -998,7 +986,6 @@ pub fn run_eval(args: EvalArgs) -> Result<()> {
         let extra = prepare_augmented(
             &extra_utts,
             train_config.analysis,
-            train_config.high_pass_hz,
             args.train_data_augment.unwrap_or(train_config.augment),
             &train_config.augment_kinds,
         )?;

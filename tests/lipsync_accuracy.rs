@@ -7,7 +7,8 @@
 //!
 //! Skips with one line when the shared speech is not there.
 
-use std::path::PathBuf;
+#[path = "support/shared.rs"]
+mod shared;
 
 use lpvox::lipsync::data::read_labelled;
 use lpvox::lipsync::eval::EvalReport;
@@ -17,29 +18,13 @@ use lpvox::lipsync::train::{
 };
 use lpvox::lipsync::{ClassifierKind, LipSyncConfig, lipsync_frames};
 
-fn speech_dir() -> Option<PathBuf> {
-    let dir = std::env::var_os("LPVOX_SPEECH_DIR")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| {
-            PathBuf::from(concat!(
-                env!("CARGO_MANIFEST_DIR"),
-                "/../shared/data/speech"
-            ))
-        });
-    if dir.is_dir() {
-        Some(dir)
-    } else {
-        eprintln!(
-            "skipped: no shared speech set at {} (set LPVOX_SPEECH_DIR)",
-            dir.display()
-        );
-        None
-    }
-}
-
 #[test]
 fn a_set_trained_on_other_speakers_beats_the_floors_and_the_older_classifiers() {
-    let Some(dir) = speech_dir() else { return };
+    let Some(dir) = shared::speech_dir(
+        "a_set_trained_on_other_speakers_beats_the_floors_and_the_older_classifiers",
+    ) else {
+        return;
+    };
     let default = TrainingConfig::default();
     let config = TrainingConfig {
         augment: 1,
@@ -55,14 +40,13 @@ fn a_set_trained_on_other_speakers_beats_the_floors_and_the_older_classifiers() 
     let train_set = prepare_augmented(
         &train_utts,
         config.analysis,
-        config.high_pass_hz,
         config.augment,
         &config.augment_kinds,
     )
     .unwrap();
     let refs: Vec<&PreparedUtterance> = train_set.iter().collect();
     let set = train(&refs, &config, &["vctk-4spk".into()]).unwrap();
-    let test_set = prepare_all(&test_utts, config.analysis, config.high_pass_hz).unwrap();
+    let test_set = prepare_all(&test_utts, config.analysis).unwrap();
     let score = |classifier| {
         let mut report = EvalReport::new();
         let lipsync = LipSyncConfig {

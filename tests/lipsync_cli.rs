@@ -5,6 +5,9 @@ use std::process::{Command, Output};
 
 use serde_json::Value;
 
+#[path = "support/shared.rs"]
+mod shared;
+
 const LPVOX: &str = env!("CARGO_BIN_EXE_lpvox");
 
 fn sample(name: &str) -> PathBuf {
@@ -400,14 +403,19 @@ fn calibration_round_trip_picks_each_words_class() {
     let set = lpvox::lipsync::ReferenceSet::load(&me).unwrap();
     assert!(!set.has_models(), "a calibration holds no mixtures");
     let builtin = lpvox::lipsync::ReferenceSet::builtin();
-    let (ours, base) = (set.network.as_ref().unwrap(), builtin.network.as_ref().unwrap());
-    assert_ne!(ours.layers.last(), base.layers.last(), "the phone layer is adapted");
+    let (ours, base) = (
+        set.network.as_ref().unwrap(),
+        builtin.network.as_ref().unwrap(),
+    );
+    assert_ne!(
+        ours.layers.last(),
+        base.layers.last(),
+        "the phone layer is adapted"
+    );
     assert_eq!(ours.layers[0], base.layers[0], "the lower layers are kept");
     // The words, found the way calibration finds them.
     let audio = lpvox::read_audio(&rec).unwrap();
-    let at_rate =
-        lpvox::lipsync::decimate::front_end(&audio, set.analysis.sample_rate_hz, set.high_pass_hz)
-            .unwrap();
+    let at_rate = lpvox::audio::resample(&audio, set.analysis.sample_rate_hz).unwrap();
     let analysis = lpvox::Analyzer::new(set.analysis)
         .unwrap()
         .analyze(&at_rate.samples);
@@ -460,29 +468,14 @@ fn calibration_round_trip_picks_each_words_class() {
     );
 }
 
-/// The shared speech set, or `None` (and one line saying the test is skipped).
-fn shared_speech(test: &str) -> Option<PathBuf> {
-    let speech = std::env::var_os("LPVOX_SPEECH_DIR")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/speech"));
-    if speech.is_dir() {
-        Some(speech)
-    } else {
-        eprintln!(
-            "{test}: skipped, no shared speech set at {} (set LPVOX_SPEECH_DIR)",
-            speech.display()
-        );
-        None
-    }
-}
-
 /// A reduced `lpvox train` (six files, two augmented copies each, two epochs of a small
 /// network, two mixture components) gives the same bytes twice, and other bytes with another
 /// seed: the whole pipeline (augmentation through the synthesizer, analysis, features, network
 /// training, mixtures, JSON) is deterministic.
 #[test]
 fn a_reduced_training_run_is_reproducible_byte_for_byte() {
-    let Some(speech) = shared_speech("a_reduced_training_run_is_reproducible_byte_for_byte") else {
+    let Some(speech) = shared::speech_dir("a_reduced_training_run_is_reproducible_byte_for_byte")
+    else {
         return;
     };
     let data = speech.join("cmu-arctic-samples");
@@ -538,7 +531,7 @@ fn a_reduced_training_run_is_reproducible_byte_for_byte() {
 #[ignore]
 fn lpvox_train_reproduces_the_builtin_reference_set_byte_for_byte() {
     let Some(speech) =
-        shared_speech("lpvox_train_reproduces_the_builtin_reference_set_byte_for_byte")
+        shared::speech_dir("lpvox_train_reproduces_the_builtin_reference_set_byte_for_byte")
     else {
         return;
     };

@@ -8,26 +8,27 @@
 
 pub mod autocorrelation;
 pub mod export;
-pub mod filter;
-pub mod formants;
-pub mod kernels;
+pub(crate) mod filter;
+pub(crate) mod formants;
+mod grid;
+pub(crate) mod kernels;
 pub mod levinson;
-pub mod pitch;
-pub mod spectrum;
+pub(crate) mod pitch;
+pub(crate) mod spectrum;
 mod stream;
 mod window;
 
 use serde::{Deserialize, Serialize};
 
 pub use formants::{Formant, formants};
+pub use grid::{FrameGrid, GridPoint};
 pub use spectrum::LpcSpectrum;
 pub use stream::{
-    AnalysisStream, LoudnessMeter, StreamInfo, analyze_file, analyze_file_with, measure_file,
-    stream_file,
+    AnalysisStream, LoudnessMeter, StreamInfo, analyze_file, measure_file, stream_file,
 };
 pub use window::WindowKind;
 
-use crate::audio::{Audio, resample};
+use crate::audio::{Audio, Sample, resample};
 use crate::error::{Error, Result};
 use autocorrelation::{autocorrelation_padded, padded_len};
 use filter::pre_emphasis_coefficient;
@@ -62,6 +63,16 @@ pub struct AnalysisConfig {
     /// Frames this many dB or more below the file's loud level (its 99th-percentile frame RMS)
     /// are silence: never voiced.
     pub silence_db: f64,
+    /// Corner of a fourth-order Butterworth high-pass the signal goes through before anything
+    /// else (the loud level included), in Hz; 0 turns it off. It takes out rumble below the
+    /// voice (wind, handling, a knocked table), which otherwise sets the level and the envelope.
+    /// Left out of the JSON when off.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub high_pass_hz: f64,
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
 }
 
 impl Default for AnalysisConfig {
@@ -77,6 +88,7 @@ impl Default for AnalysisConfig {
             f0_min_hz: 1000.0 / 13.0,
             f0_max_hz: 400.0,
             silence_db: 30.0,
+            high_pass_hz: 0.0,
         }
     }
 }
@@ -182,6 +194,13 @@ impl AnalysisConfig {
                 "expected 0-200 dB",
             ));
         }
+        if !(self.high_pass_hz.is_finite() && (0.0..=rate / 8.0).contains(&self.high_pass_hz)) {
+            return Err(Error::invalid(
+                "high-pass corner",
+                self.high_pass_hz,
+                format!("expected 0-{} Hz (0: none)", rate / 8.0),
+            ));
+        }
         Ok(())
     }
 }
@@ -220,6 +239,19 @@ pub struct Frame {
     pub coefficients: Vec<f64>,
 }
 
+/// One decided frame as a stream hands it on ([`AnalysisStream::push`], [`stream_file`]): the
+/// frame, the samples of the hop it owns (`frame.start_sample..frame.end_sample` at the analysis
+/// rate) and the prediction residual of those samples (the analysis's own, frame by frame).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FrameHop<'a> {
+    /// The frame.
+    pub frame: &'a Frame,
+    /// The hop's samples of the analysed signal.
+    pub signal: &'a [f64],
+    /// The hop's samples of the prediction residual.
+    pub residual: &'a [f64],
+}
+
 /// The result of analysing one signal: the frames plus the signals they describe.
 #[derive(Clone, Debug)]
 pub struct Analysis {
@@ -232,6 +264,10 @@ pub struct Analysis {
     pub residual: Vec<f64>,
     /// The frames, in time order.
     pub frames: Vec<Frame>,
+    /// The signal's loud level: the 99th percentile of its frames' RMS, from which the silence
+    /// gate of the voicing decision was set (`silence_db` below it). Later stages that gate on
+    /// level read this figure rather than computing it again.
+    pub loud_level: f64,
 }
 
 impl Analysis {
@@ -253,6 +289,7 @@ impl Analysis {
 #[derive(Clone, Debug)]
 pub struct Analyzer {
     config: AnalysisConfig,
+    grid: FrameGrid,
     window: Vec<f64>,
     window_energy: f64,
     pitch: PitchTracker,
@@ -275,6 +312,7 @@ impl Analyzer {
         Ok(Analyzer {
             frame: vec![0.0; padded_len(window.len(), 0, config.order + 1)],
             r: vec![0.0; config.order + 1],
+            grid: FrameGrid::new(&config),
             window,
             window_energy,
             pitch,
@@ -297,8 +335,8 @@ impl Analyzer {
     ///
     /// Frame n owns the hop [round(n·hop), round((n+1)·hop)) and is centred at (n + ½)·hop;
     /// there are ⌈len / hop⌉ frames. Windows reaching past either end see zeros.
-    pub fn analyze(&mut self, samples: &[f64]) -> Analysis {
-        self.analyze_signal(samples.to_vec())
+    pub fn analyze<S: Sample>(&mut self, samples: &[S]) -> Analysis {
+        self.analyze_signal(samples.iter().map(|s| s.to_f64()).collect())
     }
 
     /// [`analyze`](Self::analyze) taking ownership of the signal (no copy).
@@ -310,15 +348,15 @@ impl Analyzer {
         meter.push(&signal);
         let loud = meter.finish();
         let cfg = self.config;
-        let mut frames =
-            Vec::with_capacity((signal.len() as f64 / cfg.hop_samples()).ceil() as usize);
-        let mut collect = |frame: Frame, _: &[f64], _: &[f64]| frames.push(frame);
+        let mut frames = Vec::with_capacity(self.grid.count(signal.len()));
+        let mut collect = |hop: FrameHop<'_>| frames.push(hop.frame.clone());
         let (signal, residual) = self.stream_whole(loud, signal, &mut collect);
         Analysis {
             config: cfg,
             signal,
             residual,
             frames,
+            loud_level: loud,
         }
     }
 
@@ -374,11 +412,6 @@ impl Analyzer {
         }
     }
 
-    /// The first sample of the window of the frame centred at `centre`.
-    fn window_start(&self, centre: f64) -> isize {
-        (centre - self.window.len() as f64 / 2.0).round() as isize
-    }
-
     /// LPC of the frame centred at `centre` (fractional sample index).
     fn lpc_frame(
         &mut self,
@@ -389,7 +422,7 @@ impl Analyzer {
         end_sample: usize,
     ) -> Frame {
         let len = self.window.len();
-        let raw_energy = self.window_frame(view, mu, self.window_start(centre));
+        let raw_energy = self.window_frame(view, mu, self.grid.window_start_at(centre));
         autocorrelation_padded(&self.frame, len, 0, &mut self.r);
         let r0 = self.r[0];
         let order = self.config.order;

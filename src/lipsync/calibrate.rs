@@ -188,7 +188,6 @@ pub fn calibrate(
             CALIBRATION_WORDS.map(|w| w.0).join(" ")
         ),
         analysis: analysis.config,
-        high_pass_hz: 0.0,
         templates: TemplateSet {
             points: SPECTRUM_POINTS,
             spectrum: "logShape".into(),
@@ -288,7 +287,6 @@ pub fn calibrate_network(
             "{}; the built-in network adapted to the speaker on the same items",
             templates.description
         ),
-        high_pass_hz: base.high_pass_hz,
         network: Some(adapted),
         ..templates
     };

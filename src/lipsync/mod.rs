@@ -29,7 +29,6 @@ pub mod classes;
 pub mod classify;
 pub mod cues;
 pub mod data;
-pub mod decimate;
 pub mod decode;
 pub mod envelope;
 pub mod eval;
@@ -45,6 +44,7 @@ pub mod phones;
 pub mod references;
 pub mod tracks;
 pub mod train;
+pub(crate) mod transcript;
 
 pub use classes::{PhonemeClass, Shape, ShapeSet};
 pub use cues::Segment;
@@ -619,7 +619,7 @@ pub fn lipsync_audio(
 ) -> Result<LipSyncResult> {
     config.validate()?;
     let analysis_config = config.analysis_for(refs);
-    let at_rate = decimate::front_end(audio, analysis_config.sample_rate_hz, refs.high_pass_hz)?;
+    let at_rate = crate::audio::resample(audio, analysis_config.sample_rate_hz)?;
     let analysis = Analyzer::new(analysis_config)?.analyze(&at_rate.samples);
     lipsync_analysis(&analysis, audio.duration_s(), refs, config)
 }
@@ -643,10 +643,9 @@ pub fn lipsync_file(
         ClassifierKind::Auto | ClassifierKind::Network => refs.network.as_ref(),
         _ => None,
     };
-    let (info, mut frames) = crate::analysis::analyze_file_with(
+    let (info, mut frames) = crate::analysis::analyze_file(
         path,
         &mut analyzer,
-        |from| decimate::FrontEndStream::new(from, rate, refs.high_pass_hz),
         |info| {
             Ok(match network {
                 Some(net) => {
@@ -655,8 +654,8 @@ pub fn lipsync_file(
                 None => FrameTable::with_capacity(analysis.order, info.frames),
             })
         },
-        |frames: &mut FrameTable, frame, _, _| {
-            frames.push(&frame);
+        |frames: &mut FrameTable, hop| {
+            frames.push(hop.frame);
             Ok(())
         },
     )?;
@@ -697,7 +696,10 @@ mod tests {
         let net = train_network(&seqs, &env, &[0.0; 24], &training, Default::default()).unwrap();
         ReferenceSet {
             network: Some(net),
-            high_pass_hz: 60.0,
+            analysis: crate::AnalysisConfig {
+                high_pass_hz: 60.0,
+                ..builtin.analysis
+            },
             ..builtin.clone()
         }
     }

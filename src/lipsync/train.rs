@@ -35,8 +35,6 @@ use crate::error::{Error, Result};
 pub struct TrainingConfig {
     /// Analysis settings the references are made with.
     pub analysis: AnalysisConfig,
-    /// Corner of the front end's high-pass, Hz (0: none).
-    pub high_pass_hz: f64,
     /// Features of the mixture models.
     pub features: FeatureConfig,
     /// Templates per class (k of the k-means).
@@ -73,7 +71,6 @@ impl Default for TrainingConfig {
     fn default() -> Self {
         TrainingConfig {
             analysis: default_analysis(),
-            high_pass_hz: DEFAULT_HIGH_PASS_HZ,
             features: FeatureConfig::default(),
             templates_per_class: 4,
             gmm: GmmTraining::default(),
@@ -115,6 +112,7 @@ pub fn default_analysis() -> AnalysisConfig {
     AnalysisConfig {
         frame_rate_hz: 100.0,
         window_ms: Some(25.0),
+        high_pass_hz: DEFAULT_HIGH_PASS_HZ,
         ..AnalysisConfig::for_rate(16_000)
     }
 }
@@ -135,15 +133,10 @@ pub struct PreparedUtterance {
 }
 
 impl PreparedUtterance {
-    /// Reads and analyses `utterance` with `analyzer`, through the front end's high-pass at
-    /// `high_pass_hz` (0: none).
-    pub fn prepare(
-        utterance: &Utterance,
-        analyzer: &mut Analyzer,
-        high_pass_hz: f64,
-    ) -> Result<Self> {
+    /// Reads and analyses `utterance` with `analyzer`.
+    pub fn prepare(utterance: &Utterance, analyzer: &mut Analyzer) -> Result<Self> {
         let audio = read_audio(&utterance.wav)?;
-        Self::from_audio(utterance, &audio, analyzer, high_pass_hz)
+        Self::from_audio(utterance, &audio, analyzer)
     }
 
     /// Analyses `audio` as the recording of `utterance` (see [`PreparedUtterance::prepare`]).
@@ -151,10 +144,8 @@ impl PreparedUtterance {
         utterance: &Utterance,
         audio: &Audio,
         analyzer: &mut Analyzer,
-        high_pass_hz: f64,
     ) -> Result<Self> {
-        let at_rate =
-            super::decimate::front_end(audio, analyzer.config().sample_rate_hz, high_pass_hz)?;
+        let at_rate = crate::audio::resample(audio, analyzer.config().sample_rate_hz)?;
         Ok(Self::from_analysis_rate(
             utterance,
             &at_rate,
@@ -202,12 +193,11 @@ pub fn name_seed(u: &Utterance) -> u64 {
 }
 
 /// Reads every utterance and analyses it plus `copies` augmented copies of it
-/// ([`Augmentation::random`] over `kinds`, seeded by the recording's name), each through the
-/// front end's high-pass at `high_pass_hz` after the transforms (as a recording is heard).
+/// ([`Augmentation::random`] over `kinds`, seeded by the recording's name); the analysis's
+/// input high-pass comes after the transforms, as a recording is heard.
 pub fn prepare_augmented(
     utterances: &[Utterance],
     analysis: AnalysisConfig,
-    high_pass_hz: f64,
     copies: usize,
     kinds: &AugmentKinds,
 ) -> Result<Vec<PreparedUtterance>> {
@@ -216,11 +206,10 @@ pub fn prepare_augmented(
     let rate = analysis.sample_rate_hz;
     for u in utterances {
         let audio = read_audio(&u.wav)?;
-        let at_rate = super::decimate::to_rate(&audio, rate)?;
-        let filtered = super::decimate::front_end(&at_rate, rate, high_pass_hz)?;
+        let at_rate = crate::audio::resample(&audio, rate)?;
         out.push(PreparedUtterance::from_analysis_rate(
             u,
-            &filtered,
+            &at_rate,
             audio.duration_s(),
             &mut analyzer,
         ));
@@ -229,7 +218,6 @@ pub fn prepare_augmented(
             let aug = Augmentation::random(kinds, &mut rng);
             let (copy, labels) = aug.apply(&at_rate, u)?;
             let seconds = copy.duration_s();
-            let copy = super::decimate::front_end(&copy, rate, high_pass_hz)?;
             out.push(PreparedUtterance::from_analysis_rate(
                 &labels,
                 &copy,
@@ -241,16 +229,15 @@ pub fn prepare_augmented(
     Ok(out)
 }
 
-/// Reads and analyses every utterance (through the front end's high-pass at `high_pass_hz`).
+/// Reads and analyses every utterance.
 pub fn prepare_all(
     utterances: &[Utterance],
     analysis: AnalysisConfig,
-    high_pass_hz: f64,
 ) -> Result<Vec<PreparedUtterance>> {
     let mut analyzer = Analyzer::new(analysis)?;
     utterances
         .iter()
-        .map(|u| PreparedUtterance::prepare(u, &mut analyzer, high_pass_hz))
+        .map(|u| PreparedUtterance::prepare(u, &mut analyzer))
         .collect()
 }
 
@@ -400,7 +387,6 @@ pub fn train(
         version: FORMAT_VERSION,
         description: config.description.clone(),
         analysis: config.analysis,
-        high_pass_hz: config.high_pass_hz,
         templates: TemplateSet {
             points: SPECTRUM_POINTS,
             spectrum: "logShape".into(),

@@ -13,6 +13,8 @@
 //! to a unit impulse; a voiced fricative thus gets pulses below and noise above, a breathy vowel
 //! noise in its top bands.
 
+use crate::analysis::filter::Biquad;
+
 /// Upper edges of the bands below the top one, Hz (the top band runs to Nyquist).
 pub const BAND_EDGES_HZ: [f64; 4] = [1000.0, 2000.0, 4000.0, 6000.0];
 /// Number of bands.
@@ -41,40 +43,14 @@ fn edges(sample_rate_hz: f64) -> Vec<f64> {
         .collect()
 }
 
-/// A biquad section, transposed direct form II.
-#[derive(Clone, Copy, Debug)]
-struct Biquad {
-    b: [f64; 3],
-    a: [f64; 2],
-}
-
-impl Biquad {
-    /// RBJ cookbook low-pass (`high = false`) or high-pass, Q = 1/√2 (Butterworth).
-    fn new(cutoff_hz: f64, sample_rate_hz: f64, high: bool) -> Self {
-        let w0 = std::f64::consts::TAU * cutoff_hz / sample_rate_hz;
-        let (sin, cos) = w0.sin_cos();
-        let alpha = sin * std::f64::consts::FRAC_1_SQRT_2;
-        let a0 = 1.0 + alpha;
-        let b = if high {
-            let b0 = (1.0 + cos) / 2.0 / a0;
-            [b0, -2.0 * b0, b0]
-        } else {
-            let b0 = (1.0 - cos) / 2.0 / a0;
-            [b0, 2.0 * b0, b0]
-        };
-        Biquad {
-            b,
-            a: [-2.0 * cos / a0, (1.0 - alpha) / a0],
-        }
-    }
-}
-
 /// A 4th-order Butterworth-squared high-pass (two 2nd-order sections, run in one pass), in place.
-pub fn high_pass(x: &mut [f64], cutoff_hz: f64, sample_rate_hz: f64) {
+#[cfg(test)]
+pub(crate) fn high_pass(x: &mut [f64], cutoff_hz: f64, sample_rate_hz: f64) {
     HighPass::new(cutoff_hz, sample_rate_hz).process(x);
 }
 
-/// [`high_pass`] a block at a time: the state carries from block to block.
+/// A 4th-order Butterworth-squared high-pass (two 2nd-order sections) a block at a time, in
+/// place: the state carries from block to block.
 #[derive(Clone, Debug)]
 pub struct HighPass {
     section: Biquad,
@@ -86,7 +62,7 @@ impl HighPass {
     /// The filter with zero state.
     pub fn new(cutoff_hz: f64, sample_rate_hz: f64) -> Self {
         HighPass {
-            section: Biquad::new(cutoff_hz, sample_rate_hz, true),
+            section: Biquad::butterworth(cutoff_hz, sample_rate_hz, true),
             first: [0.0; 2],
             second: [0.0; 2],
         }
@@ -95,23 +71,14 @@ impl HighPass {
     /// Filters the next samples in place.
     pub fn process(&mut self, x: &mut [f64]) {
         for s in x.iter_mut() {
-            let y = tick(&self.section, &mut self.first, *s);
-            *s = tick(&self.section, &mut self.second, y);
+            let y = self.section.tick(&mut self.first, *s);
+            *s = self.section.tick(&mut self.second, y);
         }
     }
 }
 
 /// Corner of the DC blocker on the envelopes, Hz (well below any F0).
 const ENVELOPE_DC_HZ: f64 = 30.0;
-
-/// One sample through a biquad section (transposed direct form II) with state `z`.
-#[inline]
-fn tick(section: &Biquad, z: &mut [f64; 2], x: f64) -> f64 {
-    let y = section.b[0] * x + z[0];
-    z[0] = section.b[1] * x - section.a[0] * y + z[1];
-    z[1] = section.b[2] * x - section.a[1] * y;
-    y
-}
 
 /// A signal stored for correlations (single precision halves the memory traffic).
 type Track = Vec<f32>;
@@ -215,18 +182,14 @@ impl BandFilters {
         // Every band's high-pass and low-pass section as lanes of fixed-size arrays, so one
         // sample updates all bands with vector arithmetic (a section that a band lacks is the
         // identity: b = [1, 0, 0], a = [0, 0]).
-        let identity = Biquad {
-            b: [1.0, 0.0, 0.0],
-            a: [0.0, 0.0],
-        };
-        let mut high = [identity; BANDS];
-        let mut low = [identity; BANDS];
+        let mut high = [Biquad::IDENTITY; BANDS];
+        let mut low = [Biquad::IDENTITY; BANDS];
         for b in 0..used {
             if b > 0 {
-                high[b] = Biquad::new(edges[b - 1], sample_rate_hz, true);
+                high[b] = Biquad::butterworth(edges[b - 1], sample_rate_hz, true);
             }
             if b < edges.len() {
-                low[b] = Biquad::new(edges[b], sample_rate_hz, false);
+                low[b] = Biquad::butterworth(edges[b], sample_rate_hz, false);
             }
         }
         let lanes = |sections: &[Biquad; BANDS], f: &dyn Fn(&Biquad) -> f64| -> [f64; BANDS] {
@@ -340,7 +303,8 @@ pub struct FrameBands {
 
 impl BandVoicing {
     /// Splits `residual` into bands and envelopes, all filters in one pass over the signal.
-    pub fn new(residual: &[f64], sample_rate_hz: f64) -> Self {
+    #[cfg(test)]
+    pub(crate) fn new(residual: &[f64], sample_rate_hz: f64) -> Self {
         let mut filters = BandFilters::new(sample_rate_hz);
         let (mut bands, mut envelopes) = filters.tracks(residual.len());
         filters.process(residual, &mut bands, &mut envelopes);
@@ -419,7 +383,7 @@ impl BandVoicing {
 /// causally as it comes (state carried over, the same operations in the same order as the
 /// whole-signal pass), and the tracks keep a sliding window of it, so a frame's band voicing
 /// can be read once its correlation window ([`BandVoicing::reads`]) has arrived. The values
-/// are those of [`BandVoicing::new`] on the whole residual.
+/// are those of the same filters run over the whole residual at once.
 #[derive(Clone, Debug)]
 pub struct BandStream {
     filters: BandFilters,
@@ -548,7 +512,7 @@ impl ShapingBank {
 
 /// What a block's shaping filter is.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Shape {
+pub enum FilterKind {
     /// All zero: nothing passes.
     Zero,
     /// A unit impulse: the input passes unchanged.
@@ -558,12 +522,13 @@ pub enum Shape {
 }
 
 /// y[n] += Σ_j h_n[j] x[n − j] for a zero-phase filter h_n that `filter(n, taps)` makes every
-/// `block` samples (returning [`Shape::Zero`] or [`Shape::Identity`] when it can, to skip the
+/// `block` samples (returning [`FilterKind::Zero`] or [`FilterKind::Identity`] when it can, to skip the
 /// convolution).
-pub fn shaped(
+#[cfg(test)]
+pub(crate) fn shaped(
     x: &[f64],
     block: usize,
-    mut filter: impl FnMut(usize, &mut [f64]) -> Shape,
+    mut filter: impl FnMut(usize, &mut [f64]) -> FilterKind,
     out: &mut [f64],
 ) {
     let half = SHAPING_HALF_TAPS;
@@ -575,14 +540,14 @@ pub fn shaped(
     for (b, chunk) in out.chunks_mut(block).enumerate() {
         let n0 = b * block;
         match filter(n0 + block / 2, &mut h) {
-            Shape::Zero => continue,
-            Shape::Identity => {
+            FilterKind::Zero => continue,
+            FilterKind::Identity => {
                 for (o, s) in chunk.iter_mut().zip(&x[n0..]) {
                     *o += s;
                 }
                 continue;
             }
-            Shape::Filter => {}
+            FilterKind::Filter => {}
         }
         // x[n − j] for j = −half..=half is padded[n + half − j]: reverse h once per block.
         h.reverse();
@@ -644,7 +609,7 @@ mod tests {
                     8,
                     |_, out| {
                         out.copy_from_slice(&h);
-                        Shape::Filter
+                        FilterKind::Filter
                     },
                     &mut y,
                 );

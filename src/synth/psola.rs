@@ -11,8 +11,9 @@
 
 use std::collections::VecDeque;
 
-use super::track::Grid;
+#[cfg(test)]
 use crate::analysis::Analysis;
+use crate::analysis::FrameGrid;
 
 /// Spacing of the marks, and half-length of the windows, in unvoiced stretches, in seconds.
 /// 10 ms: on the shared speech the stretch round trip (x2 then x0.5) scores PESQ 2.65 with
@@ -37,9 +38,10 @@ pub struct Mark {
 pub const MAX_HALF_WINDOW_S: f64 = 0.25;
 
 /// Pitch marks of `residual` (the residual of `analysis`'s signal), in time order.
-pub fn pitch_marks(analysis: &Analysis, residual: &[f64]) -> Vec<Mark> {
+#[cfg(test)]
+pub(crate) fn pitch_marks(analysis: &Analysis, residual: &[f64]) -> Vec<Mark> {
     let rate = f64::from(analysis.config.sample_rate_hz);
-    let mut track = MarkTrack::new(rate, Grid::of(analysis).frames_per_sample);
+    let mut track = MarkTrack::new(rate, FrameGrid::new(&analysis.config));
     for f in &analysis.frames {
         track.push_frame(f.start_sample, f.end_sample, f.f0_hz);
     }
@@ -54,7 +56,7 @@ pub fn pitch_marks(analysis: &Analysis, residual: &[f64]) -> Vec<Mark> {
 #[derive(Clone, Debug)]
 pub(crate) struct MarkTrack {
     rate_hz: f64,
-    frames_per_sample: f64,
+    grid: FrameGrid,
     unvoiced_step: f64,
     /// Hop start, hop end and F0 (0 when unvoiced) of frames `base..`.
     frames: VecDeque<(usize, usize, f64)>,
@@ -65,10 +67,10 @@ pub(crate) struct MarkTrack {
 }
 
 impl MarkTrack {
-    pub(crate) fn new(rate_hz: f64, frames_per_sample: f64) -> Self {
+    pub(crate) fn new(rate_hz: f64, grid: FrameGrid) -> Self {
         MarkTrack {
             rate_hz,
-            frames_per_sample,
+            grid,
             unvoiced_step: UNVOICED_SPACING_S * rate_hz,
             frames: VecDeque::new(),
             base: 0,
@@ -132,10 +134,6 @@ impl MarkTrack {
             while m < self.count() && self.frame(m).2 > 0.0 {
                 m += 1;
             }
-            let grid = Grid {
-                frames_per_sample: self.frames_per_sample,
-                count: self.count(),
-            };
             let start = self.frame(first).0;
             let mut end = self.frame(m - 1).1;
             if finished {
@@ -143,11 +141,10 @@ impl MarkTrack {
             } else {
                 // The run must have ended, its residual arrived, and the frames its periods
                 // are read from (up to the one after its end) too.
-                let u = end as f64 * self.frames_per_sample - 0.5;
                 if m == self.count()
                     || end > residual_end
                     || self.count() < 2
-                    || (u > 0.0 && u as usize + 1 >= self.count())
+                    || self.grid.locate_known(end as f64, self.count()).is_none()
                 {
                     break;
                 }
@@ -157,7 +154,7 @@ impl MarkTrack {
             } else {
                 match residual.get(start.saturating_sub(residual_base)..end - residual_base) {
                     Some(seg) if start >= residual_base => {
-                        voiced_run_marks(seg, start, |pos| self.period_at(grid, pos))
+                        voiced_run_marks(seg, start, |pos| self.period_at(pos))
                     }
                     _ => {
                         debug_assert!(false, "the run's residual is kept");
@@ -182,8 +179,8 @@ impl MarkTrack {
     }
 
     /// The expected period in samples at `pos` inside a voiced run.
-    fn period_at(&self, grid: Grid, pos: f64) -> f64 {
-        let at = grid.locate(pos);
+    fn period_at(&self, pos: f64) -> f64 {
+        let at = self.grid.locate(pos, self.count());
         // Both neighbours voiced inside a run, except at its edges: use the voiced one.
         let (a, b) = (self.frame(at.m0).2, self.frame(at.m1).2);
         let f = match (a > 0.0, b > 0.0) {
@@ -321,7 +318,8 @@ fn refine(x: &[f64], i: usize, sign: f64) -> f64 {
 /// periods never drift from their filter frames. Unvoiced marks are 10 ms apart, so a slower
 /// tempo repeats noise in 20 ms pieces, as WSOLA does; randomising the repeats (tried) sounds
 /// no better and costs the stretch round trip 0.35 PESQ.
-pub fn overlap_add(
+#[cfg(test)]
+pub(crate) fn overlap_add(
     residual: &[f64],
     marks: &[Mark],
     rate_hz: f64,
@@ -584,7 +582,7 @@ mod tests {
     fn marks_sit_on_the_glottal_pulses_one_per_period() {
         let (signal, pulses) = jittered_vowel(20_000);
         let analysis = analysis_of(&signal);
-        let residual = crate::synth::debug_lattice_residual(&analysis);
+        let residual = crate::synth::reference::lattice_residual(&analysis);
         let marks: Vec<f64> = pitch_marks(&analysis, &residual)
             .into_iter()
             .filter(|m| m.voiced)
@@ -629,7 +627,7 @@ mod tests {
             .unwrap()
             .analyze_audio(&audio)
             .unwrap();
-        let residual = crate::synth::debug_lattice_residual(&analysis);
+        let residual = crate::synth::reference::lattice_residual(&analysis);
         let marks = pitch_marks(&analysis, &residual);
         assert!(marks.iter().any(|m| m.voiced) && marks.iter().any(|m| !m.voiced));
         assert!(marks.windows(2).all(|w| w[1].position > w[0].position));
