@@ -85,9 +85,9 @@ fn a_set_trained_on_other_speakers_beats_the_floors_and_the_older_classifiers() 
         "balanced shape recall {balanced:.3} below the 0.40 floor"
     );
     // The six test files hold 12 M/B/P runs of 50 ms or more. This reduced run (one copy,
-    // four epochs, four British speakers) catches 3 of them (0.25; the full LOSO model catches
-    // about 0.69, see docs/lipsync-model.md), so the floor only says that the lips close at
-    // all: a decoder that never draws A scores 0.
+    // four epochs, four British speakers) catches 3 of them (0.25; the full model catches
+    // about 0.66 leaving each speaker out, see docs/lipsync-model.md), so the floor only
+    // says that the lips close at all: a decoder that never draws A scores 0.
     assert!(
         net.closures.caught_rate().unwrap() >= 0.2,
         "closures caught {:?}",
