@@ -11,13 +11,13 @@ use lpvox::{AnalysisConfig, WindowKind};
 #[derive(Args, Debug, Clone, Default)]
 #[command(next_help_heading = "Analysis")]
 pub struct AnalysisArgs {
-    /// Analysis sample rate; the input is resampled to it [default: 20000; lipsync: the reference set's, 8000 for the built-in one]
+    /// Analysis sample rate; the input is resampled to it [default: 20000; lipsync: the reference set's, 16000 for the built-in one]
     #[arg(long, value_name = "HZ")]
     pub rate: Option<u32>,
     /// LPC order P [default: rate/1000 + 4, i.e. 24 at 20 kHz, 12 at 8 kHz]
     #[arg(long, value_name = "P")]
     pub order: Option<usize>,
-    /// Analysis frames per second [default: 60; lipsync: twice --fps; resynth, stretch, robot: 100]
+    /// Analysis frames per second [default: 60; lipsync: the reference set's, 100 for the built-in one (twice --fps for a set without a network); resynth, stretch, robot: 100]
     #[arg(long = "analysis-fps", value_name = "N")]
     pub analysis_fps: Option<f64>,
     /// Analysis window length in ms [default: two hops, 33.3 ms at 60 frames/s; resynth, stretch, robot: 20]

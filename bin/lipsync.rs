@@ -91,7 +91,7 @@ pub enum DecoderArg {
 #[derive(Args, Debug, Clone)]
 #[command(next_help_heading = "Lip-sync")]
 pub struct LipSyncArgs {
-    /// Animation frames per second (12-120); analysis runs at twice this unless --analysis-fps
+    /// Animation frames per second (12-120); the built-in set analyses at a fixed 100 frames/s (a set without a network at twice this, unless --analysis-fps)
     #[arg(long, value_name = "N", default_value_t = 30.0)]
     pub fps: f64,
     /// Reference set (from `lpvox train` or `lpvox calibrate`) [default: built in]
