@@ -27,7 +27,7 @@ enum Command {
     Lipsync(lipsync::LipsyncArgs),
     Train(lipsync::TrainArgs),
     Calibrate(lipsync::CalibrateArgs),
-    Eval(lipsync::EvalArgs),
+    Eval(Box<lipsync::EvalArgs>),
     Resynth(synth::SynthArgs),
     /// Change the tempo without changing the pitch (residual excitation: the voice's own)
     Stretch(synth::SynthArgs),
@@ -51,7 +51,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
             ExitCode::SUCCESS
         }
         Command::Eval(args) => {
-            lipsync::run_eval(args)?;
+            lipsync::run_eval(*args)?;
             ExitCode::SUCCESS
         }
         Command::Resynth(args) => synth::run(args, synth::Mode::Resynth)?,

@@ -802,7 +802,7 @@ mod tests {
         };
         let (_, grads) = loss_of(&net);
         let mut checked = 0;
-        for li in 0..net.layers.len() {
+        for (li, grad) in grads.iter().enumerate() {
             for wi in (0..net.layers[li].weights.len()).step_by(37) {
                 let h = 1e-3f32;
                 let mut plus = net.clone();
@@ -810,7 +810,7 @@ mod tests {
                 let mut minus = net.clone();
                 minus.layers[li].weights[wi] -= h;
                 let numeric = (loss_of(&plus).0 - loss_of(&minus).0) / (2.0 * f64::from(h));
-                let analytic = f64::from(grads[li].w[wi]);
+                let analytic = f64::from(grad.w[wi]);
                 assert!(
                     (numeric - analytic).abs() < 2e-2 * (1.0 + analytic.abs()),
                     "layer {li} weight {wi}: {analytic} vs {numeric}"
