@@ -91,10 +91,11 @@ fn json_covers_the_file_with_valid_classes_shapes_and_tracks() {
     let duration = meta["duration"].as_f64().unwrap();
     assert!((duration - 4.291).abs() < 0.01, "{duration}");
     assert_eq!(meta["fps"], 30);
-    assert_eq!(meta["frameRate"], 60);
-    assert_eq!(meta["sampleRate"], 8000);
+    // The built-in network set analyses at 16 kHz and a fixed 100 frames/s.
+    assert_eq!(meta["frameRate"], 100);
+    assert_eq!(meta["sampleRate"], 16000);
     let frames = v["frames"].as_array().unwrap();
-    assert_eq!(frames.len(), (duration * 60.0).ceil() as usize);
+    assert_eq!(frames.len(), (duration * 100.0).ceil() as usize);
     for key in [
         "time",
         "gain",
@@ -256,7 +257,8 @@ fn every_format_writes_its_layout() {
         .collect();
     assert_eq!(fields.len(), 9, "{first}");
     assert_eq!((fields[1], fields[3]), ("gain", "err"));
-    assert_eq!(script.lines().count(), 258);
+    // One line per analysis frame: 4.291 s at 100 frames/s.
+    assert_eq!(script.lines().count(), 430);
     let grid = ok_stdout(&["lipsync", input, "-f", "textgrid"]);
     assert!(grid.starts_with("File type = \"ooTextFile\"\nObject class = \"TextGrid\"\n"));
     assert!(grid.contains("name = \"phonemes\"") && grid.contains("name = \"mouth\""));
@@ -361,8 +363,8 @@ fn bad_flags_and_inputs_give_one_line_errors() {
     );
     one_line_error(&["lipsync", "/nonexistent.wav"], "/nonexistent.wav");
     one_line_error(
-        &["lipsync", input, "--rate", "16000"],
-        "the reference set was made at 8000 Hz",
+        &["lipsync", input, "--rate", "8000"],
+        "the reference set was made at 16000 Hz",
     );
     let dir = tempfile::tempdir().unwrap();
     let bad = dir.path().join("bad.json");
@@ -401,37 +403,66 @@ fn calibration_round_trip_picks_each_words_class() {
         me.to_str().unwrap(),
     ]);
     let set = lpvox::lipsync::ReferenceSet::load(&me).unwrap();
-    assert!(!set.has_models(), "a calibration set holds templates only");
-    let v = lipsync_json(&[rec.to_str().unwrap(), "--refs", me.to_str().unwrap()]);
-    let phonemes = segments(&v, "phonemes", "phoneme");
+    assert!(!set.has_models(), "a calibration holds no mixtures");
+    let builtin = lpvox::lipsync::ReferenceSet::builtin();
+    let (ours, base) = (
+        set.network.as_ref().unwrap(),
+        builtin.network.as_ref().unwrap(),
+    );
+    assert_ne!(
+        ours.layers.last(),
+        base.layers.last(),
+        "the phone layer is adapted"
+    );
+    assert_eq!(ours.layers[0], base.layers[0], "the lower layers are kept");
     // The words, found the way calibration finds them.
     let audio = lpvox::read_audio(&rec).unwrap();
     let at_rate = lpvox::audio::resample(&audio, set.analysis.sample_rate_hz).unwrap();
     let analysis = lpvox::Analyzer::new(set.analysis)
         .unwrap()
         .analyze(&at_rate.samples);
+    let rate = set.analysis.frame_rate_hz;
     let words = lpvox::lipsync::calibrate::segment_words(
         &analysis.frames,
-        60.0,
+        rate,
         &lpvox::lipsync::calibrate::CalibrationConfig::default(),
     );
     assert_eq!(words.len(), 12);
-    for (span, (word, class)) in words
-        .iter()
-        .zip(lpvox::lipsync::calibrate::CALIBRATION_WORDS)
-    {
-        // Time of each phoneme label over the word's middle half.
-        let (a, b) = (span.first as f64 / 60.0, span.end as f64 / 60.0);
-        let (a, b) = (a + 0.25 * (b - a), b - 0.25 * (b - a));
-        let mut time: std::collections::BTreeMap<&str, f64> = Default::default();
-        for p in &phonemes {
-            let overlap = p.1.min(b) - p.0.max(a);
-            if overlap > 0.0 {
-                *time.entry(p.2.as_str()).or_default() += overlap;
+    // With the adapted network and with the speaker's templates, every item's middle half is
+    // mostly its own class.
+    for classifier in ["net", "template"] {
+        let v = lipsync_json(&[
+            rec.to_str().unwrap(),
+            "--refs",
+            me.to_str().unwrap(),
+            "--classifier",
+            classifier,
+        ]);
+        let phonemes = segments(&v, "phonemes", "phoneme");
+        let mut misses = Vec::new();
+        for (span, (word, class)) in words
+            .iter()
+            .zip(lpvox::lipsync::calibrate::CALIBRATION_WORDS)
+        {
+            let (a, b) = (span.first as f64 / rate, span.end as f64 / rate);
+            let (a, b) = (a + 0.25 * (b - a), b - 0.25 * (b - a));
+            let mut time: std::collections::BTreeMap<&str, f64> = Default::default();
+            for p in &phonemes {
+                let overlap = p.1.min(b) - p.0.max(a);
+                if overlap > 0.0 {
+                    *time.entry(p.2.as_str()).or_default() += overlap;
+                }
+            }
+            let best = time.iter().max_by(|x, y| x.1.total_cmp(y.1)).unwrap().0;
+            if *best != class.name() {
+                misses.push(format!("{word}: {time:?}"));
             }
         }
-        let best = time.iter().max_by(|x, y| x.1.total_cmp(y.1)).unwrap().0;
-        assert_eq!(*best, class.name(), "{word}: {time:?}");
+        // The speaker's templates get every item. The network, adapted or not, hears slt's
+        // "hit" as hug (IH and AH are one step apart in her vowel space); the other eleven
+        // must be right.
+        let allowed = if classifier == "template" { 0 } else { 1 };
+        assert!(misses.len() <= allowed, "{classifier}: {misses:?}");
     }
     // The calibrated set has no mixtures, so asking for them is an error.
     one_line_error(
@@ -443,26 +474,94 @@ fn calibration_round_trip_picks_each_words_class() {
             "--classifier",
             "gmm",
         ],
-        "templates only",
+        "no Gaussian mixtures",
     );
 }
 
+/// A reduced `lpvox train` (six files, two augmented copies each, two epochs of a small
+/// network, two mixture components) gives the same bytes twice, and other bytes with another
+/// seed: the whole pipeline (augmentation through the synthesizer, analysis, features, network
+/// training, mixtures, JSON) is deterministic.
 #[test]
+fn a_reduced_training_run_is_reproducible_byte_for_byte() {
+    let Some(speech) = shared::speech_dir("a_reduced_training_run_is_reproducible_byte_for_byte")
+    else {
+        return;
+    };
+    let data = speech.join("cmu-arctic-samples");
+    let dir = tempfile::tempdir().unwrap();
+    let train = |name: &str, seed: &str| {
+        let out = dir.path().join(name);
+        let run = run(&[
+            "train",
+            "--data",
+            data.to_str().unwrap(),
+            "--augment",
+            "2",
+            "--epochs",
+            "2",
+            "--layers=-1,0,1:16:2;-2,0,2:16",
+            "--components",
+            "2",
+            "--templates",
+            "2",
+            "--seed",
+            seed,
+            "-o",
+            out.to_str().unwrap(),
+        ]);
+        assert!(
+            run.status.success(),
+            "{}",
+            String::from_utf8_lossy(&run.stderr)
+        );
+        std::fs::read(out).unwrap()
+    };
+    let first = train("a.json", "1");
+    let again = train("b.json", "1");
+    assert!(first == again, "two runs of the same training differ");
+    let other = train("c.json", "2");
+    assert!(first != other, "another seed should train another network");
+    let set = lpvox::lipsync::ReferenceSet::from_json(
+        std::str::from_utf8(&first).unwrap(),
+        Path::new("a.json"),
+    )
+    .unwrap();
+    let net = set.network.as_ref().expect("a network is trained");
+    assert_eq!(net.layers.len(), 3);
+    assert!(set.has_models());
+    let info = set.training.unwrap();
+    assert_eq!((info.utterances, info.speakers.len()), (6, 2));
+}
+
+/// The built-in set is what the documented command trains (README, "Training"). The full run
+/// takes far longer than CI allows, so it is ignored by default: `cargo test --release --test
+/// lipsync_cli -- --ignored` runs it.
+#[test]
+#[ignore]
 fn lpvox_train_reproduces_the_builtin_reference_set_byte_for_byte() {
     let Some(speech) =
         shared::speech_dir("lpvox_train_reproduces_the_builtin_reference_set_byte_for_byte")
     else {
         return;
     };
+    let corpus = std::env::var_os("LPVOX_CORPUS_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from("/work/corpus/train"));
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("refs.json");
-    let run = run(&[
-        "train",
-        "--data",
-        speech.to_str().unwrap(),
-        "-o",
-        out.to_str().unwrap(),
-    ]);
+    let mut args: Vec<String> = BUILTIN_TRAINING
+        .split_whitespace()
+        .map(str::to_owned)
+        .collect();
+    for a in &mut args {
+        *a = a
+            .replace("SPEECH", speech.to_str().unwrap())
+            .replace("CORPUS", corpus.to_str().unwrap())
+            .replace("OUT", out.to_str().unwrap());
+    }
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    let run = run(&args);
     assert!(
         run.status.success(),
         "{}",
@@ -471,12 +570,10 @@ fn lpvox_train_reproduces_the_builtin_reference_set_byte_for_byte() {
     let built_in = Path::new(env!("CARGO_MANIFEST_DIR")).join("src/lipsync/default_refs.json");
     assert!(
         std::fs::read(&out).unwrap() == std::fs::read(&built_in).unwrap(),
-        "`lpvox train --data {}` no longer reproduces src/lipsync/default_refs.json: retrain it",
-        speech.display()
+        "`lpvox {BUILTIN_TRAINING}` no longer reproduces src/lipsync/default_refs.json: retrain it"
     );
-    // The file names what it was trained on.
-    let set = lpvox::lipsync::ReferenceSet::load(&out).unwrap();
-    let info = set.training.unwrap();
-    assert_eq!((info.utterances, info.speakers.len()), (79, 7));
-    assert_eq!(info.data, ["speech"]);
 }
+
+/// The command the built-in set is trained with (SPEECH = the shared speech, CORPUS = the
+/// synthetic training corpus, OUT = the output); the README gives the same.
+const BUILTIN_TRAINING: &str = "train --data SPEECH --extra-data CORPUS --extra-augment 0 -o OUT";

@@ -23,18 +23,24 @@
 //! # Ok::<(), lpvox::Error>(())
 //! ```
 
+pub mod augment;
 pub mod calibrate;
 pub mod classes;
 pub mod classify;
 pub mod cues;
 pub mod data;
 pub mod decode;
+pub mod envelope;
 pub mod eval;
 pub mod export;
 pub mod features;
 pub mod frames;
+mod gemm;
 pub mod gmm;
+pub mod net;
+pub mod nettrain;
 pub mod noise;
+pub mod phones;
 pub mod references;
 pub mod tracks;
 pub mod train;
@@ -58,9 +64,12 @@ use crate::error::{Error, Result};
 /// Which frame classifier to use.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum ClassifierKind {
-    /// The mixture models when the reference set has them, else the templates.
+    /// The network when the reference set has one, else the mixture models when it has them,
+    /// else the templates.
     #[default]
     Auto,
+    /// The time-delay network over the 40 phones ([`net`]).
+    Network,
     /// Per-class Gaussian mixtures over LPC cepstra.
     Mixture,
     /// The paper's nearest template.
@@ -72,6 +81,7 @@ impl ClassifierKind {
     pub fn name(self) -> &'static str {
         match self {
             ClassifierKind::Auto => "auto",
+            ClassifierKind::Network => "net",
             ClassifierKind::Mixture => "gmm",
             ClassifierKind::Template => "template",
         }
@@ -164,9 +174,13 @@ impl LipSyncConfig {
         Ok(())
     }
 
-    /// The analysis settings for a run with `refs`: the set's own, at twice the animation
-    /// rate (the paper's advice).
+    /// The analysis settings for a run with `refs`: the set's own. A set with a network
+    /// analyses at its own fixed frame rate whatever the animation rate; an older set without
+    /// one, at twice the animation rate (the paper's advice).
     pub fn analysis_for(&self, refs: &ReferenceSet) -> AnalysisConfig {
+        if refs.has_network() {
+            return refs.analysis;
+        }
         AnalysisConfig {
             frame_rate_hz: 2.0 * self.fps,
             window_ms: refs.analysis.window_ms,
@@ -230,7 +244,7 @@ pub fn lipsync_frames(
     refs: &ReferenceSet,
     config: &LipSyncConfig,
 ) -> Result<LipSyncResult> {
-    let classified = classify_frames(&mut { frames }, analysis, refs, config)?;
+    let classified = classify_frames(&mut { frames }, analysis, duration_s, refs, config)?;
     Ok(decode_frames(
         frames, classified, analysis, duration_s, config,
     ))
@@ -243,9 +257,11 @@ struct Classified {
     candidates: Vec<Candidates<PhonemeClass>>,
     phonemes: Vec<PhonemeClass>,
     level_db: Vec<f64>,
-    /// Mouth-shape costs per analysis frame, in [`Shape`] order.
-    shape_costs: decode::CostMatrix,
+    /// Mouth-shape costs per animation frame, in [`Shape`] order.
+    anim: decode::CostMatrix,
     shape_decoder: DecoderSettings,
+    /// A rest this short between other shapes becomes B (a stop closure), seconds.
+    stop_closure_s: f64,
 }
 
 /// A decoder fed a frame of costs at a time.
@@ -286,6 +302,7 @@ impl PathDecoder {
 fn classify_frames<F: FrameView>(
     frames: &mut F,
     analysis: &AnalysisConfig,
+    duration_s: f64,
     refs: &ReferenceSet,
     config: &LipSyncConfig,
 ) -> Result<Classified> {
@@ -300,31 +317,95 @@ fn classify_frames<F: FrameView>(
             ),
         ));
     }
-    let classifier = match (config.classifier, refs.has_models()) {
-        (ClassifierKind::Auto, true) | (ClassifierKind::Mixture, true) => ClassifierKind::Mixture,
-        (ClassifierKind::Auto, false) | (ClassifierKind::Template, _) => ClassifierKind::Template,
-        (ClassifierKind::Mixture, false) => {
+    let classifier = match config.classifier {
+        ClassifierKind::Auto if refs.has_network() => ClassifierKind::Network,
+        ClassifierKind::Auto if refs.has_models() => ClassifierKind::Mixture,
+        ClassifierKind::Auto => ClassifierKind::Template,
+        ClassifierKind::Network if !refs.has_network() => {
+            return Err(Error::invalid(
+                "classifier",
+                "net",
+                "this reference set has no network: use --classifier gmm or template",
+            ));
+        }
+        ClassifierKind::Mixture if !refs.has_models() => {
             return Err(Error::invalid(
                 "classifier",
                 "gmm",
-                "this reference set has templates only (a calibration set): use --classifier template",
+                "this reference set has no Gaussian mixtures: use --classifier template",
             ));
         }
+        other => other,
     };
     let n = frames.len();
     let rate = analysis.frame_rate_hz;
     let level_db = features::relative_level_db(&*frames);
     let mut candidates = Vec::with_capacity(n);
-    let mut shape_costs = decode::CostMatrix {
-        labels: Shape::ALL.len(),
-        data: Vec::with_capacity(n * Shape::ALL.len()),
+    // Shape costs go straight into the animation-rate sums, by each frame's hop.
+    let hops: Vec<(usize, usize)> = (0..n)
+        .map(|t| (frames.start_sample(t), frames.end_sample(t)))
+        .collect();
+    let mut anim = cues::AnimationCosts::new(
+        Shape::ALL.len(),
+        n,
+        analysis.sample_rate_hz,
+        duration_s,
+        config.fps,
+    );
+    let mut pushed = 0usize;
+    let mut push_shapes = |costs: &decode::CostMatrix| {
+        for r in 0..costs.frames() {
+            let (a, b) = hops[pushed];
+            anim.push(a, b, costs.row(r));
+            pushed += 1;
+        }
     };
     let decoder_for = |labels: usize, d: DecoderSettings| {
         let d = config.phoneme_decoder.unwrap_or(d);
         PathDecoder::new(config.decoder, labels, n, &settings(&d, 1))
     };
     let chunk = classify::FEATURE_CHUNK_FRAMES;
+    let mut stop_closure_s = 0.0;
     let (labels, phoneme_path, shape_decoder) = match classifier {
+        ClassifierKind::Network => {
+            let net = refs.network.as_ref().expect("checked");
+            let d = net.decoder;
+            stop_closure_s = d.stop_closure_s;
+            let class_decoder = DecoderSettings {
+                acoustic_scale: 1.0,
+                switch_cost: d.class_switch_cost,
+                min_frames: d.class_min_frames,
+                prior_weight: 0.0,
+            };
+            let mut decoder = decoder_for(PhonemeClass::ALL.len(), class_decoder);
+            let gated = classify::silence_gate(
+                &level_db,
+                d.silence_gate_db,
+                (d.silence_gate_s * rate).round() as usize,
+            );
+            classify::classify_network_chunks(
+                frames,
+                &level_db,
+                &gated,
+                analysis.sample_rate_hz,
+                net,
+                chunk,
+                |costs, cands, shapes| {
+                    for t in 0..cands.len() {
+                        decoder.push(costs.row(t));
+                    }
+                    candidates.extend_from_slice(cands);
+                    push_shapes(shapes);
+                },
+            );
+            let shape_decoder = DecoderSettings {
+                acoustic_scale: 1.0,
+                switch_cost: d.shape_switch_cost,
+                min_frames: 2,
+                prior_weight: 0.0,
+            };
+            (PhonemeClass::ALL.to_vec(), decoder.finish(), shape_decoder)
+        }
         ClassifierKind::Mixture => {
             let pm = refs.phoneme_model.as_ref().expect("checked");
             let sm = refs.shape_model.as_ref().expect("checked");
@@ -350,7 +431,7 @@ fn classify_frames<F: FrameView>(
                 }
                 let level = &level_db[first..first + rows];
                 classify::silence_shapes_by_level(&mut costs, level, classify::SILENCE_BY_LEVEL_DB);
-                shape_costs.data.extend_from_slice(&costs.data);
+                push_shapes(&costs);
             };
             // Features a chunk at a time (the whole matrix is never held), and each chunk's
             // coefficients let go once no later chunk reads them.
@@ -402,9 +483,7 @@ fn classify_frames<F: FrameView>(
                     decoder.push(ps.costs.row(t));
                 }
                 candidates.extend_from_slice(&ps.candidates);
-                shape_costs
-                    .data
-                    .extend_from_slice(&shape_costs_from_classes(&ps).data);
+                push_shapes(&shape_costs_from_classes(&ps));
                 frames.release_coefficients_before(range.end);
             }
             (
@@ -419,8 +498,9 @@ fn classify_frames<F: FrameView>(
         candidates,
         phonemes: phoneme_path.iter().map(|&i| labels[i]).collect(),
         level_db,
-        shape_costs,
+        anim: anim.finish(),
         shape_decoder: config.shape_decoder.unwrap_or(shape_decoder),
+        stop_closure_s,
     })
 }
 
@@ -438,15 +518,14 @@ fn decode_frames<F: FrameView + ?Sized>(
         candidates,
         phonemes,
         level_db,
-        shape_costs,
+        anim,
         shape_decoder,
+        stop_closure_s,
     } = classified;
     let rate_hz = analysis.sample_rate_hz;
     // The phonetic script, at the analysis rate.
     let phonemes = frame_segments(&phonemes, frames, rate_hz, duration_s);
     // Mouth shapes, decoded at the animation rate.
-    let anim = animation_costs(&shape_costs, frames, rate_hz, duration_s, config.fps);
-    drop(shape_costs);
     let (shape_path, anticipation) = match config.decoder {
         DecoderKind::Viterbi => (
             viterbi(&anim, &settings(&shape_decoder, config.min_hold_frames)),
@@ -455,7 +534,11 @@ fn decode_frames<F: FrameView + ?Sized>(
         DecoderKind::Frame => (frame_decode(&anim), 0),
     };
     drop(anim);
-    let shape_labels: Vec<Shape> = shape_path.iter().map(|&i| Shape::ALL[i]).collect();
+    let mut shape_labels: Vec<Shape> = shape_path.iter().map(|&i| Shape::ALL[i]).collect();
+    if config.decoder == DecoderKind::Viterbi {
+        let longest = (stop_closure_s * config.fps + 1e-9).floor() as usize;
+        cues::stop_closures(&mut shape_labels, longest);
+    }
     let mouth_cues = build_cues(
         &shape_labels,
         duration_s,
@@ -554,17 +637,30 @@ pub fn lipsync_file(
 ) -> Result<LipSyncResult> {
     config.validate()?;
     let mut analyzer = Analyzer::new(analysis)?;
+    let rate = analysis.sample_rate_hz;
+    // Only the network reads the frames: keep their envelopes, not their coefficients.
+    let network = match config.classifier {
+        ClassifierKind::Auto | ClassifierKind::Network => refs.network.as_ref(),
+        _ => None,
+    };
     let (info, mut frames) = crate::analysis::analyze_file(
         path,
         &mut analyzer,
-        |info| Ok(FrameTable::with_capacity(analysis.order, info.frames)),
+        |info| {
+            Ok(match network {
+                Some(net) => {
+                    FrameTable::for_network(analysis.order, info.frames, &net.features, rate)
+                }
+                None => FrameTable::with_capacity(analysis.order, info.frames),
+            })
+        },
         |frames: &mut FrameTable, hop| {
             frames.push(hop.frame);
             Ok(())
         },
     )?;
     let duration_s = info.input_samples as f64 / f64::from(info.input_sample_rate_hz);
-    let classified = classify_frames(&mut frames, &analysis, refs, config)?;
+    let classified = classify_frames(&mut frames, &analysis, duration_s, refs, config)?;
     // The decoders read the frames' timing and script values only.
     frames.release_coefficients();
     Ok(decode_frames(
@@ -575,6 +671,38 @@ pub fn lipsync_file(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The built-in set with a network (its own, or an untrained one of the default shape when
+    /// it has none): the streaming tests need every classifier.
+    fn with_network() -> ReferenceSet {
+        let builtin = ReferenceSet::builtin();
+        if builtin.has_network() {
+            return builtin.clone();
+        }
+        use crate::lipsync::envelope::EnvelopeConfig;
+        use crate::lipsync::nettrain::{NetSequence, NetTraining, train_network};
+        let env = EnvelopeConfig::default();
+        let frames = 64;
+        let seqs = vec![NetSequence {
+            features: (0..frames * env.dims())
+                .map(|i| ((i * 7919) % 101) as f32 / 50.0 - 1.0)
+                .collect(),
+            labels: (0..frames).map(|t| (t % 40) as u8).collect(),
+        }];
+        let training = NetTraining {
+            epochs: 1,
+            ..NetTraining::default()
+        };
+        let net = train_network(&seqs, &env, &[0.0; 24], &training, Default::default()).unwrap();
+        ReferenceSet {
+            network: Some(net),
+            analysis: crate::AnalysisConfig {
+                high_pass_hz: 60.0,
+                ..builtin.analysis
+            },
+            ..builtin.clone()
+        }
+    }
 
     /// The streamed front end (a compact frame table whose coefficients are released block by
     /// block as the chunks are classified; in unit tests 16-frame chunks and 48-frame blocks,
@@ -587,8 +715,12 @@ mod tests {
             "/samples/slt-fox-16k-s16.wav"
         ));
         let audio = crate::read_audio(path).unwrap();
-        let refs = ReferenceSet::builtin();
-        for classifier in [ClassifierKind::Auto, ClassifierKind::Template] {
+        let refs = &with_network();
+        for classifier in [
+            ClassifierKind::Auto,
+            ClassifierKind::Mixture,
+            ClassifierKind::Template,
+        ] {
             for decoder in [DecoderKind::Viterbi, DecoderKind::Frame] {
                 let config = LipSyncConfig {
                     classifier,
@@ -613,7 +745,7 @@ mod tests {
         fn the_streamed_lipsync_is_the_whole_file_lipsync_for_any_file(
             len in 1usize..40_000,
             pieces in proptest::collection::vec((0u8..4, 0.0f64..1.0, 50.0f64..3000.0), 1..6),
-            template in proptest::bool::ANY,
+            classifier in 0usize..3,
             frame_decoder in proptest::bool::ANY,
             seed in proptest::prelude::any::<u64>(),
         ) {
@@ -637,9 +769,9 @@ mod tests {
             let path = dir.path().join("x.wav");
             crate::audio::write_wav(&path, &samples, rate, crate::audio::WavFormat::Pcm16).unwrap();
             let audio = crate::read_audio(&path).unwrap();
-            let refs = ReferenceSet::builtin();
+            let refs = &with_network();
             let config = LipSyncConfig {
-                classifier: if template { ClassifierKind::Template } else { ClassifierKind::Auto },
+                classifier: [ClassifierKind::Network, ClassifierKind::Mixture, ClassifierKind::Template][classifier],
                 decoder: if frame_decoder { DecoderKind::Frame } else { DecoderKind::Viterbi },
                 ..LipSyncConfig::default()
             };
