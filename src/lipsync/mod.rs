@@ -23,6 +23,7 @@
 //! # Ok::<(), lpvox::Error>(())
 //! ```
 
+pub(crate) mod align;
 pub mod calibrate;
 pub mod classes;
 pub mod classify;
