@@ -16,13 +16,15 @@
 use std::collections::VecDeque;
 use std::path::Path;
 
-use crate::audio::{AudioStream, RateConvert, StreamResampler};
+use crate::audio::{AudioStream, RateConverter, Sample};
 use crate::error::Result;
 use crate::tail::Tail;
 
-use super::filter::{inverse_filter, pre_emphasis_coefficient};
+use super::filter::{HighPass4, inverse_filter, pre_emphasis_coefficient};
 use super::pitch::{F0Path, FramePitch, PrepareStream, VOICING_SWITCH_COST, VoicingPath};
-use super::{Analyzer, Frame, FrameGrid, SignalView, emphasis_into_predictor, loud_level};
+use super::{
+    Analyzer, Frame, FrameGrid, FrameHop, SignalView, emphasis_into_predictor, loud_level,
+};
 
 impl Tail {
     fn view(&self, len: usize) -> SignalView<'_> {
@@ -37,6 +39,7 @@ impl Tail {
 /// Pass 1: the loud level of a signal fed a block at a time.
 pub struct LoudnessMeter<'a> {
     analyzer: &'a Analyzer,
+    high_pass: Option<HighPass4>,
     grid: FrameGrid,
     signal: Tail,
     next: usize,
@@ -61,8 +64,12 @@ impl<'a> LoudnessMeter<'a> {
     }
 
     /// Feeds the next samples (at the analysis rate).
-    pub fn push(&mut self, samples: &[f64]) {
-        self.signal.data.extend_from_slice(samples);
+    pub fn push<S: Sample>(&mut self, samples: &[S]) {
+        let from = self.signal.data.len();
+        self.signal.data.extend(samples.iter().map(|s| s.to_f64()));
+        if let Some(h) = &mut self.high_pass {
+            h.process(&mut self.signal.data[from..]);
+        }
         let received = self.signal.end();
         while self.grid.needs(self.next) <= received {
             self.measure(received);
@@ -91,6 +98,7 @@ struct Pending {
 /// Pass 2: the frames of a signal fed a block at a time.
 pub struct AnalysisStream<'a> {
     analyzer: &'a mut Analyzer,
+    high_pass: Option<HighPass4>,
     grid: FrameGrid,
     mu: f64,
     gate: f64,
@@ -134,6 +142,7 @@ impl Analyzer {
     /// Pass 1 of a streamed analysis: measures the loud level.
     pub fn loudness_meter(&self) -> LoudnessMeter<'_> {
         LoudnessMeter {
+            high_pass: self.high_pass(),
             grid: self.grid,
             analyzer: self,
             signal: Tail::default(),
@@ -148,6 +157,7 @@ impl Analyzer {
         let cfg = self.config;
         let rate = f64::from(cfg.sample_rate_hz);
         AnalysisStream {
+            high_pass: self.high_pass(),
             grid: self.grid,
             mu: pre_emphasis_coefficient(cfg.pre_emphasis_hz, rate),
             gate: loud_level * 10f64.powf(-cfg.silence_db / 20.0),
@@ -172,17 +182,25 @@ impl Analyzer {
         }
     }
 
+    /// The input high-pass of the configuration, if it has one.
+    fn high_pass(&self) -> Option<HighPass4> {
+        let cfg = self.config;
+        (cfg.high_pass_hz > 0.0)
+            .then(|| HighPass4::new(cfg.high_pass_hz, f64::from(cfg.sample_rate_hz)))
+    }
+
     /// The whole-signal analysis as one block of the stream, which keeps everything: the
     /// signal and residual buffers are the analysis's own, without a copy.
     pub(super) fn stream_whole(
         &mut self,
         loud_level: f64,
         signal: Vec<f64>,
-        sink: &mut impl FnMut(Frame, &[f64], &[f64]),
+        sink: &mut impl FnMut(FrameHop<'_>),
     ) -> (Vec<f64>, Vec<f64>) {
         let mut stream = self.stream(loud_level);
         stream.forget = false;
         stream.signal.data = signal;
+        stream.filter_from(0);
         stream.advance(None, sink);
         stream.end(sink);
         (stream.signal.data, stream.residual.data)
@@ -190,19 +208,44 @@ impl Analyzer {
 }
 
 impl AnalysisStream<'_> {
-    /// Feeds the next samples (at the analysis rate); finished frames go to `sink` in order,
+    /// Feeds the next samples (mono, at the analysis rate); finished frames go to `sink` in order,
     /// each with its hop of the signal and of the residual.
-    pub fn push(&mut self, samples: &[f64], sink: &mut impl FnMut(Frame, &[f64], &[f64])) {
-        self.signal.data.extend_from_slice(samples);
+    pub fn push<S: Sample>(&mut self, samples: &[S], sink: &mut impl FnMut(FrameHop<'_>)) {
+        let from = self.signal.data.len();
+        self.signal.data.extend(samples.iter().map(|s| s.to_f64()));
+        self.filter_from(from);
         self.advance(None, sink);
     }
 
+    /// The input high-pass over the buffered signal from index `from` on (the new samples).
+    fn filter_from(&mut self, from: usize) {
+        if let Some(h) = &mut self.high_pass {
+            h.process(&mut self.signal.data[from..]);
+        }
+    }
+
+    /// [`push`](Self::push) of interleaved samples of `channels` channels, mixed to mono
+    /// ([`crate::audio::mix_to_mono`]); a block must hold whole frames.
+    pub fn push_interleaved<S: Sample>(
+        &mut self,
+        samples: &[S],
+        channels: u16,
+        sink: &mut impl FnMut(FrameHop<'_>),
+    ) -> Result<()> {
+        crate::audio::check_layout(samples.len(), channels, self.analyzer.config.sample_rate_hz)?;
+        let from = self.signal.data.len();
+        crate::audio::mix_into(samples, usize::from(channels), &mut self.signal.data);
+        self.filter_from(from);
+        self.advance(None, sink);
+        Ok(())
+    }
+
     /// Ends the signal: the last frames (their windows reach past the end) go to `sink`.
-    pub fn finish(mut self, sink: &mut impl FnMut(Frame, &[f64], &[f64])) {
+    pub fn finish(mut self, sink: &mut impl FnMut(FrameHop<'_>)) {
         self.end(sink);
     }
 
-    fn end(&mut self, sink: &mut impl FnMut(Frame, &[f64], &[f64])) {
+    fn end(&mut self, sink: &mut impl FnMut(FrameHop<'_>)) {
         let len = self.signal.end();
         self.advance(Some(len), sink);
         self.voicing.finish(&mut self.voiced);
@@ -213,7 +256,7 @@ impl AnalysisStream<'_> {
     }
 
     /// Everything the samples so far allow; `end` is the signal's length once it is known.
-    fn advance(&mut self, end: Option<usize>, sink: &mut impl FnMut(Frame, &[f64], &[f64])) {
+    fn advance(&mut self, end: Option<usize>, sink: &mut impl FnMut(FrameHop<'_>)) {
         let received = self.signal.end();
         let known_len = end.unwrap_or(received);
         let count = end.map(|len| self.grid.count(len));
@@ -328,7 +371,7 @@ impl AnalysisStream<'_> {
     }
 
     /// Hands every fully decided frame to `sink`.
-    fn emit(&mut self, sink: &mut impl FnMut(Frame, &[f64], &[f64])) {
+    fn emit(&mut self, sink: &mut impl FnMut(FrameHop<'_>)) {
         let done = self.f0s.len();
         for f0 in self.f0s.drain(..) {
             let Pending { mut frame, .. } = self.pending.pop_front().expect("a decided frame");
@@ -336,7 +379,11 @@ impl AnalysisStream<'_> {
             frame.voiced = f0.is_some();
             let signal = self.signal.slice(frame.start_sample, frame.end_sample);
             let residual = self.residual.slice(frame.start_sample, frame.end_sample);
-            sink(frame, signal, residual);
+            sink(FrameHop {
+                frame: &frame,
+                signal,
+                residual,
+            });
         }
         self.first_pending += done;
         self.voiced.drain(..done);
@@ -371,17 +418,18 @@ impl StreamInfo {
     }
 }
 
-/// Reads `input` from its start to its end through `converter`, handing `each` the converted
-/// blocks (the converter's tail included); `each` returns false to stop early. Returns whether
-/// it read to the end.
+/// Reads `input` from its start to its end, converted to `rate_hz` ([`RateConverter`]), handing
+/// `each` the converted blocks (the converter's tail included); `each` returns false to stop
+/// early. Returns whether it read to the end.
 fn each_block(
     input: &mut AudioStream,
-    mut converter: impl RateConvert,
+    rate_hz: u32,
     mut each: impl FnMut(&[f64]) -> bool,
 ) -> Result<bool> {
     if input.samples_read() > 0 {
         input.restart()?;
     }
+    let mut converter = RateConverter::new(input.sample_rate_hz(), rate_hz)?;
     let mut block = Vec::with_capacity(FILE_BLOCK_SAMPLES);
     let mut converted = Vec::new();
     loop {
@@ -400,16 +448,12 @@ fn each_block(
     Ok(each(&converted))
 }
 
-/// The first pass of a streamed analysis: reads `input` from its start through `converter`
-/// (to the analysis rate) and measures the loud level the silence gate is set from.
-pub fn measure_file(
-    input: &mut AudioStream,
-    analyzer: &Analyzer,
-    converter: impl RateConvert,
-) -> Result<StreamInfo> {
+/// The first pass of a streamed analysis: reads `input` from its start, converted to the
+/// analysis rate, and measures the loud level the silence gate is set from.
+pub fn measure_file(input: &mut AudioStream, analyzer: &Analyzer) -> Result<StreamInfo> {
     let mut meter = analyzer.loudness_meter();
     let mut samples = 0usize;
-    each_block(input, converter, |block| {
+    each_block(input, analyzer.config.sample_rate_hz, |block| {
         meter.push(block);
         samples += block.len();
         true
@@ -424,27 +468,27 @@ pub fn measure_file(
     })
 }
 
-/// A frame pass of a streamed analysis: reads `input` from its start through `converter` and
-/// hands `sink` every frame, in order, with its hop of the signal and of the residual, given
+/// A frame pass of a streamed analysis: reads `input` from its start, converted to the analysis
+/// rate, and hands `sink` every frame, in order, with its hop of the signal and of the residual, given
 /// the loud level from [`measure_file`]. The first error from `sink` stops the pass and is
 /// returned.
 pub fn stream_file<E: From<crate::error::Error>>(
     input: &mut AudioStream,
     analyzer: &mut Analyzer,
-    converter: impl RateConvert,
     loud_level: f64,
-    mut sink: impl FnMut(Frame, &[f64], &[f64]) -> std::result::Result<(), E>,
+    mut sink: impl FnMut(FrameHop<'_>) -> std::result::Result<(), E>,
 ) -> std::result::Result<(), E> {
     let failure = std::cell::RefCell::new(None);
-    let mut deliver = |frame: Frame, signal: &[f64], residual: &[f64]| {
+    let mut deliver = |hop: FrameHop<'_>| {
         if failure.borrow().is_none() {
-            if let Err(e) = sink(frame, signal, residual) {
+            if let Err(e) = sink(hop) {
                 *failure.borrow_mut() = Some(e);
             }
         }
     };
+    let rate = analyzer.config.sample_rate_hz;
     let mut stream = analyzer.stream(loud_level);
-    let complete = each_block(input, converter, |block| {
+    let complete = each_block(input, rate, |block| {
         stream.push(block, &mut deliver);
         failure.borrow().is_none()
     })?;
@@ -457,54 +501,30 @@ pub fn stream_file<E: From<crate::error::Error>>(
     }
 }
 
-/// Analyses the file at `path` in bounded memory: decoded and resampled a block at a time,
-/// twice ([`measure_file`], then [`stream_file`]). `start` hears what the first pass found and
-/// makes the state `S` (a writer, say) that `sink` then receives with every frame, in order,
-/// and the frame's hop of the signal and of the residual. The frames are those of
-/// [`Analyzer::analyze_audio`] on the whole file. The first error from `start` or `sink` stops
+/// Analyses the file at `path` in bounded memory: decoded and converted to the analysis rate a
+/// block at a time, twice ([`measure_file`], then [`stream_file`]). `start` hears what the first
+/// pass found and makes the state `S` (a writer, say) that `sink` then receives with every
+/// frame, in order, and the frame's hop of the signal and of the residual. The frames are those
+/// of [`Analyzer::analyze_audio`] on the whole file. The first error from `start` or `sink` stops
 /// the analysis and is returned; otherwise the state comes back.
 pub fn analyze_file<S>(
     path: &Path,
     analyzer: &mut Analyzer,
     start: impl FnOnce(&StreamInfo) -> Result<S>,
-    sink: impl FnMut(&mut S, Frame, &[f64], &[f64]) -> Result<()>,
-) -> Result<(StreamInfo, S)> {
-    let rate = analyzer.config.sample_rate_hz;
-    analyze_file_with(
-        path,
-        analyzer,
-        |from| StreamResampler::new(from, rate),
-        start,
-        sink,
-    )
-}
-
-/// [`analyze_file`] with the file brought to the analysis rate by the converter `converter`
-/// makes for the file's own rate (the lip-sync's decimator, say).
-pub fn analyze_file_with<S, C: RateConvert>(
-    path: &Path,
-    analyzer: &mut Analyzer,
-    converter: impl Fn(u32) -> Result<C>,
-    start: impl FnOnce(&StreamInfo) -> Result<S>,
-    mut sink: impl FnMut(&mut S, Frame, &[f64], &[f64]) -> Result<()>,
+    mut sink: impl FnMut(&mut S, FrameHop<'_>) -> Result<()>,
 ) -> Result<(StreamInfo, S)> {
     let mut input = AudioStream::open(path)?;
-    let from = input.sample_rate_hz();
-    let info = measure_file(&mut input, analyzer, converter(from)?)?;
+    let info = measure_file(&mut input, analyzer)?;
     let mut state = start(&info)?;
-    stream_file(
-        &mut input,
-        analyzer,
-        converter(from)?,
-        info.loud_level,
-        |frame, signal, residual| sink(&mut state, frame, signal, residual),
-    )?;
+    stream_file(&mut input, analyzer, info.loud_level, |hop| {
+        sink(&mut state, hop)
+    })?;
     Ok((info, state))
 }
 
 #[cfg(test)]
 mod tests {
-    use super::super::{AnalysisConfig, Analyzer, WindowKind};
+    use super::super::{AnalysisConfig, Analyzer, FrameHop, WindowKind};
     use rand::{RngExt, SeedableRng};
     use std::path::Path;
 
@@ -560,6 +580,11 @@ mod tests {
                 window: WindowKind::Hann,
                 ..AnalysisConfig::default()
             },
+            // The input high-pass carries its state across the blocks.
+            AnalysisConfig {
+                high_pass_hz: 60.0,
+                ..AnalysisConfig::default()
+            },
         ];
         for (c, config) in configs.into_iter().enumerate() {
             let rate = f64::from(config.sample_rate_hz);
@@ -590,10 +615,10 @@ mod tests {
                     let mut frames = Vec::new();
                     let mut residual = Vec::new();
                     let mut signal_out = Vec::new();
-                    let mut sink = |f, s: &[f64], r: &[f64]| {
-                        frames.push(f);
-                        signal_out.extend_from_slice(s);
-                        residual.extend_from_slice(r);
+                    let mut sink = |hop: FrameHop<'_>| {
+                        frames.push(hop.frame.clone());
+                        signal_out.extend_from_slice(hop.signal);
+                        residual.extend_from_slice(hop.residual);
                     };
                     let mut stream = analyzer.stream(loud);
                     let mut i = 0;
@@ -605,7 +630,10 @@ mod tests {
                     let what = format!("config {c}, {seconds} s, blocks up to {max_block}");
                     assert_eq!(frames, whole.frames, "{what}");
                     assert_eq!(residual, whole.residual, "{what}");
-                    assert_eq!(signal_out, x, "{what}");
+                    assert_eq!(signal_out, whole.signal, "{what}");
+                    if config.high_pass_hz == 0.0 {
+                        assert_eq!(whole.signal, x, "{what}");
+                    }
                 }
                 if seconds > 1.0 {
                     assert!(
@@ -651,7 +679,7 @@ mod tests {
         let x = signal(20_000.0, 20.0, 9);
         let mut stream = analyzer.stream(0.05);
         let mut frames = 0usize;
-        let mut sink = |_, _: &[f64], _: &[f64]| frames += 1;
+        let mut sink = |_: FrameHop<'_>| frames += 1;
         let (mut most_samples, mut most_frames) = (0usize, 0usize);
         for block in x.chunks(1000) {
             stream.push(block, &mut sink);
@@ -700,9 +728,9 @@ mod tests {
                 &path,
                 &mut analyzer,
                 |info| Ok(*info),
-                |_, f, _, r| {
-                    frames.push(f);
-                    residual.extend_from_slice(r);
+                |_, hop| {
+                    frames.push(hop.frame.clone());
+                    residual.extend_from_slice(hop.residual);
                     Ok(())
                 },
             )
@@ -713,5 +741,71 @@ mod tests {
             assert_eq!(frames, whole.frames, "{name}");
             assert_eq!(residual, whole.residual, "{name}");
         }
+    }
+
+    /// Rumble far below the voice sets the loud level and the envelope unless the input
+    /// high-pass takes it out: with it, the level is within 1 dB of the clean signal's.
+    #[test]
+    fn the_input_high_pass_takes_out_rumble() {
+        let rate = 16_000.0;
+        let clean = signal(rate, 2.0, 5);
+        let rumble: Vec<f64> = clean
+            .iter()
+            .enumerate()
+            .map(|(i, v)| v + 0.5 * (std::f64::consts::TAU * 20.0 * i as f64 / rate).sin())
+            .collect();
+        let level = |x: &[f64], high_pass_hz: f64| {
+            let config = AnalysisConfig {
+                high_pass_hz,
+                ..AnalysisConfig::for_rate(16_000)
+            };
+            Analyzer::new(config).unwrap().analyze(x).loud_level
+        };
+        let (want, raw, filtered) = (
+            level(&clean, 0.0),
+            level(&rumble, 0.0),
+            level(&rumble, 60.0),
+        );
+        let db = |a: f64, b: f64| 20.0 * (a / b).log10();
+        assert!(
+            db(raw, want) > 6.0,
+            "the rumble dominates: {}",
+            db(raw, want)
+        );
+        assert!(db(filtered, want).abs() < 1.0, "{} dB", db(filtered, want));
+    }
+
+    /// `f32` and interleaved input give the frames of the same samples as mono `f64`.
+    #[test]
+    fn f32_and_interleaved_input_analyse_as_their_mono_f64_samples() {
+        let config = AnalysisConfig {
+            sample_rate_hz: 8000,
+            order: 12,
+            high_pass_hz: 60.0,
+            ..AnalysisConfig::default()
+        };
+        let mono: Vec<f32> = signal(8000.0, 1.5, 9).iter().map(|&v| v as f32).collect();
+        // Two channels whose mean is exactly the mono signal.
+        let stereo: Vec<f32> = mono.iter().flat_map(|&v| [v, v]).collect();
+        let mut analyzer = Analyzer::new(config).unwrap();
+        let want = analyzer.analyze(&mono.iter().map(|&v| f64::from(v)).collect::<Vec<_>>());
+        assert_eq!(analyzer.analyze(&mono).frames, want.frames);
+        let mut meter = analyzer.loudness_meter();
+        meter.push(&mono);
+        let loud = meter.finish();
+        assert_eq!(loud, want.loud_level);
+        let mut frames = Vec::new();
+        let mut sink = |hop: FrameHop<'_>| frames.push(hop.frame.clone());
+        let mut stream = analyzer.stream(loud);
+        for block in stereo.chunks(2 * 333) {
+            stream.push_interleaved(block, 2, &mut sink).unwrap();
+        }
+        // A block that is not whole frames is refused, and nothing of it is taken.
+        let err = stream
+            .push_interleaved(&[0.0f32; 3], 2, &mut sink)
+            .unwrap_err();
+        assert!(err.to_string().contains("whole frames"), "{err}");
+        stream.finish(&mut sink);
+        assert_eq!(frames, want.frames);
     }
 }
