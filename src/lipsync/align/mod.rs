@@ -124,6 +124,86 @@ impl PhoneScores {
         self.log_posteriors.len() / PHONES
     }
 
+    /// Scores from a model whose output columns are in its own order — the network of issue 10
+    /// writes silence first, then ARPAbet alphabetically, where [`Phone::ALL`] puts silence
+    /// last. `columns[j]` names column `j` of `rows` (ARPAbet, stress digits ignored; `sil`,
+    /// `sp` or `pau` for silence; [`Phone::from_arpabet`]) and must name each of the 40 phones
+    /// once. `rows`: `frames × 40` natural-log posteriors, as the network gives them (f32).
+    /// `prior_shares`: the share of each phone among the model's training frames, in the same
+    /// column order (e.g. the network's `phone_prior`), stored as natural-log priors for
+    /// [`AlignConfig::prior_weight`]; shares are renormalised to sum to one, and a share of 0
+    /// (a phone never seen in training) is raised to 1e-12 so its log stays finite.
+    pub(crate) fn from_columns(
+        frame_rate_hz: f64,
+        columns: &[&str],
+        rows: &[f32],
+        prior_shares: Option<&[f64]>,
+    ) -> Result<Self> {
+        if columns.len() != PHONES {
+            return Err(Error::invalid(
+                "phone score columns",
+                columns.len(),
+                format!("expected the {PHONES} phones"),
+            ));
+        }
+        // target[j]: the column of Phone::ALL that model column j fills.
+        let mut target = [0usize; PHONES];
+        let mut seen = [false; PHONES];
+        for (j, name) in columns.iter().enumerate() {
+            let Some(phone) = Phone::from_arpabet(name) else {
+                return Err(Error::invalid(
+                    "phone score column",
+                    name,
+                    format!("column {j}: expected an ARPAbet phone or sil"),
+                ));
+            };
+            if std::mem::replace(&mut seen[phone.index()], true) {
+                return Err(Error::invalid(
+                    "phone score column",
+                    name,
+                    format!("column {j}: {phone} is named twice"),
+                ));
+            }
+            target[j] = phone.index();
+        }
+        if rows.len() % PHONES != 0 {
+            return Err(Error::invalid(
+                "phone score matrix length",
+                rows.len(),
+                format!("expected a multiple of {PHONES} (frames × phones)"),
+            ));
+        }
+        let mut log_posteriors = vec![0.0; rows.len()];
+        for (out, row) in log_posteriors
+            .chunks_exact_mut(PHONES)
+            .zip(rows.chunks_exact(PHONES))
+        {
+            for (j, &v) in row.iter().enumerate() {
+                out[target[j]] = f64::from(v);
+            }
+        }
+        let mut scores = PhoneScores::new(frame_rate_hz, log_posteriors)?;
+        if let Some(shares) = prior_shares {
+            let total: f64 = shares.iter().sum();
+            if shares.len() != PHONES
+                || !(total.is_finite() && total > 0.0)
+                || shares.iter().any(|v| !(v.is_finite() && *v >= 0.0))
+            {
+                return Err(Error::invalid(
+                    "phone priors",
+                    format!("{} values summing to {total}", shares.len()),
+                    format!("expected {PHONES} non-negative shares with a positive sum"),
+                ));
+            }
+            let mut log_priors = [0.0; PHONES];
+            for (j, &v) in shares.iter().enumerate() {
+                log_priors[target[j]] = (v / total).max(1e-12).ln();
+            }
+            scores.log_priors = Some(log_priors);
+        }
+        Ok(scores)
+    }
+
     /// The 40 log posteriors of frame `t`.
     pub(crate) fn row(&self, t: usize) -> &[f64] {
         &self.log_posteriors[t * PHONES..(t + 1) * PHONES]

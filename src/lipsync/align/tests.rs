@@ -702,6 +702,59 @@ fn bad_input_gives_an_error_or_a_degraded_alignment_with_a_note() {
     assert!(a.notes.iter().any(|n| n.contains("were skipped")));
 }
 
+/// A model's own column order (the network's: silence first, then ARPAbet) is put into
+/// [`Phone::ALL`] order, values and priors alike; a wrong column list is an error naming it.
+#[test]
+fn scores_in_a_models_column_order_are_reordered() {
+    // The network of issue 10 (src/lipsync/phones.rs on its branch): sil, then alphabetical.
+    let mut columns: Vec<&str> = vec!["sil"];
+    columns.extend(Phone::ALL.iter().map(|p| p.name()).filter(|p| *p != "sil"));
+    let frames = 3;
+    // Value of frame t, column j: t * 100 + j, so every cell says where it came from.
+    let rows: Vec<f32> = (0..frames * PHONES)
+        .map(|i| -((i / PHONES) as f32 * 100.0 + (i % PHONES) as f32))
+        .collect();
+    let shares: Vec<f64> = (0..PHONES).map(|j| (j + 1) as f64).collect();
+    let s = PhoneScores::from_columns(RATE, &columns, &rows, Some(&shares)).unwrap();
+    assert_eq!(s.frames(), frames);
+    let total: f64 = shares.iter().sum();
+    for (j, name) in columns.iter().enumerate() {
+        let q = Phone::from_arpabet(name).unwrap().index();
+        for t in 0..frames {
+            assert_eq!(
+                s.row(t)[q],
+                -(t as f64 * 100.0 + j as f64),
+                "{name} frame {t}"
+            );
+        }
+        let prior = s.log_priors.unwrap()[q];
+        assert!((prior - ((j + 1) as f64 / total).ln()).abs() < 1e-12);
+    }
+    // Silence: column 0 of the model, the last of Phone::ALL.
+    assert_eq!(s.row(1)[Phone::Sil.index()], -100.0);
+    assert_eq!(s.row(1)[Phone::AA.index()], -101.0);
+    let message = |r: Result<PhoneScores>| r.unwrap_err().to_string();
+    let mut twice = columns.clone();
+    twice[5] = "AA1";
+    assert!(
+        message(PhoneScores::from_columns(RATE, &twice, &rows, None)).contains("AA is named twice")
+    );
+    let mut unknown = columns.clone();
+    unknown[7] = "spn";
+    assert!(message(PhoneScores::from_columns(RATE, &unknown, &rows, None)).contains("column 7"));
+    assert!(PhoneScores::from_columns(RATE, &columns[..39], &rows, None).is_err());
+    assert!(PhoneScores::from_columns(RATE, &columns, &rows[..41], None).is_err());
+    assert!(PhoneScores::from_columns(RATE, &columns, &rows, Some(&shares[..39])).is_err());
+    let mut negative = shares.clone();
+    negative[0] = -1.0;
+    assert!(PhoneScores::from_columns(RATE, &columns, &rows, Some(&negative)).is_err());
+    // A phone never seen in training keeps a finite log prior.
+    let mut zero = shares.clone();
+    zero[3] = 0.0;
+    let s = PhoneScores::from_columns(RATE, &columns, &rows, Some(&zero)).unwrap();
+    assert!(s.log_priors.unwrap().iter().all(|v| v.is_finite()));
+}
+
 /// Dividing the posteriors by the priors (scaled likelihoods) favours the rarer phone where
 /// the posteriors tie.
 #[test]
