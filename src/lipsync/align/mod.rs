@@ -40,7 +40,12 @@
 //! frames/s (`T` = 120 000, `K` = 347) with `W` at its cap of 20 000 states, 2 + 55 + 7 MB; as
 //! measured on such a file with the brief's noisy scores (`W` ≤ 151), 1.9 MB of bounds, 0.2 MB
 //! of checkpoints and 40 kB of back-pointers. The work is two forward passes, `O(T·W)`. See
-//! [`viterbi::SearchStats`] and the speed run in the tests.
+//! [`viterbi::SearchStats`] and the speed run in the tests
+//! (`cargo test --release --lib lipsync::align::tests::speed -- --ignored --nocapture`; median
+//! thread CPU time of 5 runs, 1182 s of synthetic speech, 3100 words, 61 039 states): 0.15 s,
+//! about 8000× real time, with the brief's noisy scores (mean window 68 states) and with
+//! scores where the right phone wins only 35 % of frames (window 84); 0.54 s, 2200×, with
+//! scores unrelated to the text (window 338, peak 1074, 49 words skipped).
 //!
 //! # Output
 //! An [`Alignment`]: every word of the transcript in order, with its span, a confidence and

@@ -411,12 +411,21 @@ fn shared_boundaries(
     config: &AlignConfig,
     seed: u64,
 ) -> SeedResult {
+    shared_boundaries_with(utterances, config, &BRIEF_NOISE, seed)
+}
+
+/// [`shared_boundaries`] with other noise.
+fn shared_boundaries_with(
+    utterances: &[testdata::Utterance],
+    config: &AlignConfig,
+    noise: &Noise,
+    seed: u64,
+) -> SeedResult {
     let mut pooled = Boundaries::default();
     let mut speakers: BTreeMap<String, Boundaries> = BTreeMap::new();
     for (i, u) in utterances.iter().enumerate() {
         let labels = testdata::frame_labels(&u.phones, RATE, u.duration_s);
-        let mut scores =
-            testdata::noisy_scores(&labels, &BRIEF_NOISE, RATE, 1000 * seed + i as u64);
+        let mut scores = testdata::noisy_scores(&labels, noise, RATE, 1000 * seed + i as u64);
         scores.duration_s = u.duration_s;
         let transcript = pronounce(&u.text);
         let a = align_checked(&scores, &transcript, config);
@@ -478,6 +487,66 @@ fn shared_set_word_boundaries_from_noisy_scores() {
     assert!(f20.0 >= 0.97, "pooled within 20 ms {:.3}", f20.0);
     assert!(f50.0 >= 0.98, "pooled within 50 ms {:.3}", f50.0);
     assert!(worst50 >= 0.94, "worst speaker within 50 ms {worst50:.3}");
+}
+
+/// (b, harder) How the shared set's word boundaries degrade as the scores get worse than the
+/// brief's: the right phone winning 50 % and 35 % of frames, blurred ±3 frames (a network
+/// whose posteriors lag and smear). Pooled over the set, mean of three noise seeds, and the
+/// worst speaker; floors a little under what was measured (noise seeds 10-12: 0.986 / 0.994 /
+/// aew 0.963 with the brief's noise; 0.950 / 0.989 / aew 0.963 at 50 %; 0.870 / 0.963 / aew
+/// 0.907 at 35 %, within 20 ms / within 50 ms / worst speaker within 50 ms).
+#[test]
+fn shared_set_word_boundaries_with_noisier_scores() {
+    let Some(dir) = testdata::speech_dir("shared_set_word_boundaries_with_noisier_scores") else {
+        return;
+    };
+    let utterances = testdata::load_utterances(&dir);
+    let config = AlignConfig::default();
+    // (noise, floor within 20 ms, floor within 50 ms pooled, floor within 50 ms worst speaker)
+    let cases = [
+        (BRIEF_NOISE, 0.97, 0.98, 0.94),
+        (
+            Noise {
+                p_correct: 0.5,
+                p_confusable: 0.5,
+                blur: 3,
+            },
+            0.93,
+            0.98,
+            0.94,
+        ),
+        (
+            Noise {
+                p_correct: 0.35,
+                p_confusable: 0.5,
+                blur: 3,
+            },
+            0.84,
+            0.94,
+            0.88,
+        ),
+    ];
+    for (noise, floor20, floor50, floor_worst) in cases {
+        let runs: Vec<SeedResult> = (0..3)
+            .map(|seed| shared_boundaries_with(&utterances, &config, &noise, 10 + seed))
+            .collect();
+        let mean = |f: &dyn Fn(&SeedResult) -> f64| runs.iter().map(f).sum::<f64>() / 3.0;
+        let f20 = mean(&|r| r.0.share_20());
+        let f50 = mean(&|r| r.0.share_50());
+        let (worst, worst_name) = runs[0]
+            .1
+            .keys()
+            .map(|k| (mean(&|r| r.1[k].share_50()), k.clone()))
+            .fold((1.0, String::new()), |a, b| if b.0 < a.0 { b } else { a });
+        eprintln!(
+            "right phone wins {:.0} %, blur ±{}: within 20 ms {f20:.3}, within 50 ms {f50:.3}, worst speaker {worst_name} {worst:.3} (50 ms)",
+            100.0 * noise.p_correct,
+            noise.blur
+        );
+        assert!(f20 >= floor20, "{noise:?}: within 20 ms {f20:.3}");
+        assert!(f50 >= floor50, "{noise:?}: within 50 ms {f50:.3}");
+        assert!(worst >= floor_worst, "{noise:?}: worst speaker {worst:.3}");
+    }
 }
 
 /// Frames whose aligned phone's mouth shape is the label's (the viseme accuracy of the
@@ -890,7 +959,30 @@ fn speed_of_a_20_minute_file() {
         labels.extend_from_slice(&l);
     }
     let seconds = labels.len() as f64 / RATE;
-    let scores = testdata::noisy_scores(&labels, &BRIEF_NOISE, RATE, 1);
+    let harsh = Noise {
+        p_correct: 0.35,
+        p_confusable: 0.5,
+        blur: 3,
+    };
+    // Scores that say nothing of the text: every frame's winner random (the wrong file).
+    let unrelated = Noise {
+        p_correct: 0.0,
+        p_confusable: 0.0,
+        blur: 3,
+    };
+    for (name, noise) in [
+        ("brief's noise", BRIEF_NOISE),
+        ("35 %, ±3 noise", harsh),
+        ("unrelated scores", unrelated),
+    ] {
+        eprintln!("{name}:");
+        speed_run(&text, &labels, seconds, &noise);
+    }
+}
+
+/// One speed measurement of [`speed_of_a_20_minute_file`].
+fn speed_run(text: &str, labels: &[Phone], seconds: f64, noise: &Noise) {
+    let scores = testdata::noisy_scores(labels, noise, RATE, 1);
     let median = |f: &mut dyn FnMut()| {
         f();
         let mut times: Vec<f64> = (0..5)
@@ -904,11 +996,11 @@ fn speed_of_a_20_minute_file() {
         times[2]
     };
     let config = AlignConfig::default();
-    let transcript = pronounce(&text);
+    let transcript = pronounce(text);
     let mut last = None;
     let t_align = median(&mut || last = Some(align(&scores, &transcript, &config).unwrap()));
     let t_text = median(&mut || {
-        std::hint::black_box(pronounce(&text));
+        std::hint::black_box(pronounce(text));
     });
     let a = last.unwrap();
     let s = a.stats;
