@@ -23,6 +23,7 @@
 //! # Ok::<(), lpvox::Error>(())
 //! ```
 
+pub(crate) mod align;
 pub mod augment;
 pub mod calibrate;
 pub mod classes;
