@@ -318,7 +318,34 @@ pub fn classify_network_chunks<F: FrameView>(
     sample_rate_hz: u32,
     net: &Network,
     chunk_frames: usize,
+    each: impl FnMut(&CostMatrix, &[Candidates<PhonemeClass>], &CostMatrix),
+) {
+    classify_network_chunks_with_posteriors(
+        frames,
+        level_db,
+        gated,
+        sample_rate_hz,
+        net,
+        chunk_frames,
+        each,
+        |_| {},
+    );
+}
+
+/// [`classify_network_chunks`], also handing every frame's 40 phone log posteriors (natural
+/// log, [`super::phones::PHONES`] order, interpolated between output frames as the scorer
+/// sees them, before the silence gate) to `posteriors`, frame by frame in order: the scores the
+/// forced aligner reads in transcript mode (issue 11).
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn classify_network_chunks_with_posteriors<F: FrameView>(
+    frames: &mut F,
+    level_db: &[f64],
+    gated: &[bool],
+    sample_rate_hz: u32,
+    net: &Network,
+    chunk_frames: usize,
     mut each: impl FnMut(&CostMatrix, &[Candidates<PhonemeClass>], &CostMatrix),
+    mut posteriors: impl FnMut(&[f32]),
 ) {
     let n = frames.len();
     let dims = net.features.dims();
@@ -375,6 +402,7 @@ pub fn classify_network_chunks<F: FrameView>(
                     *v = (1.0 - w) * x + w * y;
                 }
             }
+            posteriors(&lp);
             let class_row = costs.row_mut(r);
             let shape_row = shapes.row_mut(r);
             scorer.score(&lp, class_row, &mut distance, shape_row);
