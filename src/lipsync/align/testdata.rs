@@ -95,6 +95,44 @@ pub(super) fn frame_labels(spans: &[(f64, f64, Phone)], rate: f64, duration_s: f
     out
 }
 
+/// Labelled phone spans as another speaker's pronunciation of them: each non-silence span is,
+/// with chance `p_substitute`, spoken as a random other non-silence phone, and with chance
+/// `p_delete` not at all (its time goes to the span before it), as an accent or a reduction
+/// departs from the dictionary the transcript is read with (a non-rhotic speaker's missing R, a
+/// reduced vowel). Seeded.
+pub(super) fn perturb_pronunciation(
+    spans: &[(f64, f64, Phone)],
+    p_substitute: f64,
+    p_delete: f64,
+    seed: u64,
+) -> Vec<(f64, f64, Phone)> {
+    let mut rng = rand::rngs::ChaCha8Rng::seed_from_u64(seed);
+    let mut out: Vec<(f64, f64, Phone)> = Vec::with_capacity(spans.len());
+    for &(a, b, phone) in spans {
+        if phone == Phone::Sil {
+            out.push((a, b, phone));
+            continue;
+        }
+        let u = rng.random::<f64>();
+        if u < p_delete {
+            if let Some(last) = out.last_mut() {
+                last.1 = b;
+                continue;
+            }
+            out.push((a, b, phone));
+        } else if u < p_delete + p_substitute {
+            let mut other = phone;
+            while other == phone || other == Phone::Sil {
+                other = Phone::ALL[rng.random_range(0..PHONES)];
+            }
+            out.push((a, b, other));
+        } else {
+            out.push((a, b, phone));
+        }
+    }
+    out
+}
+
 /// A labelled utterance.
 #[derive(Clone, Debug)]
 pub(super) struct Utterance {

@@ -549,6 +549,124 @@ fn shared_set_word_boundaries_with_noisier_scores() {
     }
 }
 
+/// Word boundaries of the shared set spoken with other pronunciations (see
+/// [`shared_set_word_boundaries_with_other_pronunciations`]), noise seed `seed`, pooled.
+fn accent_boundaries(
+    utterances: &[testdata::Utterance],
+    config: &AlignConfig,
+    seed: u64,
+) -> Boundaries {
+    accent_boundaries_with(utterances, config, (0.15, 0.05), seed)
+}
+
+/// [`accent_boundaries`] with `(p_substitute, p_delete)`.
+fn accent_boundaries_with(
+    utterances: &[testdata::Utterance],
+    config: &AlignConfig,
+    (p_substitute, p_delete): (f64, f64),
+    seed: u64,
+) -> Boundaries {
+    let mut b = Boundaries::default();
+    let mut skipped = 0usize;
+    for (i, u) in utterances.iter().enumerate() {
+        let spoken = testdata::perturb_pronunciation(
+            &u.phones,
+            p_substitute,
+            p_delete,
+            500 * seed + i as u64,
+        );
+        let labels = testdata::frame_labels(&spoken, RATE, u.duration_s);
+        let mut scores =
+            testdata::noisy_scores(&labels, &BRIEF_NOISE, RATE, 7000 + 500 * seed + i as u64);
+        scores.duration_s = u.duration_s;
+        let transcript = pronounce(&u.text);
+        let a = align_checked(&scores, &transcript, config);
+        skipped += a.words.iter().filter(|w| w.skipped).count();
+        b.add(&testdata::score_words(&a, &u.words, &|_| true));
+    }
+    if seed == 0 {
+        eprintln!("  (seed 0: {skipped} words skipped)");
+    }
+    b
+}
+
+/// Tuning aid, not a test: the garbage and skip penalties against the brief's noise, other
+/// pronunciations and wrong transcripts, one seed each.
+/// `cargo test --release --lib lipsync::align::tests::penalty_sweep -- --ignored --nocapture`
+#[test]
+#[ignore = "tuning sweep: run with --ignored --nocapture"]
+fn penalty_sweep() {
+    let Some(dir) = testdata::speech_dir("penalty_sweep") else {
+        return;
+    };
+    let utterances = testdata::load_utterances(&dir);
+    for garbage in [2.0, 3.0, 4.0, 6.0] {
+        for skip in [20.0, 40.0] {
+            let config = AlignConfig {
+                garbage_penalty_per_frame: garbage,
+                skip_penalty: skip,
+                ..AlignConfig::default()
+            };
+            let right = shared_boundaries(&utterances, &config, 0).0;
+            let accent = accent_boundaries(&utterances, &config, 0);
+            let w = wrong_transcript_metrics(&utterances, &config, 77);
+            eprintln!(
+                "garbage {garbage} skip {skip}: right text {:.3}/{:.3}, accents {:.3}/{:.3}, wrong text kept words {:.3}/{:.3} (right {:.3}/{:.3}), visemes {:.3} -> {:.3}, wrong words low {:.3}, kept low {:.3}",
+                right.share_20(),
+                right.share_50(),
+                accent.share_20(),
+                accent.share_50(),
+                w.wrong_b.share_20(),
+                w.wrong_b.share_50(),
+                w.right_b.share_20(),
+                w.right_b.share_50(),
+                w.right_v as f64 / w.frames as f64,
+                w.wrong_v as f64 / w.frames as f64,
+                w.replaced_low as f64 / w.replaced_n.max(1) as f64,
+                w.kept_low as f64 / w.kept_n.max(1) as f64,
+            );
+        }
+    }
+}
+
+/// (b, accents) The shared set's labels spoken "otherwise" than the dictionary reads the text
+/// ([`testdata::perturb_pronunciation`]: phones substituted by a random phone, phones dropped),
+/// then the brief's noise: the word boundaries the transcript gives, pooled, mean of three
+/// seeds. Measured: 15 % substituted 0.895 within 20 ms / 0.930 within 50 ms; 5 % dropped
+/// 0.938 / 0.970; both 0.846 / 0.899 (against 0.986 / 0.995 as the dictionary says). A random
+/// substitute with a sharp posterior is the worst case: at a word's edge next to a pause, the
+/// pause and the word's own phone fit its frames equally badly, so the boundary may fall
+/// anywhere in it (and a drop moves the audible start). The penalties barely matter here (the
+/// `penalty_sweep` tuning run: 0.889-0.903 within 50 ms for garbage 2-6 nats a frame, skip
+/// 20-40); a real network's substitute keeps some of the dictionary phone's probability.
+#[test]
+fn shared_set_word_boundaries_with_other_pronunciations() {
+    let Some(dir) = testdata::speech_dir("shared_set_word_boundaries_with_other_pronunciations")
+    else {
+        return;
+    };
+    let utterances = testdata::load_utterances(&dir);
+    let config = AlignConfig::default();
+    for (p, floor20, floor50) in [
+        ((0.15, 0.0), 0.87, 0.91),
+        ((0.0, 0.05), 0.92, 0.95),
+        ((0.15, 0.05), 0.82, 0.88),
+    ] {
+        let pooled: Vec<Boundaries> = (0..3)
+            .map(|seed| accent_boundaries_with(&utterances, &config, p, seed))
+            .collect();
+        let f20 = pooled.iter().map(Boundaries::share_20).sum::<f64>() / 3.0;
+        let f50 = pooled.iter().map(Boundaries::share_50).sum::<f64>() / 3.0;
+        eprintln!(
+            "{:.0} % of phones substituted, {:.0} % dropped, the brief's noise: within 20 ms {f20:.3}, within 50 ms {f50:.3}",
+            100.0 * p.0,
+            100.0 * p.1
+        );
+        assert!(f20 >= floor20, "{p:?}: within 20 ms {f20:.3}");
+        assert!(f50 >= floor50, "{p:?}: within 50 ms {f50:.3}");
+    }
+}
+
 /// Frames whose aligned phone's mouth shape is the label's (the viseme accuracy of the
 /// alignment's phones), counted and total.
 fn viseme_frames(a: &Alignment, labels: &[Phone]) -> (usize, usize) {
