@@ -39,8 +39,8 @@
 //! frames, a window of `W` states and `G` word gaps in it: for a 20-minute file at 100
 //! frames/s (`T` = 120 000, `K` = 347) with `W` at its cap of 20 000 states, 2 + 55 + 7 MB; as
 //! measured on such a file with the brief's noisy scores (`W` ≤ 151), 1.9 MB of bounds, 0.2 MB
-//! of checkpoints and 40 kB of back-pointers. Besides the search: the model, about 40 bytes
-//! and four 8-byte scores per state (61 039 states for 3100 words: 4.4 MB), the path (4 bytes a
+//! of checkpoints and 40 kB of back-pointers. Besides the search: the model, about 48 bytes
+//! and four 8-byte scores per state (61 039 states for 3100 words: 4.9 MB), the path (4 bytes a
 //! frame) and the scores themselves, `T × 40` f64 (38 MB for 20 minutes at 100 frames/s: the
 //! largest item; the caller may drop its own copy once they are built). The work is two
 //! forward passes, `O(T·W)`. See
