@@ -19,8 +19,7 @@ use lpvox::lipsync::train::{
     to_rounded_json, train,
 };
 use lpvox::lipsync::{
-    ClassifierKind, DecoderKind, LipSyncConfig, ReferenceSet, ShapeSet, lipsync_file,
-    lipsync_frames,
+    ClassifierKind, DecoderKind, LipSyncConfig, ReferenceSet, ShapeSet, lipsync_frames,
 };
 
 use crate::batch::{BATCH_HELP, BatchArgs, Outputs};
@@ -279,6 +278,8 @@ pub struct LipsyncArgs {
     pub analysis: AnalysisArgs,
     #[command(flatten)]
     pub batch: BatchArgs,
+    #[command(flatten)]
+    pub text: crate::lipsync_text::TextArgs,
 }
 
 /// `lpvox lipsync`: every input's lip-sync, one output per input.
@@ -324,10 +325,11 @@ pub fn run_lipsync(args: LipsyncArgs) -> Result<ExitCode> {
         args.batch.output_dir.as_deref(),
         outputs,
     )?;
+    let text = args.text.source(&args.inputs, &plan)?;
     Ok(crate::batch::run(&plan, &args.batch, |input, output| {
         // Streamed: the signal is never whole in memory, only what the lip-sync reads of each
-        // analysis frame.
-        let result = lipsync_file(input, analysis_config, &refs, &config)?;
+        // analysis frame (and with text, the network's phone posteriors).
+        let (result, note) = text.lipsync(input, analysis_config, &refs, &config)?;
         let absolute = std::path::absolute(input).unwrap_or_else(|_| input.to_path_buf());
         let info = OutputInfo {
             sound_file: input.to_string_lossy().into_owned(),
@@ -336,7 +338,7 @@ pub fn run_lipsync(args: LipsyncArgs) -> Result<ExitCode> {
         emit_with(output, &[input], |out| {
             render_to(&result, &info, format, out)
         })?;
-        Ok(None)
+        Ok(note)
     }))
 }
 
@@ -832,6 +834,9 @@ pub struct EvalArgs {
     /// Print the report as JSON (the keys of eval_lipsync.py --json, plus per_sex and summary)
     #[arg(long)]
     pub json: bool,
+    /// Transcript mode: lip-sync each file with its words (metadata.tsv's text) and also score the word boundaries against align/<utt>.words.tsv (within 20 and 50 ms)
+    #[arg(long)]
+    pub text: bool,
     /// Add white noise this many dB below the speech to every file scored (robustness)
     #[arg(long = "noise-db", value_name = "SNR")]
     pub noise_db: Option<f64>,
@@ -928,6 +933,11 @@ pub fn run_eval(args: EvalArgs) -> Result<()> {
                 .collect::<lpvox::Result<Vec<_>>>()?
         }
     };
+    if args.text && args.calibrate_seconds.is_some() {
+        bail!("--text and --calibrate-seconds cannot be combined yet");
+    }
+    // --text: the word-boundary counts of every file scored, by speaker (all seeds together).
+    let words = crate::lipsync_text::WordTallies::default();
     let score = |refs: &ReferenceSet,
                  test: &[&PreparedUtterance],
                  pred_dir: Option<&Path>,
@@ -935,7 +945,11 @@ pub fn run_eval(args: EvalArgs) -> Result<()> {
      -> Result<()> {
         let config = args.lipsync.config(refs)?;
         for u in test {
-            let result = lipsync_frames(&u.frames, &u.analysis, u.duration_s, refs, &config)?;
+            let result = if args.text {
+                crate::lipsync_text::eval_with_text(u, refs, &config, &words)?
+            } else {
+                lipsync_frames(&u.frames, &u.analysis, u.duration_s, refs, &config)?
+            };
             report.add_segments(
                 &u.utterance.speaker,
                 &u.utterance.sex,
@@ -1118,12 +1132,16 @@ pub fn run_eval(args: EvalArgs) -> Result<()> {
         bail!("--calibrate-seconds needs --loso");
     }
     if args.json {
-        let value = if reports.len() == 1 {
+        let mut value = if reports.len() == 1 {
             reports[0].to_json()
         } else {
             serde_json::json!({"seeds": reports.iter().map(EvalReport::to_json).collect::<Vec<_>>()})
         };
+        if args.text {
+            value["word_boundaries"] = words.to_json();
+        }
         println!("{}", serde_json::to_string_pretty(&value)?);
+        return Ok(());
     } else if reports.len() == 1 {
         print!("{}", reports[0].table());
     } else {
@@ -1135,6 +1153,10 @@ pub fn run_eval(args: EvalArgs) -> Result<()> {
         print!("{}", pooled.table());
         println!();
         print!("{}", lpvox::lipsync::eval::seed_summary(&reports));
+    }
+    if args.text {
+        println!();
+        print!("{}", words.table());
     }
     Ok(())
 }

@@ -5,6 +5,7 @@ mod batch;
 mod analyze;
 mod common;
 mod lipsync;
+mod lipsync_text;
 mod synth;
 
 use std::process::ExitCode;

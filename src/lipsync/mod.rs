@@ -43,6 +43,8 @@ pub mod nettrain;
 pub mod noise;
 pub mod phones;
 pub mod references;
+pub mod text_eval;
+mod text_mode;
 pub mod tracks;
 pub mod train;
 pub(crate) mod transcript;
@@ -50,6 +52,9 @@ pub(crate) mod transcript;
 pub use classes::{PhonemeClass, Shape, ShapeSet};
 pub use cues::Segment;
 pub use references::ReferenceSet;
+pub use text_mode::{
+    TextLipSync, TextTiming, WordTiming, lipsync_file_with_text, lipsync_frames_with_text,
+};
 pub use tracks::FaceTracks;
 
 use classify::{Candidates, FrameScores, shape_costs_from_classes};
@@ -228,6 +233,9 @@ pub struct LipSyncResult {
     pub mouth_cues: Vec<Segment<Shape>>,
     /// Face tracks, one value per animation frame.
     pub tracks: FaceTracks,
+    /// The words and phones placed by the transcript mode (issue 11); `None` without text
+    /// (and then every output is exactly the lip-sync's without text).
+    pub text: Option<TextTiming>,
 }
 
 fn settings(d: &DecoderSettings, min_frames: usize) -> ViterbiSettings {
@@ -583,119 +591,8 @@ fn decode_frames<F: FrameView + ?Sized>(
         phonemes,
         mouth_cues,
         tracks,
+        text: None,
     }
-}
-
-/// The lip-sync of a line whose words are known (issue 11, transcript mode).
-// Until the CLI's --text / --dialog-file reach it through a public entry point, only the tests
-// call the transcript mode.
-#[allow(dead_code)]
-#[derive(Clone, Debug)]
-pub(crate) struct TextLipSync {
-    /// The lip-sync: its script is the alignment's phones as the thirteen classes, its mouth
-    /// shapes decoded from the network's shape costs plus the alignment's.
-    pub(crate) result: LipSyncResult,
-    /// The words and phones placed; `None` when the text could not be used (see `notes`), and
-    /// `result` is then exactly the lip-sync without text.
-    pub(crate) alignment: Option<align::Alignment>,
-    /// The transcript's and the aligner's notes, and why the text was not used.
-    pub(crate) notes: Vec<String>,
-}
-
-/// [`lipsync_frames`] with the words known: the network's per-frame phone log posteriors
-/// ([`classify::classify_network_chunks_with_posteriors`]) as [`align::PhoneScores`] (columns
-/// put into [`transcript::Phone::ALL`] order, the network's training phone shares as priors),
-/// aligned to `transcript` ([`align::align`]); then every analysis frame's script class is that
-/// of the aligned phone under its centre ([`align::mapping::script_class`]), and the
-/// alignment's shape costs ([`align::mapping::shape_costs_into`] at the animation rate, scaled
-/// to the 1/60 s units of the acoustic shape costs, [`cues::animation_costs`]) are added to the
-/// network's before the shape decoder. A reference set without a network, or a text the aligner
-/// refuses (no words, audio shorter than a pause), gives the lip-sync without text and a note.
-#[allow(clippy::too_many_arguments, dead_code)]
-pub(crate) fn lipsync_frames_with_text(
-    frames: &[Frame],
-    analysis: &AnalysisConfig,
-    duration_s: f64,
-    refs: &ReferenceSet,
-    config: &LipSyncConfig,
-    transcript: &transcript::Transcript,
-    align_config: &align::AlignConfig,
-    shape_settings: &align::mapping::ShapeCostSettings,
-) -> Result<TextLipSync> {
-    let mut notes = transcript.notes.clone();
-    let uses_network = matches!(
-        config.classifier,
-        ClassifierKind::Auto | ClassifierKind::Network
-    );
-    let Some(net) = refs.network.as_ref().filter(|_| uses_network) else {
-        notes.push(
-            "the text was not used: transcript mode needs the network classifier and a reference set with a network"
-                .to_owned(),
-        );
-        return Ok(TextLipSync {
-            result: lipsync_frames(frames, analysis, duration_s, refs, config)?,
-            alignment: None,
-            notes,
-        });
-    };
-    let mut lp = Vec::with_capacity(frames.len() * phones::PHONE_COUNT);
-    let mut classified = classify_frames(
-        &mut { frames },
-        analysis,
-        duration_s,
-        refs,
-        config,
-        Some(&mut lp),
-    )?;
-    let rate = analysis.frame_rate_hz;
-    let mut scores =
-        align::PhoneScores::from_columns(rate, &phones::PHONES, &lp, Some(&net.phone_prior))?;
-    drop(lp);
-    // The file's end, within the span the aligner accepts of the frames' (the last frame
-    // may be partial or the grid a little short of the end).
-    let span_s = scores.frames() as f64 / rate;
-    scores.duration_s = duration_s.clamp(span_s - 0.5 / rate, span_s + 2.0 / rate);
-    let alignment = match align::align(&scores, transcript, align_config) {
-        Ok(a) => a,
-        Err(e) => {
-            notes.push(format!("the text was not used: {e}"));
-            return Ok(TextLipSync {
-                result: decode_frames(frames, classified, analysis, duration_s, config),
-                alignment: None,
-                notes,
-            });
-        }
-    };
-    // The script: the aligned phone under each analysis frame's centre.
-    let sample_rate = f64::from(analysis.sample_rate_hz);
-    let mut span = 0usize;
-    for (t, class) in classified.phonemes.iter_mut().enumerate() {
-        let centre_s = 0.5 * (frames.start_sample(t) + frames.end_sample(t)) as f64 / sample_rate;
-        while span + 1 < alignment.phones.len() && alignment.phones[span].end_s <= centre_s {
-            span += 1;
-        }
-        *class = align::mapping::script_class(alignment.phones[span].phone);
-    }
-    // The mouth shapes: the alignment's costs on top of the network's, per 1/60 s like them.
-    let mut extra = vec![0.0; classified.anim.data.len()];
-    let per_sixtieth = align::mapping::ShapeCostSettings {
-        mismatch_cost: shape_settings.mismatch_cost * 60.0 / config.fps,
-        ..*shape_settings
-    };
-    align::mapping::shape_costs_into(&alignment, config.fps, &per_sixtieth, &mut extra);
-    for (v, e) in classified.anim.data.iter_mut().zip(&extra) {
-        *v += e;
-    }
-    notes.extend(
-        alignment.notes[transcript.notes.len().min(alignment.notes.len())..]
-            .iter()
-            .cloned(),
-    );
-    Ok(TextLipSync {
-        result: decode_frames(frames, classified, analysis, duration_s, config),
-        alignment: Some(alignment),
-        notes,
-    })
 }
 
 /// Each animation frame's level in dB re the file's loud level (mean over its analysis frames).
@@ -758,14 +655,33 @@ pub fn lipsync_file(
     config: &LipSyncConfig,
 ) -> Result<LipSyncResult> {
     config.validate()?;
-    let mut analyzer = Analyzer::new(analysis)?;
+    let (mut frames, duration_s) = stream_frames(path, &analysis, refs, config)?;
+    let classified = classify_frames(&mut frames, &analysis, duration_s, refs, config, None)?;
+    // The decoders read the frames' timing and script values only.
+    frames.release_coefficients();
+    Ok(decode_frames(
+        &frames, classified, &analysis, duration_s, config,
+    ))
+}
+
+/// The streamed front end of [`lipsync_file`] (and of [`lipsync_file_with_text`]): the file
+/// decoded, brought to the analysis rate and analysed a block at a time into a compact
+/// [`FrameTable`] (the network's envelopes, not the coefficients, when the network runs), and
+/// the file's duration in seconds.
+fn stream_frames(
+    path: &std::path::Path,
+    analysis: &AnalysisConfig,
+    refs: &ReferenceSet,
+    config: &LipSyncConfig,
+) -> Result<(FrameTable, f64)> {
+    let mut analyzer = Analyzer::new(*analysis)?;
     let rate = analysis.sample_rate_hz;
     // Only the network reads the frames: keep their envelopes, not their coefficients.
     let network = match config.classifier {
         ClassifierKind::Auto | ClassifierKind::Network => refs.network.as_ref(),
         _ => None,
     };
-    let (info, mut frames) = crate::analysis::analyze_file(
+    let (info, frames) = crate::analysis::analyze_file(
         path,
         &mut analyzer,
         |info| {
@@ -782,12 +698,7 @@ pub fn lipsync_file(
         },
     )?;
     let duration_s = info.input_samples as f64 / f64::from(info.input_sample_rate_hz);
-    let classified = classify_frames(&mut frames, &analysis, duration_s, refs, config, None)?;
-    // The decoders read the frames' timing and script values only.
-    frames.release_coefficients();
-    Ok(decode_frames(
-        &frames, classified, &analysis, duration_s, config,
-    ))
+    Ok((frames, duration_s))
 }
 
 #[cfg(test)]
@@ -796,7 +707,7 @@ mod tests {
 
     /// The built-in set with a network (its own, or an untrained one of the default shape when
     /// it has none): the streaming tests need every classifier.
-    fn with_network() -> ReferenceSet {
+    pub(super) fn with_network() -> ReferenceSet {
         let builtin = ReferenceSet::builtin();
         if builtin.has_network() {
             return builtin.clone();
@@ -856,146 +767,6 @@ mod tests {
                 assert_eq!(streamed, whole, "{classifier:?} {decoder:?}");
             }
         }
-    }
-
-    /// Transcript mode (issue 11) wires the network's posteriors through the aligner into the
-    /// script and the mouth shapes: with the alignment's shape costs made overwhelming, the
-    /// cues are the aligned phones' shapes, and every analysis frame's script class is its
-    /// aligned phone's; a text with no words, or a set without a network, gives exactly the
-    /// lip-sync without text and a note. (The network here is untrained, so this checks the
-    /// plumbing, not accuracy.)
-    #[test]
-    fn transcript_mode_follows_the_alignment() {
-        use crate::lipsync::align::mapping::{ShapeCostSettings, script_class};
-        use crate::lipsync::align::{AlignConfig, Alignment};
-        use crate::lipsync::transcript::pronounce;
-        let path = std::path::Path::new(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/samples/slt-fox-16k-s16.wav"
-        ));
-        let audio = crate::read_audio(path).unwrap();
-        let refs = &with_network();
-        let config = LipSyncConfig {
-            classifier: ClassifierKind::Network,
-            ..LipSyncConfig::default()
-        };
-        let analysis_config = config.analysis_for(refs);
-        let at_rate = crate::audio::resample(&audio, analysis_config.sample_rate_hz).unwrap();
-        let analysis = Analyzer::new(analysis_config)
-            .unwrap()
-            .analyze(&at_rate.samples);
-        let duration_s = audio.duration_s();
-        let frames = &analysis.frames;
-        let text = "The quick brown fox jumps over the lazy dog, then hides in the hat.";
-        let strong = ShapeCostSettings {
-            // Above even the silence gate's unavailable cost (classify::UNAVAILABLE).
-            mismatch_cost: 1e9,
-            weight_by_confidence: false,
-            unmatched_weight: 1.0,
-        };
-        let run_with = |text: &str, refs: &ReferenceSet, config: &LipSyncConfig| {
-            lipsync_frames_with_text(
-                frames,
-                &analysis_config,
-                duration_s,
-                refs,
-                config,
-                &pronounce(text),
-                &AlignConfig::default(),
-                &strong,
-            )
-            .unwrap()
-        };
-        let run = |text: &str, refs: &ReferenceSet| run_with(text, refs, &config);
-        let r = run(text, refs);
-        let a: Alignment = r.alignment.clone().expect("aligned");
-        assert_eq!(a.words.len(), 14);
-        assert!(
-            (a.phones.last().unwrap().end_s - duration_s).abs()
-                < 2.0 / analysis_config.frame_rate_hz
-        );
-        // The script: each analysis frame's class is its aligned phone's.
-        let phone_at = |t_s: f64| {
-            a.phones
-                .iter()
-                .find(|p| p.start_s <= t_s && t_s < p.end_s)
-                .unwrap_or(a.phones.last().unwrap())
-                .phone
-        };
-        let class_at = |t_s: f64| {
-            r.result
-                .phonemes
-                .iter()
-                .find(|s| s.start_s <= t_s && t_s < s.end_s)
-                .unwrap()
-                .value
-        };
-        for f in frames.iter().take(frames.len() - 1) {
-            assert_eq!(
-                class_at(f.time_s),
-                script_class(phone_at(f.time_s)),
-                "{}",
-                f.time_s
-            );
-        }
-        // The cues: the aligned shapes, but for what the cue timing does to them (a minimum
-        // hold of two animation frames, anticipation, stop closures; this untrained network's
-        // phones are mostly the 3-frame minimum, shorter than an animation frame): the cue of
-        // every animation frame is the shape of a phone aligned within a frame and a half of
-        // its centre, and of the phone under its centre on most.
-        let fps = config.fps;
-        let n = animation_frames(duration_s, fps);
-        let (mut near, mut under) = (0, 0);
-        for j in 0..n {
-            let c = (j as f64 + 0.5) / fps;
-            let cue = r
-                .result
-                .mouth_cues
-                .iter()
-                .find(|s| s.start_s <= c && c < s.end_s)
-                .map(|s| s.value)
-                .unwrap();
-            let (a0, a1) = (c - 1.5 / fps, c + 1.5 / fps);
-            if a.phones
-                .iter()
-                .any(|p| p.start_s < a1 && p.end_s > a0 && p.phone.shape() == cue)
-            {
-                near += 1;
-            }
-            if phone_at(c).shape() == cue {
-                under += 1;
-            }
-        }
-        eprintln!(
-            "of {n} animation frames, the cue is a shape aligned within 1.5 frames on {near}, the shape under the centre on {under}"
-        );
-        assert_eq!(near, n);
-        assert!(under as f64 >= 0.85 * n as f64, "{under} of {n}");
-        // Without usable text: the plain lip-sync, and a note saying why.
-        let plain = lipsync_frames(frames, &analysis_config, duration_s, refs, &config).unwrap();
-        let empty = run(" ... ", refs);
-        assert!(empty.alignment.is_none());
-        assert_eq!(empty.result, plain);
-        assert!(
-            empty.notes.iter().any(|n| n.contains("no words")),
-            "{:?}",
-            empty.notes
-        );
-        let no_net = ReferenceSet {
-            network: None,
-            ..refs.clone()
-        };
-        let gmm = LipSyncConfig {
-            classifier: ClassifierKind::Auto,
-            ..config
-        };
-        let r = run_with(text, &no_net, &gmm);
-        assert!(r.alignment.is_none());
-        assert!(r.notes.iter().any(|n| n.contains("needs the network")));
-        assert_eq!(
-            r.result,
-            lipsync_frames(frames, &analysis_config, duration_s, &no_net, &gmm).unwrap()
-        );
     }
 
     proptest::proptest! {

@@ -2,9 +2,12 @@
 //! `{"metadata": {"soundFile", "duration", "sampleRate", "frameRate", "fps"},
 //!   "frames": [{"time", "gain", "error", "voiced", "best", "bestDistance", "second", "secondDistance"}],
 //!   "phonemes": [{"start", "end", "phoneme"}], "mouthCues": [{"start", "end", "value"}],
+//!   "words": [{"start", "end", "word", "confidence"}], "phones": [{"start", "end", "phone"}],
 //!   "tracks": {"fps", "jawOpen": [...], "lipWidth": [...], "lipRounding": [...],
 //!              "lowerLipTuck": [...], "lipClosure": [...]}}`,
-//! one record per line. Times in seconds (6 decimals: boundaries shared by neighbouring
+//! one record per line; `words` and `phones` (ARPAbet, `sil` for a pause) only in the
+//! transcript mode ([`crate::lipsync::TextTiming`]; a word not found in the audio has
+//! `start == end` and confidence 0). Times in seconds (6 decimals: boundaries shared by neighbouring
 //! segments print identically, so the segments tile the file).
 
 use std::fmt::Write as _;
@@ -76,6 +79,28 @@ pub fn write_to(r: &LipSyncResult, info: &OutputInfo, out: &mut dyn Write) -> io
     s.push_str("  ],\n  \"mouthCues\": [\n");
     segments(&mut s, &r.mouth_cues, "value");
     flush_if_full(&mut s, out)?;
+    if let Some(text) = &r.text {
+        s.push_str("  ],\n  \"words\": [\n");
+        for (i, w) in text.words.iter().enumerate() {
+            let _ = write!(
+                s,
+                "    {{\"start\": {}, \"end\": {}, \"word\": {}, \"confidence\": {}}}",
+                number(w.start_s, 6),
+                number(w.end_s, 6),
+                quoted(&w.word),
+                number(w.confidence, 3)
+            );
+            s.push_str(if i + 1 < text.words.len() {
+                ",\n"
+            } else {
+                "\n"
+            });
+            flush_if_full(&mut s, out)?;
+        }
+        s.push_str("  ],\n  \"phones\": [\n");
+        segments(&mut s, &text.phones, "phone");
+        flush_if_full(&mut s, out)?;
+    }
     s.push_str("  ],\n  \"tracks\": {\n");
     let _ = writeln!(s, "    \"fps\": {},", number(r.fps, 6));
     let t = &r.tracks;
