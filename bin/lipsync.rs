@@ -46,6 +46,8 @@ pub enum FormatArg {
     Textgrid,
     /// Face tracks per animation frame
     Csv,
+    /// The words (with --text, --text-file or --text-dir): start,end,word,confidence
+    WordsCsv,
 }
 
 impl FormatArg {
@@ -60,6 +62,7 @@ impl FormatArg {
             FormatArg::Moho => Format::Moho,
             FormatArg::Textgrid => Format::TextGrid,
             FormatArg::Csv => Format::Csv,
+            FormatArg::WordsCsv => Format::WordsCsv,
         }
     }
 }
@@ -326,6 +329,11 @@ pub fn run_lipsync(args: LipsyncArgs) -> Result<ExitCode> {
         outputs,
     )?;
     let text = args.text.source(&args.inputs, &plan)?;
+    if format == Format::WordsCsv && matches!(text, crate::lipsync_text::TextSource::None) {
+        bail!(
+            "-f words-csv writes the words of the transcript mode: give --text, --text-file/-d or --text-dir"
+        );
+    }
     Ok(crate::batch::run(&plan, &args.batch, |input, output| {
         // Streamed: the signal is never whole in memory, only what the lip-sync reads of each
         // analysis frame (and with text, the network's phone posteriors).

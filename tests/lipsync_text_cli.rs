@@ -414,3 +414,48 @@ fn text_dir_gives_each_input_its_text_and_notes_a_missing_one() {
         "not a folder",
     );
 }
+
+#[test]
+fn words_csv_lists_the_json_words() {
+    let dir = tempfile::tempdir().unwrap();
+    let refs = refs_with_network(dir.path());
+    let refs = refs.to_str().unwrap();
+    let input = sample(FOX);
+    let input = input.to_str().unwrap();
+    let v = json(&ok(&["lipsync", input, "--refs", refs, "--text", FOX_TEXT]));
+    let csv = String::from_utf8(
+        ok(&[
+            "lipsync",
+            input,
+            "--refs",
+            refs,
+            "--text",
+            FOX_TEXT,
+            "-f",
+            "words-csv",
+        ])
+        .stdout,
+    )
+    .unwrap();
+    let mut lines = csv.lines();
+    assert_eq!(lines.next(), Some("start,end,word,confidence"));
+    let rows: Vec<(f64, f64, String, f64)> = lines
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            assert_eq!(f.len(), 4, "{l}");
+            (
+                f[0].parse().unwrap(),
+                f[1].parse().unwrap(),
+                f[2].to_owned(),
+                f[3].parse().unwrap(),
+            )
+        })
+        .collect();
+    let from_json = words(&v);
+    assert_eq!(rows.len(), from_json.len());
+    for (c, j) in rows.iter().zip(&from_json) {
+        assert_eq!((c.0, c.1, &c.2), (j.0, j.1, &j.2));
+        assert!((c.3 - j.3).abs() < 1e-9);
+    }
+    one_line_error(&["lipsync", input, "-f", "words-csv"], "--text");
+}

@@ -5,7 +5,7 @@ use std::fmt::Write as _;
 
 use super::number;
 use crate::lipsync::tracks::shapes_per_frame;
-use crate::lipsync::{FaceTracks, Segment, Shape};
+use crate::lipsync::{FaceTracks, Segment, Shape, WordTiming};
 
 /// Header then one row per animation frame.
 pub fn write(tracks: &FaceTracks, cues: &[Segment<Shape>]) -> String {
@@ -23,6 +23,29 @@ pub fn write(tracks: &FaceTracks, cues: &[Segment<Shape>]) -> String {
             number(tracks.lip_rounding[j], 4),
             number(tracks.lower_lip_tuck[j], 4),
             number(tracks.lip_closure[j], 4),
+        );
+    }
+    s
+}
+
+/// The transcript mode's words: a header, then `start,end,word,confidence` per word (seconds
+/// to 6 decimals; a word not found in the audio has start = end and confidence 0). A word
+/// holding a comma or a quote is quoted, its quotes doubled (RFC 4180).
+pub fn words(words: &[WordTiming]) -> String {
+    let mut s = String::from("start,end,word,confidence\n");
+    for w in words {
+        let word = if w.word.contains([',', '"', '\n']) {
+            format!("\"{}\"", w.word.replace('"', "\"\""))
+        } else {
+            w.word.clone()
+        };
+        let _ = writeln!(
+            s,
+            "{},{},{},{}",
+            number(w.start_s, 6),
+            number(w.end_s, 6),
+            word,
+            number(w.confidence, 3)
         );
     }
     s

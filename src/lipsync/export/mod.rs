@@ -32,11 +32,14 @@ pub enum Format {
     TextGrid,
     /// The face tracks, one row per animation frame.
     Csv,
+    /// The transcript mode's words as CSV: `start,end,word,confidence` (header only without
+    /// text).
+    WordsCsv,
 }
 
 impl Format {
     /// Every format with its command-line name.
-    pub const ALL: [(Format, &'static str); 9] = [
+    pub const ALL: [(Format, &'static str); 10] = [
         (Format::Json, "json"),
         (Format::Script, "script"),
         (Format::RhubarbTsv, "rhubarb-tsv"),
@@ -46,6 +49,7 @@ impl Format {
         (Format::Moho, "moho"),
         (Format::TextGrid, "textgrid"),
         (Format::Csv, "csv"),
+        (Format::WordsCsv, "words-csv"),
     ];
 
     /// The command-line name.
@@ -59,8 +63,8 @@ impl Format {
 
     /// The file extension (without the dot) an output in this format gets when lpvox names
     /// the file itself (`lpvox lipsync DIR -O OUT`); [`Format::from_extension`] reads it back,
-    /// except for Rhubarb JSON and Moho, which share `json` and `dat` with lpvox JSON and
-    /// Rhubarb DAT.
+    /// except for Rhubarb JSON, Moho and the words CSV, which share `json`, `dat` and `csv`
+    /// with lpvox JSON, Rhubarb DAT and the tracks CSV.
     pub fn extension(self) -> &'static str {
         match self {
             Format::Json | Format::RhubarbJson => "json",
@@ -69,7 +73,7 @@ impl Format {
             Format::RhubarbXml => "xml",
             Format::RhubarbDat | Format::Moho => "dat",
             Format::TextGrid => "TextGrid",
-            Format::Csv => "csv",
+            Format::Csv | Format::WordsCsv => "csv",
         }
     }
 
@@ -158,6 +162,7 @@ pub fn render_to(
         ),
         Format::TextGrid => textgrid::write(result),
         Format::Csv => csv::write(&result.tracks, &result.mouth_cues),
+        Format::WordsCsv => csv::words(result.text.as_ref().map_or(&[][..], |t| &t.words)),
     };
     out.write_all(text.as_bytes())
 }
@@ -228,6 +233,7 @@ mod tests {
             let expected = match format {
                 Format::RhubarbJson => Format::Json,
                 Format::Moho => Format::RhubarbDat,
+                Format::WordsCsv => Format::Csv,
                 other => other,
             };
             assert_eq!(back, Some(expected), "{format:?}");
