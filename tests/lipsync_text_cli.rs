@@ -11,6 +11,8 @@ use serde_json::Value;
 
 #[path = "support/cli.rs"]
 mod cli;
+#[path = "support/shared.rs"]
+mod shared;
 
 use cli::{lpvox, sample};
 
@@ -458,4 +460,52 @@ fn words_csv_lists_the_json_words() {
         assert!((c.3 - j.3).abs() < 1e-9);
     }
     one_line_error(&["lipsync", input, "-f", "words-csv"], "--text");
+}
+
+/// `lpvox eval --text` lip-syncs each labelled file with its metadata.tsv text and counts its
+/// word boundaries against align/<utt>.words.tsv: two a labelled word, per speaker and pooled,
+/// shares between 0 and 1, the transcript mode's frames scored as without it.
+#[test]
+fn eval_text_counts_every_labelled_word_boundary() {
+    let Some(speech) = shared::speech_dir("eval_text_counts_every_labelled_word_boundary") else {
+        return;
+    };
+    let data = speech.join("cmu-arctic-samples");
+    let dir = tempfile::tempdir().unwrap();
+    let refs = refs_with_network(dir.path());
+    let refs = refs.to_str().unwrap();
+    let data_s = data.to_str().unwrap();
+    let out = ok(&["eval", "--data", data_s, "--refs", refs, "--text", "--json"]);
+    let v = json(&out);
+    let wb = &v["word_boundaries"];
+    let mut labelled = 0;
+    for entry in std::fs::read_dir(data.join("align")).unwrap() {
+        let path = entry.unwrap().path();
+        if path.to_string_lossy().ends_with(".words.tsv") {
+            let text = std::fs::read_to_string(&path).unwrap();
+            labelled += 2 * text
+                .lines()
+                .skip(1)
+                .filter(|l| !l.trim().is_empty())
+                .count();
+        }
+    }
+    assert!(labelled > 50, "{labelled}");
+    assert_eq!(wb["pooled"]["labelled"].as_u64(), Some(labelled as u64));
+    let per = wb["per_speaker"].as_object().unwrap();
+    assert_eq!(per.len(), 2, "{per:?}"); // aew and axb
+    let sum: u64 = per.values().map(|s| s["labelled"].as_u64().unwrap()).sum();
+    assert_eq!(sum, labelled as u64);
+    for key in ["within_20ms", "within_50ms", "precision_50ms"] {
+        let x = wb["pooled"][key].as_f64().unwrap();
+        assert!((0.0..=1.0).contains(&x), "{key}: {x}");
+    }
+    assert!(wb["pooled"]["within_20ms"].as_f64() <= wb["pooled"]["within_50ms"].as_f64());
+    // The frame scores are there as without --text.
+    let plain = json(&ok(&["eval", "--data", data_s, "--refs", refs, "--json"]));
+    assert!(plain.get("word_boundaries").is_none());
+    assert_eq!(
+        v.as_object().unwrap().len(),
+        plain.as_object().unwrap().len() + 1
+    );
 }
