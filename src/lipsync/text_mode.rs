@@ -322,11 +322,13 @@ mod tests {
             );
         }
         // The cues: the aligned shapes, but for what the cue timing does to them (a minimum
-        // hold of two animation frames, anticipation, stop closures; this untrained network's
+        // hold of two animation frames, anticipation, stop closures; an untrained network's
         // phones are mostly the 3-frame minimum, shorter than an animation frame): the cue of
         // every animation frame is the shape of a phone aligned within a frame and a half of
-        // its centre, and of the phone under its centre on most.
+        // its centre (or B for a pause short enough to be a stop closure), and of the phone
+        // under its centre on most.
         let fps = config.fps;
+        let stop_closure_s = refs.network.as_ref().unwrap().decoder.stop_closure_s;
         let n = animation_frames(duration_s, fps);
         let (mut near, mut under) = (0, 0);
         for j in 0..n {
@@ -339,10 +341,16 @@ mod tests {
                 .map(|s| s.value)
                 .unwrap();
             let (a0, a1) = (c - 1.5 / fps, c + 1.5 / fps);
-            if a.phones
-                .iter()
-                .any(|p| p.start_s < a1 && p.end_s > a0 && phone_of(p).shape() == cue)
-            {
+            // The stop-closure rule draws a rest of at most `stop_closure_s` between other
+            // shapes as B (cues::stop_closures); the cue timing may stretch it by a frame.
+            let closure = |p: &Segment<String>| {
+                cue == crate::lipsync::Shape::B
+                    && p.value == "sil"
+                    && p.end_s - p.start_s <= stop_closure_s + 2.0 / fps
+            };
+            if a.phones.iter().any(|p| {
+                p.start_s < a1 && p.end_s > a0 && (phone_of(p).shape() == cue || closure(p))
+            }) {
                 near += 1;
             }
             if phone_of(phone_at(c)).shape() == cue {
