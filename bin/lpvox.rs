@@ -5,6 +5,7 @@ mod batch;
 mod analyze;
 mod common;
 mod lipsync;
+mod lipsync_text;
 #[cfg(feature = "plot")]
 mod plot;
 #[cfg(feature = "plot")]

@@ -23,6 +23,7 @@
 //! # Ok::<(), lpvox::Error>(())
 //! ```
 
+pub(crate) mod align;
 pub mod augment;
 pub mod calibrate;
 pub mod classes;
@@ -42,6 +43,8 @@ pub mod nettrain;
 pub mod noise;
 pub mod phones;
 pub mod references;
+pub mod text_eval;
+mod text_mode;
 pub mod tracks;
 pub mod train;
 pub(crate) mod transcript;
@@ -49,6 +52,9 @@ pub(crate) mod transcript;
 pub use classes::{PhonemeClass, Shape, ShapeSet};
 pub use cues::Segment;
 pub use references::ReferenceSet;
+pub use text_mode::{
+    TextLipSync, TextTiming, WordTiming, lipsync_file_with_text, lipsync_frames_with_text,
+};
 pub use tracks::FaceTracks;
 
 use classify::{Candidates, FrameScores, shape_costs_from_classes};
@@ -227,6 +233,9 @@ pub struct LipSyncResult {
     pub mouth_cues: Vec<Segment<Shape>>,
     /// Face tracks, one value per animation frame.
     pub tracks: FaceTracks,
+    /// The words and phones placed by the transcript mode (issue 11); `None` without text
+    /// (and then every output is exactly the lip-sync's without text).
+    pub text: Option<TextTiming>,
 }
 
 fn settings(d: &DecoderSettings, min_frames: usize) -> ViterbiSettings {
@@ -244,7 +253,7 @@ pub fn lipsync_frames(
     refs: &ReferenceSet,
     config: &LipSyncConfig,
 ) -> Result<LipSyncResult> {
-    let classified = classify_frames(&mut { frames }, analysis, duration_s, refs, config)?;
+    let classified = classify_frames(&mut { frames }, analysis, duration_s, refs, config, None)?;
     Ok(decode_frames(
         frames, classified, analysis, duration_s, config,
     ))
@@ -299,12 +308,16 @@ impl PathDecoder {
 /// class scores handed straight to the phonetic-script decoder (the class score matrix is never
 /// held) and its shape scores kept for the animation-rate decoder. The frames' coefficients
 /// are released as the chunks pass ([`FrameView::release_coefficients_before`]).
+///
+/// With `posteriors`, the network's 40 phone log posteriors of every frame are appended to it
+/// ([`phones::PHONES`] order, `frames × 40`; nothing for the other classifiers).
 fn classify_frames<F: FrameView>(
     frames: &mut F,
     analysis: &AnalysisConfig,
     duration_s: f64,
     refs: &ReferenceSet,
     config: &LipSyncConfig,
+    mut posteriors: Option<&mut Vec<f32>>,
 ) -> Result<Classified> {
     config.validate()?;
     if analysis.sample_rate_hz != refs.analysis.sample_rate_hz {
@@ -383,7 +396,7 @@ fn classify_frames<F: FrameView>(
                 d.silence_gate_db,
                 (d.silence_gate_s * rate).round() as usize,
             );
-            classify::classify_network_chunks(
+            classify::classify_network_chunks_with_posteriors(
                 frames,
                 &level_db,
                 &gated,
@@ -396,6 +409,11 @@ fn classify_frames<F: FrameView>(
                     }
                     candidates.extend_from_slice(cands);
                     push_shapes(shapes);
+                },
+                |lp| {
+                    if let Some(out) = posteriors.as_deref_mut() {
+                        out.extend_from_slice(lp);
+                    }
                 },
             );
             let shape_decoder = DecoderSettings {
@@ -573,6 +591,7 @@ fn decode_frames<F: FrameView + ?Sized>(
         phonemes,
         mouth_cues,
         tracks,
+        text: None,
     }
 }
 
@@ -636,14 +655,33 @@ pub fn lipsync_file(
     config: &LipSyncConfig,
 ) -> Result<LipSyncResult> {
     config.validate()?;
-    let mut analyzer = Analyzer::new(analysis)?;
+    let (mut frames, duration_s) = stream_frames(path, &analysis, refs, config)?;
+    let classified = classify_frames(&mut frames, &analysis, duration_s, refs, config, None)?;
+    // The decoders read the frames' timing and script values only.
+    frames.release_coefficients();
+    Ok(decode_frames(
+        &frames, classified, &analysis, duration_s, config,
+    ))
+}
+
+/// The streamed front end of [`lipsync_file`] (and of [`lipsync_file_with_text`]): the file
+/// decoded, brought to the analysis rate and analysed a block at a time into a compact
+/// [`FrameTable`] (the network's envelopes, not the coefficients, when the network runs), and
+/// the file's duration in seconds.
+fn stream_frames(
+    path: &std::path::Path,
+    analysis: &AnalysisConfig,
+    refs: &ReferenceSet,
+    config: &LipSyncConfig,
+) -> Result<(FrameTable, f64)> {
+    let mut analyzer = Analyzer::new(*analysis)?;
     let rate = analysis.sample_rate_hz;
     // Only the network reads the frames: keep their envelopes, not their coefficients.
     let network = match config.classifier {
         ClassifierKind::Auto | ClassifierKind::Network => refs.network.as_ref(),
         _ => None,
     };
-    let (info, mut frames) = crate::analysis::analyze_file(
+    let (info, frames) = crate::analysis::analyze_file(
         path,
         &mut analyzer,
         |info| {
@@ -660,12 +698,7 @@ pub fn lipsync_file(
         },
     )?;
     let duration_s = info.input_samples as f64 / f64::from(info.input_sample_rate_hz);
-    let classified = classify_frames(&mut frames, &analysis, duration_s, refs, config)?;
-    // The decoders read the frames' timing and script values only.
-    frames.release_coefficients();
-    Ok(decode_frames(
-        &frames, classified, &analysis, duration_s, config,
-    ))
+    Ok((frames, duration_s))
 }
 
 #[cfg(test)]
@@ -674,7 +707,7 @@ mod tests {
 
     /// The built-in set with a network (its own, or an untrained one of the default shape when
     /// it has none): the streaming tests need every classifier.
-    fn with_network() -> ReferenceSet {
+    pub(super) fn with_network() -> ReferenceSet {
         let builtin = ReferenceSet::builtin();
         if builtin.has_network() {
             return builtin.clone();
