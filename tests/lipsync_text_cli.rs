@@ -22,34 +22,13 @@ const FOX_WORDS: [&str; 9] = [
     "the", "quick", "brown", "fox", "jumps", "over", "the", "lazy", "dog",
 ];
 
-/// A reference set like the built-in one with an untrained network of the default shape,
+/// The built-in reference set (which has a trained network),
 /// written to `dir/refs.json`.
 fn refs_with_network(dir: &Path) -> PathBuf {
     use lpvox::lipsync::ReferenceSet;
-    use lpvox::lipsync::envelope::EnvelopeConfig;
-    use lpvox::lipsync::nettrain::{NetSequence, NetTraining, train_network};
-    let builtin = ReferenceSet::builtin();
-    let env = EnvelopeConfig::default();
-    let frames = 64;
-    let seqs = vec![NetSequence {
-        features: (0..frames * env.dims())
-            .map(|i| ((i * 7919) % 101) as f32 / 50.0 - 1.0)
-            .collect(),
-        labels: (0..frames).map(|t| (t % 40) as u8).collect(),
-    }];
-    let training = NetTraining {
-        epochs: 1,
-        ..NetTraining::default()
-    };
-    let net = train_network(&seqs, &env, &[0.0; 24], &training, Default::default()).unwrap();
-    let set = ReferenceSet {
-        network: Some(net),
-        analysis: lpvox::AnalysisConfig {
-            high_pass_hz: 60.0,
-            ..builtin.analysis
-        },
-        ..builtin.clone()
-    };
+    // The built-in set's own network (trained: the words' placement means something).
+    let set = ReferenceSet::builtin();
+    assert!(set.has_network(), "the built-in set has a network");
     let path = dir.join("refs.json");
     std::fs::write(&path, set.to_json()).unwrap();
     path
