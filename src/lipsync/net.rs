@@ -6,7 +6,7 @@
 //! and applies an affine map and a rectifier, so three layers see ±11 frames (±110 ms at
 //! 100 frames/s) with a fraction of the weights a flat window would need. The last layer gives
 //! the phones' logits; the log-softmax is the frame's log posterior. Inference is plain Rust
-//! over chunks of frames ([`super::gemm`]); the weights travel in the reference set as
+//! over chunks of frames (the crate's blocked GEMM); the weights travel in the reference set as
 //! base64 little-endian f32, so a trained set is bit-exact.
 
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
@@ -19,7 +19,7 @@ fn one() -> usize {
     1
 }
 
-/// One spliced affine layer: out[j] = b + Σ_o W_o · in[stride·j + left + o] (left = −the
+/// One spliced affine layer: `out[j] = b + Σ_o W_o · in[stride·j + left + o]` (left = −the
 /// lowest offset), rectified when `relu`. A stride of 2 computes every other frame (frame
 /// subsampling, as Kaldi's TDNNs do above their first layers), halving the cost of the layers
 /// above it.

@@ -5,7 +5,7 @@
 //! Reproducible bit for bit from a seed: the generator is SplitMix64 (Steele, Lea & Flood
 //! 2014), initial weights are Irwin–Hall sums of its uniforms (no libm), the frames are taken in
 //! chunks of consecutive frames in a seeded shuffle, every gradient is summed in a fixed order
-//! on one thread ([`super::gemm`] keeps the order inside the products), and the only
+//! on one thread (the crate's GEMM keeps the order inside the products), and the only
 //! transcendental calls are the softmax's `exp` and the Adam `sqrt` (correctly rounded).
 
 use super::envelope::EnvelopeConfig;

@@ -1,7 +1,7 @@
 //! The full phone set of the shared alignments: the 39 ARPAbet phones without stress (CMUdict)
 //! plus silence. The network classifier scores every one of them per frame; the thirteen
 //! paper classes and the nine mouth shapes are sums of phone posteriors
-//! ([`PHONE_CLASS`], [`PHONE_SHAPE`]).
+//! (`PHONE_CLASS`, `PHONE_SHAPE`).
 
 use super::classes::{PhonemeClass, Shape, normalise_phone};
 
