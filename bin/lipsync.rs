@@ -988,9 +988,25 @@ pub fn run_eval(args: EvalArgs) -> Result<()> {
         score(refs, &test, args.pred_dir.as_deref(), &mut report)?;
         reports.push(report);
     } else {
+        let speakers: std::collections::BTreeSet<String> =
+            utterances.iter().map(|u| u.speaker.clone()).collect();
+        // With every set already in --models-dir nothing is trained, so the (slow) augmented
+        // training pools are not made.
+        let all_cached = args.models_dir.as_ref().is_some_and(|dir| {
+            (1..=args.seeds).all(|seed| {
+                let d = dir.join(format!("seed-{seed}"));
+                if args.loso {
+                    speakers
+                        .iter()
+                        .all(|s| d.join(format!("{s}.json")).is_file())
+                } else {
+                    d.join("all.json").is_file()
+                }
+            })
+        });
         // Training pools: the scored folders' files with their copies (for --loso) and the
         // extra folders' (never scored).
-        let pool = if args.loso {
+        let pool = if args.loso && !all_cached {
             prepare_augmented(
                 &utterances,
                 train_config.analysis,
@@ -1000,7 +1016,7 @@ pub fn run_eval(args: EvalArgs) -> Result<()> {
         } else {
             Vec::new()
         };
-        let extra_utts = if args.train_data.is_empty() {
+        let extra_utts = if args.train_data.is_empty() || all_cached {
             Vec::new()
         } else {
             read_labelled(&args.train_data)?
@@ -1011,8 +1027,6 @@ pub fn run_eval(args: EvalArgs) -> Result<()> {
             args.train_data_augment.unwrap_or(train_config.augment),
             &train_config.augment_kinds,
         )?;
-        let speakers: std::collections::BTreeSet<String> =
-            utterances.iter().map(|u| u.speaker.clone()).collect();
         let names = data_names(if args.loso {
             &args.data
         } else {
