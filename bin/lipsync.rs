@@ -4,20 +4,20 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::{Context, Result, bail};
-use clap::{Args, ValueEnum};
+use clap::Args;
 use lpvox::AnalysisConfig;
-use lpvox::lipsync::augment::AugmentKinds;
-use lpvox::lipsync::calibrate::{CalibrationConfig, calibrate, calibrate_network};
-use lpvox::lipsync::data::read_labelled;
-use lpvox::lipsync::eval::EvalReport;
+use lpvox::lipsync::DecoderSettings;
+use lpvox::lipsync::NetDecoder;
 use lpvox::lipsync::export::{Format, OutputInfo, render, render_to};
-use lpvox::lipsync::net::NetDecoder;
-use lpvox::lipsync::nettrain::{HiddenLayer, NetTraining};
-use lpvox::lipsync::references::DecoderSettings;
-use lpvox::lipsync::train::{
+use lpvox::lipsync::training::AugmentKinds;
+use lpvox::lipsync::training::EvalReport;
+use lpvox::lipsync::training::read_labelled;
+use lpvox::lipsync::training::{
     Adaptation, PreparedUtterance, TrainingConfig, adapt_network, prepare_all, prepare_augmented,
     to_rounded_json, train,
 };
+use lpvox::lipsync::training::{CalibrationConfig, calibrate, calibrate_network};
+use lpvox::lipsync::training::{HiddenLayer, NetTraining};
 use lpvox::lipsync::{
     ClassifierKind, DecoderKind, LipSyncConfig, ReferenceSet, ShapeSet, lipsync_frames,
 };
@@ -25,74 +25,10 @@ use lpvox::lipsync::{
 use crate::batch::{BATCH_HELP, BatchArgs, Outputs};
 use crate::common::{AnalysisArgs, emit, emit_with, extension};
 
-/// Output formats of `lipsync`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum FormatArg {
-    /// lpvox JSON: metadata, frames, phonemes, mouthCues, tracks
-    Json,
-    /// The paper's Fig. 5 script: one line per analysis frame
-    Script,
-    /// Rhubarb TSV (start, shape; closing rest line)
-    RhubarbTsv,
-    /// Rhubarb JSON
-    RhubarbJson,
-    /// Rhubarb XML
-    RhubarbXml,
-    /// Moho switch file with shape letters (Rhubarb -f dat), at --fps
-    RhubarbDat,
-    /// Moho switch file with Preston Blair names (MBP etc E AI O U FV L rest), at --fps
-    Moho,
-    /// Praat TextGrid: phoneme and mouth tiers
-    Textgrid,
-    /// Face tracks per animation frame
-    Csv,
-    /// The words (with --text, --text-file or --text-dir): start,end,word,confidence
-    WordsCsv,
-}
-
-impl FormatArg {
-    fn format(self) -> Format {
-        match self {
-            FormatArg::Json => Format::Json,
-            FormatArg::Script => Format::Script,
-            FormatArg::RhubarbTsv => Format::RhubarbTsv,
-            FormatArg::RhubarbJson => Format::RhubarbJson,
-            FormatArg::RhubarbXml => Format::RhubarbXml,
-            FormatArg::RhubarbDat => Format::RhubarbDat,
-            FormatArg::Moho => Format::Moho,
-            FormatArg::Textgrid => Format::TextGrid,
-            FormatArg::Csv => Format::Csv,
-            FormatArg::WordsCsv => Format::WordsCsv,
-        }
-    }
-}
-
-/// Frame classifiers.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum ClassifierArg {
-    /// The network when the reference set has one, else Gaussian mixtures, else templates
-    Auto,
-    /// The phone network (the built-in set's default)
-    Net,
-    /// Per-class Gaussian mixtures over LPC cepstra (the default set's)
-    Gmm,
-    /// The paper's nearest template (32-point log LPC spectra)
-    Template,
-}
-
-/// Decoders.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum DecoderArg {
-    /// Viterbi with a switching cost and a minimum segment length
-    Viterbi,
-    /// The raw per-frame best (flickers)
-    Frame,
-}
-
 /// Settings shared by `lipsync` and `eval`.
 #[derive(Args, Debug, Clone)]
 #[command(next_help_heading = "Lip-sync")]
-pub struct LipSyncArgs {
+pub struct LipSyncSettingsArgs {
     /// Animation frames per second (12-120); the built-in set analyses at a fixed 100 frames/s (a set without a network at twice this, unless --analysis-fps)
     #[arg(long, value_name = "N", default_value_t = 30.0)]
     pub fps: f64,
@@ -100,11 +36,11 @@ pub struct LipSyncArgs {
     #[arg(long, value_name = "FILE")]
     pub refs: Option<PathBuf>,
     /// Frame classifier
-    #[arg(long, value_enum, default_value_t = ClassifierArg::Auto)]
-    pub classifier: ClassifierArg,
+    #[arg(long, value_enum, default_value = "auto")]
+    pub classifier: ClassifierKind,
     /// Decoder
-    #[arg(long, value_enum, default_value_t = DecoderArg::Viterbi)]
-    pub decoder: DecoderArg,
+    #[arg(long, value_enum, default_value = "viterbi")]
+    pub decoder: DecoderKind,
     /// Extended shapes to use besides A-F, like Rhubarb's --extendedShapes ("" = basic only)
     #[arg(long = "extended-shapes", value_name = "GHX", default_value = "GHX")]
     pub extended_shapes: String,
@@ -125,21 +61,10 @@ pub struct LipSyncArgs {
     pub shape_switch_cost: Option<f64>,
 }
 
-impl LipSyncArgs {
+impl LipSyncSettingsArgs {
     pub fn config(&self, refs: &ReferenceSet) -> Result<LipSyncConfig> {
         let shapes: ShapeSet = self.extended_shapes.parse()?;
-        if !(self.anticipation_ms.is_finite() && (0.0..=500.0).contains(&self.anticipation_ms)) {
-            bail!(
-                "invalid anticipation {} ms: expected 0-500",
-                self.anticipation_ms
-            );
-        }
-        let classifier = match self.classifier {
-            ClassifierArg::Auto => ClassifierKind::Auto,
-            ClassifierArg::Net => ClassifierKind::Network,
-            ClassifierArg::Gmm => ClassifierKind::Mixture,
-            ClassifierArg::Template => ClassifierKind::Template,
-        };
+        let classifier = self.classifier;
         // Decoder overrides start from the settings the chosen model carries.
         let use_net = match classifier {
             ClassifierKind::Network => true,
@@ -173,16 +98,6 @@ impl LipSyncArgs {
                 lpvox::lipsync::TEMPLATE_DECODER,
             ),
         };
-        if let Some(x) = self.switch_cost.or(self.shape_switch_cost) {
-            if !(x.is_finite() && x >= 0.0) {
-                bail!("invalid switch cost {x}: expected a number >= 0");
-            }
-        }
-        if let Some(n) = self.min_segment {
-            if !(1..=100).contains(&n) {
-                bail!("invalid minimum segment {n}: expected 1-100 analysis frames");
-            }
-        }
         let phoneme_decoder =
             (self.switch_cost.is_some() || self.min_segment.is_some()).then(|| DecoderSettings {
                 switch_cost: self.switch_cost.unwrap_or(base_phoneme.switch_cost),
@@ -196,10 +111,7 @@ impl LipSyncArgs {
         let config = LipSyncConfig {
             fps: self.fps,
             classifier,
-            decoder: match self.decoder {
-                DecoderArg::Viterbi => DecoderKind::Viterbi,
-                DecoderArg::Frame => DecoderKind::Frame,
-            },
+            decoder: self.decoder,
             shapes,
             min_hold_frames: self.min_hold,
             anticipation_s: self.anticipation_ms / 1000.0,
@@ -263,7 +175,7 @@ pub fn overlay(args: &AnalysisArgs, base: AnalysisConfig) -> Result<AnalysisConf
 /// Make a timed phonetic script, mouth cues and face tracks from speech
 #[derive(Args, Debug)]
 #[command(after_long_help = BATCH_HELP)]
-pub struct LipsyncArgs {
+pub struct LipSyncArgs {
     /// Input audio files (WAV, FLAC, Ogg Vorbis, MP3) and folders (with -O)
     #[arg(required = true, value_name = "INPUT")]
     pub inputs: Vec<PathBuf>,
@@ -272,9 +184,9 @@ pub struct LipsyncArgs {
     pub output: Option<PathBuf>,
     /// Output format [default: from the output's extension, else json]
     #[arg(short = 'f', long, value_enum)]
-    pub format: Option<FormatArg>,
+    pub format: Option<Format>,
     #[command(flatten)]
-    pub lipsync: LipSyncArgs,
+    pub lipsync: LipSyncSettingsArgs,
     #[command(flatten)]
     pub decoder: NetDecoderArgs,
     #[command(flatten)]
@@ -302,7 +214,7 @@ fn return_freed_blocks_to_the_os() {
     }
 }
 
-pub fn run_lipsync(args: LipsyncArgs) -> Result<ExitCode> {
+pub fn run_lipsync(args: LipSyncArgs) -> Result<ExitCode> {
     return_freed_blocks_to_the_os();
     let mut refs = load_refs(args.lipsync.refs.as_deref())?;
     if refs.has_network() {
@@ -312,7 +224,7 @@ pub fn run_lipsync(args: LipsyncArgs) -> Result<ExitCode> {
     let analysis_config = overlay(&args.analysis, config.analysis_for(&refs))?;
     lpvox::Analyzer::new(analysis_config)?; // a bad configuration fails once, before any file
     let format = match args.format {
-        Some(f) => f.format(),
+        Some(f) => f,
         None => extension(args.output.as_ref())
             .and_then(|e| Format::from_extension(&e))
             .unwrap_or(Format::Json),
@@ -614,21 +526,6 @@ pub struct NetDecoderArgs {
 
 impl NetDecoderArgs {
     fn apply(&self, mut d: NetDecoder) -> Result<NetDecoder> {
-        let check = |name: &str, v: Option<f64>, lo: f64, hi: f64| -> Result<()> {
-            match v {
-                Some(x) if !(x.is_finite() && (lo..=hi).contains(&x)) => {
-                    bail!("invalid {name} {x}: expected {lo}-{hi}")
-                }
-                _ => Ok(()),
-            }
-        };
-        check("shape prior exponent", self.shape_prior_exponent, -2.0, 3.0)?;
-        check("class prior exponent", self.class_prior_exponent, -2.0, 3.0)?;
-        check("closure bias", self.closure_bias, -20.0, 20.0)?;
-        check("silence gate", self.silence_gate_db, 1.0, 120.0)?;
-        check("silence gate length", self.silence_gate_ms, 0.0, 5000.0)?;
-        check("stop closure length", self.stop_closure_ms, 0.0, 1000.0)?;
-        check("shape scale", self.shape_scale, 0.01, 100.0)?;
         if let Some(x) = self.shape_prior_exponent {
             d.shape_prior_exponent = x;
         }
@@ -650,6 +547,7 @@ impl NetDecoderArgs {
         if let Some(x) = self.shape_scale {
             d.shape_scale = x;
         }
+        d.validate()?;
         Ok(d)
     }
 
@@ -854,7 +752,7 @@ pub struct EvalArgs {
     #[command(flatten)]
     pub adapt: AdaptArgs,
     #[command(flatten)]
-    pub lipsync: LipSyncArgs,
+    pub lipsync: LipSyncSettingsArgs,
     #[command(flatten)]
     pub model: ModelArgs,
     #[command(flatten)]
@@ -935,7 +833,7 @@ pub fn run_eval(args: EvalArgs) -> Result<()> {
                 .map(|(i, u)| {
                     let audio = lpvox::read_audio(&u.wav)?;
                     let noisy =
-                        lpvox::lipsync::noise::add_noise(&audio, db, 0.0, 0xe7a1 + i as u64);
+                        lpvox::lipsync::training::add_noise(&audio, db, 0.0, 0xe7a1 + i as u64);
                     PreparedUtterance::from_audio(u, &noisy, &mut analyzer)
                 })
                 .collect::<lpvox::Result<Vec<_>>>()?
@@ -1174,7 +1072,7 @@ pub fn run_eval(args: EvalArgs) -> Result<()> {
         println!("all seeds together:");
         print!("{}", pooled.table());
         println!();
-        print!("{}", lpvox::lipsync::eval::seed_summary(&reports));
+        print!("{}", lpvox::lipsync::training::seed_summary(&reports));
     }
     if args.text {
         println!();

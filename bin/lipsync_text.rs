@@ -5,8 +5,8 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use clap::Args;
 use lpvox::AnalysisConfig;
-use lpvox::lipsync::text_eval::{self, WordBoundaries};
-use lpvox::lipsync::train::PreparedUtterance;
+use lpvox::lipsync::training::PreparedUtterance;
+use lpvox::lipsync::training::{self as text_eval, WordBoundaries};
 use lpvox::lipsync::{
     LipSyncConfig, LipSyncResult, ReferenceSet, lipsync_file, lipsync_file_with_text,
     lipsync_frames_with_text,

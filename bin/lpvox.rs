@@ -29,7 +29,7 @@ struct Cli {
 #[derive(Subcommand, Debug)]
 enum Command {
     Analyze(analyze::AnalyzeArgs),
-    Lipsync(lipsync::LipsyncArgs),
+    Lipsync(lipsync::LipSyncArgs),
     Train(lipsync::TrainArgs),
     Calibrate(lipsync::CalibrateArgs),
     Eval(Box<lipsync::EvalArgs>),

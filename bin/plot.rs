@@ -11,7 +11,7 @@ use lpvox::plot::{ImageFormat, LipSyncSettings, Panels, PlotConfig, Size, plot_f
 
 use crate::batch::{BATCH_HELP, BatchArgs, Outputs};
 use crate::common::{AnalysisArgs, extension};
-use crate::lipsync::{LipSyncArgs, load_refs};
+use crate::lipsync::{LipSyncSettingsArgs, load_refs};
 
 /// Image formats of `plot`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -60,7 +60,7 @@ pub struct PlotArgs {
     pub max_frequency: Option<f64>,
     /// The script, cue and match panels come from this lip-sync (its analysis is its reference set's)
     #[command(flatten)]
-    pub lipsync: LipSyncArgs,
+    pub lipsync: LipSyncSettingsArgs,
     /// The waveform, spectrogram, formant and F0 panels' analysis [default rate: the input's, at most 20000]
     #[command(flatten)]
     pub analysis: AnalysisArgs,

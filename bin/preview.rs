@@ -11,7 +11,7 @@ use lpvox::preview::{PreviewOptions, preview_file};
 
 use crate::batch::{BATCH_HELP, BatchArgs, Outputs};
 use crate::common::AnalysisArgs;
-use crate::lipsync::{LipSyncArgs, load_refs, overlay};
+use crate::lipsync::{LipSyncSettingsArgs, load_refs, overlay};
 
 /// Write an HTML page that plays the recording with an animated mouth, the scrolling script, cues, face tracks and spectrogram (no network needed)
 #[derive(Args, Debug)]
@@ -33,7 +33,7 @@ pub struct PreviewArgs {
     #[arg(long = "link-audio")]
     pub link_audio: bool,
     #[command(flatten)]
-    pub lipsync: LipSyncArgs,
+    pub lipsync: LipSyncSettingsArgs,
     #[command(flatten)]
     pub analysis: AnalysisArgs,
     #[command(flatten)]

@@ -10,10 +10,10 @@
 #[path = "support/shared.rs"]
 mod shared;
 
-use lpvox::lipsync::data::read_labelled;
-use lpvox::lipsync::eval::EvalReport;
-use lpvox::lipsync::nettrain::NetTraining;
-use lpvox::lipsync::train::{
+use lpvox::lipsync::training::EvalReport;
+use lpvox::lipsync::training::NetTraining;
+use lpvox::lipsync::training::read_labelled;
+use lpvox::lipsync::training::{
     PreparedUtterance, TrainingConfig, prepare_all, prepare_augmented, train,
 };
 use lpvox::lipsync::{ClassifierKind, LipSyncConfig, lipsync_frames};

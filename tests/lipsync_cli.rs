@@ -422,10 +422,10 @@ fn calibration_round_trip_picks_each_words_class() {
         .unwrap()
         .analyze(&at_rate.samples);
     let rate = set.analysis.frame_rate_hz;
-    let words = lpvox::lipsync::calibrate::segment_words(
+    let words = lpvox::lipsync::training::segment_words(
         &analysis.frames,
         rate,
-        &lpvox::lipsync::calibrate::CalibrationConfig::default(),
+        &lpvox::lipsync::training::CalibrationConfig::default(),
     );
     assert_eq!(words.len(), 12);
     // With the adapted network and with the speaker's templates, every item's middle half is
@@ -442,7 +442,7 @@ fn calibration_round_trip_picks_each_words_class() {
         let mut misses = Vec::new();
         for (span, (word, class)) in words
             .iter()
-            .zip(lpvox::lipsync::calibrate::CALIBRATION_WORDS)
+            .zip(lpvox::lipsync::training::CALIBRATION_WORDS)
         {
             let (a, b) = (span.first as f64 / rate, span.end as f64 / rate);
             let (a, b) = (a + 0.25 * (b - a), b - 0.25 * (b - a));

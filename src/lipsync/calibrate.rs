@@ -251,7 +251,7 @@ pub fn word_labels(
 
 /// A calibration for a set with a network: `base` with its network adapted to the speaker
 /// (see [`super::train::adapt_network`]) on the calibration items and pauses
-/// ([`word_labels`]), and the speaker's own templates from [`calibrate`] in place of the
+/// (`word_labels`), and the speaker's own templates from `calibrate` in place of the
 /// base set's; the mixtures are left out (they are not adapted).
 pub fn calibrate_network(
     analysis: &Analysis,

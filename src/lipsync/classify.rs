@@ -5,7 +5,7 @@
 use super::classes::{PhonemeClass, Shape};
 use super::decode::CostMatrix;
 use super::envelope::EnvelopeChunks;
-use super::features::{FeatureMatrix, SPECTRUM_POINTS, cepstral_feature_chunks, relative_level_db};
+use super::features::{FeatureMatrix, SPECTRUM_POINTS};
 use super::frames::FrameView;
 use super::gmm::{DiagonalGmm, GmmScorer, GmmScratch, fast_exp, fast_ln};
 use super::net::{NetScorer, NetScratch, Network};
@@ -45,11 +45,12 @@ pub struct FrameScores<L> {
 /// The paper's classifier: Euclidean distance from the frame's 32-point gain-normalised log
 /// LPC spectrum to every template; a class's cost is its nearest template's distance. Frames
 /// more than `silence_db` below the file's loud level are silence by level.
+#[cfg(test)]
 pub fn classify_templates<F: FrameView + ?Sized>(
     frames: &F,
     templates: &TemplateSet,
 ) -> FrameScores<PhonemeClass> {
-    let level_db = relative_level_db(frames);
+    let level_db = super::features::relative_level_db(frames);
     classify_template_range(frames, templates, &level_db, 0..frames.len())
 }
 
@@ -133,42 +134,14 @@ fn template_frame(
     }
 }
 
-/// The mixture classifier: per frame, ln p(x | class) + w ln prior for every class, turned
-/// into a posterior; the decoder cost is −scale × that log score (per-frame constants do not
-/// change a decode), the reported distance −ln posterior.
-pub fn classify_mixtures<F: FrameView + ?Sized, L: Copy>(
-    frames: &F,
-    frame_rate_hz: f64,
-    model: &MixtureModel<L>,
-) -> FrameScores<L> {
-    let mut scores = classify_features(&FeatureMatrix::empty(model.features.dims()), model);
-    let level_db = relative_level_db(frames);
-    cepstral_feature_chunks(
-        &mut { frames },
-        &level_db,
-        frame_rate_hz,
-        &model.features,
-        FEATURE_CHUNK_FRAMES,
-        |_, rows| scores.append(classify_features(rows, model)),
-    );
-    scores
-}
-
-/// Frames of features computed and classified at a time by [`classify_mixtures`] (about 2 MB of
+/// Frames of features computed and classified at a time by the mixture classifier (about 2 MB of
 /// features at the default 36 dimensions; 16 in unit tests, so short files span many chunks).
 pub const FEATURE_CHUNK_FRAMES: usize = if cfg!(test) { 16 } else { 8192 };
 
-impl<L> FrameScores<L> {
-    /// Appends the scores of the frames after these (same labels).
-    pub fn append(&mut self, mut later: FrameScores<L>) {
-        debug_assert_eq!(self.costs.labels, later.costs.labels);
-        self.costs.data.append(&mut later.costs.data);
-        self.candidates.append(&mut later.candidates);
-    }
-}
-
-/// [`classify_mixtures`] on features already computed with the model's feature settings:
-/// several models over the same features share one computation.
+/// The mixture classifier: per frame, ln p(x | class) + w ln prior for every class, turned
+/// into a posterior (the decoder cost is −scale × that log score; the reported distance
+/// −ln posterior), on features already computed with the model's feature settings: several
+/// models over the same features share one computation.
 pub fn classify_features<L: Copy>(
     features: &FeatureMatrix,
     model: &MixtureModel<L>,
@@ -311,28 +284,8 @@ pub fn silence_gate(level_db: &[f64], gate_db: f64, min_frames: usize) -> Vec<bo
 /// (distance −ln posterior among the thirteen classes) and the shape costs, handed to
 /// `each(class costs, candidates, shape costs)`. Frames `gated` are silence and rest. After
 /// each chunk the frames are told which coefficients no later chunk reads.
-pub fn classify_network_chunks<F: FrameView>(
-    frames: &mut F,
-    level_db: &[f64],
-    gated: &[bool],
-    sample_rate_hz: u32,
-    net: &Network,
-    chunk_frames: usize,
-    each: impl FnMut(&CostMatrix, &[Candidates<PhonemeClass>], &CostMatrix),
-) {
-    classify_network_chunks_with_posteriors(
-        frames,
-        level_db,
-        gated,
-        sample_rate_hz,
-        net,
-        chunk_frames,
-        each,
-        |_| {},
-    );
-}
-
-/// [`classify_network_chunks`], also handing every frame's 40 phone log posteriors (natural
+///
+/// Also hands every frame's 40 phone log posteriors (natural
 /// log, [`super::phones::PHONES`] order, interpolated between output frames as the scorer
 /// sees them, before the silence gate) to `posteriors`, frame by frame in order: the scores the
 /// forced aligner reads in transcript mode (issue 11).

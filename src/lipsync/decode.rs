@@ -247,6 +247,7 @@ impl ViterbiStream {
 }
 
 /// Runs of equal labels: (first frame, one past the last frame, label).
+#[cfg(test)]
 pub fn runs(path: &[usize]) -> Vec<(usize, usize, usize)> {
     let mut out: Vec<(usize, usize, usize)> = Vec::new();
     for (t, &label) in path.iter().enumerate() {

@@ -354,11 +354,6 @@ impl<'a> EnvelopeChunks<'a> {
         }
     }
 
-    /// The utterance's (prior-shrunk) mean of the mel bands.
-    pub fn mean(&self) -> &[f64] {
-        &self.mean
-    }
-
     /// Writes the rows of frames `first..end` (clamped into the utterance: frames before its
     /// start repeat frame 0, after its end the last frame) into `out` (`dims` values a row).
     pub fn rows<F: FrameView + ?Sized>(

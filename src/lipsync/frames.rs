@@ -219,6 +219,7 @@ impl FrameTable {
     }
 
     /// The table of `frames` (all of one order, as an analysis makes them).
+    #[cfg(test)]
     pub fn from_frames(frames: &[Frame]) -> Self {
         let order = frames.first().map_or(0, |f| f.coefficients.len());
         let mut table = FrameTable::with_capacity(order, frames.len());

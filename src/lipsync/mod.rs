@@ -6,10 +6,10 @@
 //! Rhubarb / Preston Blair mouth shapes (A–H, X) and timed for animation.
 //!
 //! Two classifiers share the same LPC analysis:
-//! * the paper's nearest-template matcher on 32-point log LPC spectra ([`classify::classify_templates`]);
+//! * the paper's nearest-template matcher on 32-point log LPC spectra (`classify::classify_templates`);
 //! * the default: per-class diagonal Gaussian mixtures over LPC cepstra with deltas, log level
 //!   and voicing error, with per-utterance cepstral mean normalisation
-//!   ([`classify::classify_mixtures`]); one model for the thirteen classes, one over the nine
+//!   (`classify::classify_features`); one model for the thirteen classes, one over the nine
 //!   mouth shapes directly (so the half of the frames that are other phones — b d g k l n r t
 //!   w… — are modelled too).
 //!
@@ -24,34 +24,36 @@
 //! ```
 
 pub(crate) mod align;
-pub mod augment;
-pub mod calibrate;
-pub mod classes;
-pub mod classify;
-pub mod cues;
-pub mod data;
-pub mod decode;
-pub mod envelope;
-pub mod eval;
+pub(crate) mod augment;
+pub(crate) mod calibrate;
+pub(crate) mod classes;
+pub(crate) mod classify;
+pub(crate) mod cues;
+pub(crate) mod data;
+pub(crate) mod decode;
+pub(crate) mod envelope;
+pub(crate) mod eval;
 pub mod export;
-pub mod features;
-pub mod frames;
+pub(crate) mod features;
+pub(crate) mod frames;
 mod gemm;
-pub mod gmm;
-pub mod net;
-pub mod nettrain;
-pub mod noise;
-pub mod phones;
-pub mod references;
-pub mod text_eval;
+pub(crate) mod gmm;
+pub(crate) mod net;
+pub(crate) mod nettrain;
+pub(crate) mod noise;
+pub(crate) mod phones;
+pub(crate) mod references;
+pub(crate) mod text_eval;
 mod text_mode;
-pub mod tracks;
-pub mod train;
+pub(crate) mod tracks;
+pub(crate) mod train;
+pub mod training;
 pub(crate) mod transcript;
 
 pub use classes::{PhonemeClass, Shape, ShapeSet};
 pub use cues::Segment;
-pub use references::ReferenceSet;
+pub use net::NetDecoder;
+pub use references::{DecoderSettings, ReferenceSet};
 pub use text_mode::{
     TextLipSync, TextTiming, WordTiming, lipsync_file_with_text, lipsync_frames_with_text,
 };
@@ -61,7 +63,6 @@ use classify::{Candidates, FrameScores, shape_costs_from_classes};
 use cues::{CueTiming, animation_costs, animation_frames, build_cues, frame_segments};
 use decode::{ViterbiSettings, frame_decode, viterbi};
 use frames::{FrameTable, FrameView};
-use references::DecoderSettings;
 
 use crate::analysis::{Analysis, AnalysisConfig, Analyzer, Frame};
 use crate::audio::Audio;
@@ -69,40 +70,44 @@ use crate::error::{Error, Result};
 
 /// Which frame classifier to use.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum ClassifierKind {
     /// The network when the reference set has one, else the mixture models when it has them,
-    /// else the templates.
+    /// else the templates
     #[default]
     Auto,
-    /// The time-delay network over the 40 phones ([`net`]).
+    /// The time-delay network over the 40 phones (the built-in set's)
+    #[cfg_attr(feature = "cli", value(name = "net"))]
     Network,
-    /// Per-class Gaussian mixtures over LPC cepstra.
+    /// Per-class Gaussian mixtures over LPC cepstra
+    #[cfg_attr(feature = "cli", value(name = "gmm"))]
     Mixture,
-    /// The paper's nearest template.
+    /// The paper's nearest template (32-point log LPC spectra)
     Template,
 }
 
-impl ClassifierKind {
-    /// The name used on the command line and in output metadata.
-    pub fn name(self) -> &'static str {
-        match self {
-            ClassifierKind::Auto => "auto",
-            ClassifierKind::Network => "net",
-            ClassifierKind::Mixture => "gmm",
-            ClassifierKind::Template => "template",
-        }
-    }
-}
+crate::names::named_values!(ClassifierKind, "classifier", {
+    Auto => "auto",
+    Network => "net",
+    Mixture => "gmm",
+    Template => "template",
+});
 
 /// How per-frame results become segments.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum DecoderKind {
-    /// Viterbi with a switching cost and a minimum segment length.
+    /// Viterbi with a switching cost and a minimum segment length
     #[default]
     Viterbi,
-    /// The raw per-frame best (flickers; for inspection).
+    /// The raw per-frame best (flickers; for inspection)
     Frame,
 }
+
+crate::names::named_values!(DecoderKind, "decoder", {
+    Viterbi => "viterbi",
+    Frame => "frame",
+});
 
 /// Decoder settings of the template classifier, in units of spectral distance (the
 /// templates carry none of their own). Leave-one-speaker-out on the shared speech, switch costs
@@ -173,9 +178,15 @@ impl LipSyncConfig {
         if !(self.anticipation_s.is_finite() && (0.0..=0.5).contains(&self.anticipation_s)) {
             return Err(Error::invalid(
                 "anticipation",
-                self.anticipation_s,
-                "expected 0-0.5 s",
+                format!("{} ms", self.anticipation_s * 1000.0),
+                "expected 0-500 ms",
             ));
+        }
+        for d in [self.phoneme_decoder, self.shape_decoder]
+            .into_iter()
+            .flatten()
+        {
+            d.validate()?;
         }
         Ok(())
     }
@@ -383,6 +394,7 @@ fn classify_frames<F: FrameView>(
         ClassifierKind::Network => {
             let net = refs.network.as_ref().expect("checked");
             let d = net.decoder;
+            d.validate()?;
             stop_closure_s = d.stop_closure_s;
             let class_decoder = DecoderSettings {
                 acoustic_scale: 1.0,
@@ -704,6 +716,98 @@ fn stream_frames(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The command line's names (clap's, with the `cli` feature) are the enums' own names, so
+    /// `--classifier`, `--decoder` and `-f` parse what `name()` prints and the metadata says.
+    #[cfg(feature = "cli")]
+    #[test]
+    fn command_line_names_are_the_named_values() {
+        use clap::ValueEnum;
+        fn check<T: ValueEnum + Copy + std::fmt::Debug>(all: &[T], name: fn(T) -> &'static str) {
+            assert_eq!(T::value_variants().len(), all.len());
+            for &v in all {
+                let cli = v.to_possible_value().expect("no hidden values");
+                assert_eq!(cli.get_name(), name(v), "{v:?}");
+            }
+        }
+        check(&ClassifierKind::ALL, ClassifierKind::name);
+        check(&DecoderKind::ALL, DecoderKind::name);
+        check(&export::Format::ALL, export::Format::name);
+    }
+
+    /// Every range a flag of `lpvox lipsync` has is checked by the library's configs, so an
+    /// embedder gets the same one-line errors.
+    #[test]
+    fn the_configs_check_every_range() {
+        assert!(LipSyncConfig::default().validate().is_ok());
+        assert!(NetDecoder::default().validate().is_ok());
+        let bad_configs = [
+            LipSyncConfig {
+                anticipation_s: 0.6,
+                ..Default::default()
+            },
+            LipSyncConfig {
+                phoneme_decoder: Some(DecoderSettings {
+                    min_frames: 0,
+                    ..Default::default()
+                }),
+                ..Default::default()
+            },
+            LipSyncConfig {
+                shape_decoder: Some(DecoderSettings {
+                    switch_cost: -1.0,
+                    ..Default::default()
+                }),
+                ..Default::default()
+            },
+            LipSyncConfig {
+                shape_decoder: Some(DecoderSettings {
+                    acoustic_scale: f64::NAN,
+                    ..Default::default()
+                }),
+                ..Default::default()
+            },
+        ];
+        for c in bad_configs {
+            let e = c.validate().expect_err("out of range");
+            assert!(e.to_string().starts_with("invalid "), "{e}");
+        }
+        let bad_decoders = [
+            NetDecoder {
+                closure_bias: 21.0,
+                ..Default::default()
+            },
+            NetDecoder {
+                silence_gate_s: 6.0,
+                ..Default::default()
+            },
+            NetDecoder {
+                stop_closure_s: f64::INFINITY,
+                ..Default::default()
+            },
+            NetDecoder {
+                shape_prior_exponent: -3.0,
+                ..Default::default()
+            },
+            NetDecoder {
+                class_min_frames: 0,
+                ..Default::default()
+            },
+        ];
+        for d in bad_decoders {
+            assert!(d.validate().is_err(), "{d:?}");
+        }
+        // A reference set carrying a bad decoder is refused when used, not obeyed.
+        let mut refs = with_network();
+        refs.network.as_mut().unwrap().decoder.silence_gate_db = 0.0;
+        let frames = Analyzer::new(refs.analysis)
+            .unwrap()
+            .analyze(&vec![0.0f32; 1600])
+            .frames;
+        let e = lipsync_frames(&frames, &refs.analysis, 0.1, &refs, &Default::default())
+            .expect_err("a 0 dB silence gate");
+        assert!(e.to_string().contains("silence gate"), "{e}");
+    }
 
     /// The built-in set with a network (its own, or an untrained one of the default shape when
     /// it has none): the streaming tests need every classifier.

@@ -99,7 +99,7 @@ impl NetLayer {
 }
 
 /// Decoding settings that go with a network: how its phone posteriors become the costs of the
-/// phonetic-script and mouth-shape decoders ([`NetScorer`]), and the level rules.
+/// phonetic-script and mouth-shape decoders (`NetScorer`), and the level rules.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "camelCase", default)]
 pub struct NetDecoder {
@@ -145,6 +145,62 @@ impl Default for NetDecoder {
             silence_gate_s: 0.1,
             stop_closure_s: 0.1,
         }
+    }
+}
+
+impl NetDecoder {
+    /// Checks every field against the ranges `lpvox lipsync` accepts.
+    pub fn validate(&self) -> crate::error::Result<()> {
+        use crate::error::Error;
+        let check = |name: &'static str, v: f64, lo: f64, hi: f64, unit: &str| {
+            if v.is_finite() && (lo..=hi).contains(&v) {
+                Ok(())
+            } else {
+                Err(Error::invalid(name, v, format!("expected {lo}-{hi}{unit}")))
+            }
+        };
+        check(
+            "shape prior exponent",
+            self.shape_prior_exponent,
+            -2.0,
+            3.0,
+            "",
+        )?;
+        check(
+            "class prior exponent",
+            self.class_prior_exponent,
+            -2.0,
+            3.0,
+            "",
+        )?;
+        check("closure bias", self.closure_bias, -20.0, 20.0, "")?;
+        check("silence gate", self.silence_gate_db, 1.0, 120.0, " dB")?;
+        check(
+            "silence gate length (ms)",
+            1000.0 * self.silence_gate_s,
+            0.0,
+            5000.0,
+            " ms",
+        )?;
+        check(
+            "stop closure length (ms)",
+            1000.0 * self.stop_closure_s,
+            0.0,
+            1000.0,
+            " ms",
+        )?;
+        check("shape scale", self.shape_scale, 0.01, 100.0, "")?;
+        check("class scale", self.class_scale, 0.01, 100.0, "")?;
+        check("switch cost", self.class_switch_cost, 0.0, 1e6, "")?;
+        check("shape switch cost", self.shape_switch_cost, 0.0, 1e6, "")?;
+        if !(1..=100).contains(&self.class_min_frames) {
+            return Err(Error::invalid(
+                "minimum segment",
+                self.class_min_frames,
+                "expected 1-100 analysis frames",
+            ));
+        }
+        Ok(())
     }
 }
 

@@ -74,7 +74,7 @@ impl HiddenLayer {
     }
 }
 
-/// Settings of [`train_network`].
+/// Settings of `train_network`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct NetTraining {
     /// Hidden layers. A linear phone layer (offset 0, stride 1) follows.
@@ -192,6 +192,7 @@ struct Buffers {
 
 /// Trains a network on `seqs` (features made with `features`, whose training mean of the mel
 /// bands is `band_prior`).
+#[cfg(test)]
 pub fn train_network(
     seqs: &[NetSequence],
     features: &EnvelopeConfig,

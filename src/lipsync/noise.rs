@@ -25,7 +25,7 @@ pub fn speech_rms(samples: &[f64], sample_rate_hz: u32) -> f64 {
     (powers[..half].iter().sum::<f64>() / half as f64).sqrt()
 }
 
-/// `audio` plus Gaussian noise `snr_db` below its [`speech_rms`], coloured by a one-pole
+/// `audio` plus Gaussian noise `snr_db` below its `speech_rms`, coloured by a one-pole
 /// filter with pole `pole` (0 white, towards 1 ever darker, towards −1 ever brighter; the
 /// noise's power is the same),
 /// from a generator seeded with `seed`.
@@ -50,25 +50,6 @@ pub fn add_noise(audio: &Audio, snr_db: f64, pole: f64, seed: u64) -> Audio {
         samples,
         ..audio.clone()
     }
-}
-
-/// `copies` training copies of `audio`, each with noise of random colour (pole 0–0.95: white to
-/// dark rumble) at a random level 20–50 dB below the speech; deterministic for a given `seed`.
-/// (Bright noise, pole down to −0.9, scored no better leave-one-speaker-out.)
-pub fn noisy_copies(audio: &Audio, copies: usize, seed: u64) -> Vec<Audio> {
-    let mut rng = rand::rngs::ChaCha8Rng::seed_from_u64(seed);
-    (0..copies)
-        .map(|i| {
-            let snr_db = 20.0 + 30.0 * rng.random::<f64>();
-            let pole = 0.95 * rng.random::<f64>();
-            add_noise(
-                audio,
-                snr_db,
-                pole,
-                seed.wrapping_mul(31).wrapping_add(i as u64 + 1),
-            )
-        })
-        .collect()
 }
 
 #[cfg(test)]
@@ -106,6 +87,5 @@ mod tests {
             add_noise(&clean, 30.0, 0.5, 3),
             add_noise(&clean, 30.0, 0.5, 3)
         );
-        assert_eq!(noisy_copies(&clean, 2, 1).len(), 2);
     }
 }

@@ -15,9 +15,6 @@ pub const PHONES: [&str; 40] = [
 /// Number of phones.
 pub const PHONE_COUNT: usize = PHONES.len();
 
-/// Index of silence in [`PHONES`].
-pub const SIL: usize = 0;
-
 /// The index of a phone label (stress digits and case ignored, every spelling of silence is
 /// `sil`), or `None` for a label outside the set (e.g. `spn`, spoken noise).
 pub fn phone_index(label: &str) -> Option<usize> {
@@ -35,11 +32,6 @@ pub fn phone_shape(phone: usize) -> Shape {
     Shape::from_arpabet(PHONES[phone])
 }
 
-/// Whether the phone closes the lips (M, B, P): the closures the cues must show as shape A.
-pub fn is_closure(phone: usize) -> bool {
-    matches!(PHONES[phone], "M" | "B" | "P")
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -55,7 +47,7 @@ mod tests {
             listed.split_whitespace().collect::<Vec<_>>().join(" ")
         );
         assert_eq!(phone_index("AH0"), Some(3));
-        assert_eq!(phone_index("pau"), Some(SIL));
+        assert_eq!(phone_index("pau"), Some(0), "silence is phone 0");
         assert_eq!(phone_index("spn"), None);
         assert_eq!(
             phone_class(phone_index("AO").unwrap()),
@@ -64,9 +56,9 @@ mod tests {
         assert_eq!(phone_class(phone_index("K").unwrap()), None);
         assert_eq!(phone_shape(phone_index("W").unwrap()), Shape::F);
         assert_eq!(phone_shape(phone_index("K").unwrap()), Shape::B);
-        assert_eq!(phone_shape(SIL), Shape::X);
+        assert_eq!(phone_shape(0), Shape::X);
         let closures: Vec<&str> = (0..PHONE_COUNT)
-            .filter(|&p| is_closure(p))
+            .filter(|&p| phone_shape(p) == Shape::A)
             .map(|p| PHONES[p])
             .collect();
         assert_eq!(closures, ["B", "M", "P"]);

@@ -61,7 +61,7 @@ pub struct ClassModel<L> {
     pub mixture: DiagonalGmm,
 }
 
-/// Viterbi settings that go with a model (see [`super::decode`]).
+/// Viterbi settings that go with a model (see `super::decode`).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "camelCase", default)]
 pub struct DecoderSettings {
@@ -83,6 +83,42 @@ impl Default for DecoderSettings {
             min_frames: 2,
             prior_weight: 1.0,
         }
+    }
+}
+
+impl DecoderSettings {
+    /// Checks every field: a finite scale > 0, a finite switching cost ≥ 0, a minimum length
+    /// of 1–100 frames and a finite prior weight.
+    pub fn validate(&self) -> Result<()> {
+        if !(self.acoustic_scale.is_finite() && self.acoustic_scale > 0.0) {
+            return Err(Error::invalid(
+                "decoder scale",
+                self.acoustic_scale,
+                "expected a number > 0",
+            ));
+        }
+        if !(self.switch_cost.is_finite() && self.switch_cost >= 0.0) {
+            return Err(Error::invalid(
+                "switch cost",
+                self.switch_cost,
+                "expected a number >= 0",
+            ));
+        }
+        if !(1..=100).contains(&self.min_frames) {
+            return Err(Error::invalid(
+                "minimum segment",
+                self.min_frames,
+                "expected 1-100 frames",
+            ));
+        }
+        if !self.prior_weight.is_finite() {
+            return Err(Error::invalid(
+                "prior weight",
+                self.prior_weight,
+                "expected a finite number",
+            ));
+        }
+        Ok(())
     }
 }
 
@@ -151,9 +187,9 @@ pub struct TrainingInfo {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "camelCase")]
 pub struct ReferenceSet {
-    /// Always [`FORMAT_TAG`].
+    /// Always `FORMAT_TAG`.
     pub format: String,
-    /// [`FORMAT_VERSION`].
+    /// `FORMAT_VERSION`.
     pub version: u32,
     /// Free text: what the set is and how it was made.
     #[serde(default)]

@@ -128,7 +128,7 @@ pub struct PreparedUtterance {
     pub analysis: AnalysisConfig,
     /// Analysis frames.
     pub frames: Vec<Frame>,
-    /// The phone at each frame's centre, normalised (see [`super::classes::normalise_phone`]).
+    /// The phone at each frame's centre, normalised (see `super::classes::normalise_phone`).
     pub phones: Vec<String>,
 }
 
@@ -193,7 +193,7 @@ pub fn name_seed(u: &Utterance) -> u64 {
 }
 
 /// Reads every utterance and analyses it plus `copies` augmented copies of it
-/// ([`Augmentation::random`] over `kinds`, seeded by the recording's name); the analysis's
+/// (`Augmentation::random` over `kinds`, seeded by the recording's name); the analysis's
 /// input high-pass comes after the transforms, as a recording is heard.
 pub fn prepare_augmented(
     utterances: &[Utterance],

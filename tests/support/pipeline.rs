@@ -214,7 +214,8 @@ fn lipsync(audio: &Audio, selector: Selector) {
         sound_file: "fuzz.wav".into(),
         absolute_sound_file: "/fuzz/fuzz.wav".into(),
     };
-    for (format, name) in Format::ALL {
+    for format in Format::ALL {
+        let name = format.name();
         let text = render(&result, &info, format);
         assert!(!text.is_empty(), "{name}: empty output");
         let lower = text.to_ascii_lowercase();

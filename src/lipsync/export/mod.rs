@@ -13,54 +13,46 @@ use super::LipSyncResult;
 
 /// Output formats.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum Format {
-    /// lpvox JSON: metadata, frames, phonemes, mouth cues, tracks.
+    /// lpvox JSON: metadata, frames, phonemes, mouthCues, tracks
     Json,
-    /// The paper's Fig. 5 script, one line per analysis frame.
+    /// The paper's Fig. 5 script: one line per analysis frame
     Script,
-    /// Rhubarb TSV: `start<TAB>shape` per cue, then the end with the rest shape.
+    /// Rhubarb TSV: start and shape per cue, then the end with the rest shape
     RhubarbTsv,
-    /// Rhubarb JSON.
+    /// Rhubarb JSON
     RhubarbJson,
-    /// Rhubarb XML.
+    /// Rhubarb XML
     RhubarbXml,
-    /// Moho switch file with shape letters (Rhubarb `-f dat`).
+    /// Moho switch file with shape letters (Rhubarb -f dat), at the animation rate
     RhubarbDat,
-    /// Moho switch file with Preston Blair names (Rhubarb `-f dat --datUsePrestonBlair`).
+    /// Moho switch file with Preston Blair names (MBP etc E AI O U FV L rest; Rhubarb -f dat
+    /// --datUsePrestonBlair)
     Moho,
-    /// Praat TextGrid with a phoneme tier and a mouth-shape tier.
+    /// Praat TextGrid: phoneme and mouth tiers (and words and phones with a transcript)
+    #[cfg_attr(feature = "cli", value(name = "textgrid"))]
     TextGrid,
-    /// The face tracks, one row per animation frame.
+    /// The face tracks, one row per animation frame
     Csv,
-    /// The transcript mode's words as CSV: `start,end,word,confidence` (header only without
-    /// text).
+    /// The transcript mode's words: start,end,word,confidence (a header only without text)
     WordsCsv,
 }
 
+crate::names::named_values!(Format, "format", {
+    Json => "json",
+    Script => "script",
+    RhubarbTsv => "rhubarb-tsv",
+    RhubarbJson => "rhubarb-json",
+    RhubarbXml => "rhubarb-xml",
+    RhubarbDat => "rhubarb-dat",
+    Moho => "moho",
+    TextGrid => "textgrid",
+    Csv => "csv",
+    WordsCsv => "words-csv",
+});
+
 impl Format {
-    /// Every format with its command-line name.
-    pub const ALL: [(Format, &'static str); 10] = [
-        (Format::Json, "json"),
-        (Format::Script, "script"),
-        (Format::RhubarbTsv, "rhubarb-tsv"),
-        (Format::RhubarbJson, "rhubarb-json"),
-        (Format::RhubarbXml, "rhubarb-xml"),
-        (Format::RhubarbDat, "rhubarb-dat"),
-        (Format::Moho, "moho"),
-        (Format::TextGrid, "textgrid"),
-        (Format::Csv, "csv"),
-        (Format::WordsCsv, "words-csv"),
-    ];
-
-    /// The command-line name.
-    pub fn name(self) -> &'static str {
-        Format::ALL
-            .iter()
-            .find(|(f, _)| *f == self)
-            .map(|(_, n)| *n)
-            .unwrap_or("json")
-    }
-
     /// The file extension (without the dot) an output in this format gets when lpvox names
     /// the file itself (`lpvox lipsync DIR -O OUT`); [`Format::from_extension`] reads it back,
     /// except for Rhubarb JSON, Moho and the words CSV, which share `json`, `dat` and `csv`
@@ -228,7 +220,7 @@ mod tests {
 
     #[test]
     fn the_extension_a_format_writes_reads_back_as_that_format_or_its_twin() {
-        for (format, _) in Format::ALL {
+        for format in Format::ALL {
             let back = Format::from_extension(&format.extension().to_ascii_lowercase());
             let expected = match format {
                 Format::RhubarbJson => Format::Json,
