@@ -5,20 +5,11 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::Result;
-use clap::{Args, ValueEnum};
+use clap::Args;
 use lpvox::analysis::export::{FrameFormat, FrameMetadata, FrameWriter};
 
 use crate::batch::{BATCH_HELP, BatchArgs, Outputs};
 use crate::common::{AnalysisArgs, extension};
-
-/// Output formats of `analyze`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum Format {
-    /// {"metadata": {...}, "frames": [...]}
-    Json,
-    /// One row per frame, with a header
-    Csv,
-}
 
 /// Analyse speech into LPC frames: gain, errors, voicing, F0, reflection and predictor coefficients
 #[derive(Args, Debug)]
@@ -32,7 +23,7 @@ pub struct AnalyzeArgs {
     pub output: Option<PathBuf>,
     /// Output format [default: from the output's extension, else json]
     #[arg(short = 'f', long, value_enum)]
-    pub format: Option<Format>,
+    pub format: Option<FrameFormat>,
     /// Not an analyze flag: says to use --analysis-fps (`--fps` is the lip-sync's animation rate)
     #[arg(long, hide = true, value_name = "N", allow_hyphen_values = true)]
     pub fps: Option<String>,
@@ -55,14 +46,12 @@ pub fn run(args: AnalyzeArgs) -> Result<ExitCode> {
     }
     let config = args.analysis.config(None)?;
     lpvox::Analyzer::new(config)?; // a bad configuration fails once, before any file
-    let (format, extension) = match args.format {
-        Some(Format::Json) => (FrameFormat::Json, "json"),
-        Some(Format::Csv) => (FrameFormat::Csv, "csv"),
-        None if extension(args.output.as_ref()).as_deref() == Some("csv") => {
-            (FrameFormat::Csv, "csv")
-        }
-        None => (FrameFormat::Json, "json"),
+    let format = match args.format {
+        Some(f) => f,
+        None if extension(args.output.as_ref()).as_deref() == Some("csv") => FrameFormat::Csv,
+        None => FrameFormat::Json,
     };
+    let extension = format.extension();
     let outputs = Outputs {
         command: "analyze",
         extension,

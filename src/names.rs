@@ -77,4 +77,33 @@ mod tests {
         check("reverb", &ReverbKind::ALL);
         assert_eq!(Mix::ALL.map(Mix::name), ["bands", "none"]);
     }
+
+    /// The command line's names (clap's, with the `cli` feature) are the enums' own names, so
+    /// `--classifier`, `--decoder` and both `-f`s parse what `name()` prints and the metadata says.
+    #[cfg(feature = "cli")]
+    #[test]
+    fn command_line_names_are_the_named_values() {
+        use clap::ValueEnum;
+        fn check<T: ValueEnum + Copy + std::fmt::Debug>(all: &[T], name: fn(T) -> &'static str) {
+            assert_eq!(T::value_variants().len(), all.len());
+            for &v in all {
+                let cli = v.to_possible_value().expect("no hidden values");
+                assert_eq!(cli.get_name(), name(v), "{v:?}");
+            }
+        }
+        check(
+            &crate::lipsync::ClassifierKind::ALL,
+            crate::lipsync::ClassifierKind::name,
+        );
+        check(
+            &crate::lipsync::DecoderKind::ALL,
+            crate::lipsync::DecoderKind::name,
+        );
+        check(
+            &crate::lipsync::export::Format::ALL,
+            crate::lipsync::export::Format::name,
+        );
+        use crate::analysis::export::FrameFormat;
+        check(&FrameFormat::ALL, FrameFormat::name);
+    }
 }

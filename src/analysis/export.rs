@@ -9,12 +9,25 @@ use super::{Analysis, Formant, Frame, formants};
 
 /// Output format of [`write_frames`].
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "cli", derive(clap::ValueEnum))]
 pub enum FrameFormat {
-    /// One object `{"metadata": {...}, "frames": [...]}`.
+    /// {"metadata": {...}, "frames": [...]}
     #[default]
     Json,
-    /// One row per frame with a header.
+    /// One row per frame, with a header
     Csv,
+}
+
+crate::names::named_values!(FrameFormat, "analysis format", {
+    Json => "json",
+    Csv => "csv",
+});
+
+impl FrameFormat {
+    /// The file extension (without the dot) of an output in this format.
+    pub fn extension(self) -> &'static str {
+        self.name()
+    }
 }
 
 /// File-level facts written beside the frames.

@@ -506,8 +506,10 @@ fn emphasis_into_predictor(a: &[f64], mu: f64, out: &mut [f64]) {
     out[p] = if p > 0 { -mu * a[p - 1] } else { -mu };
 }
 
-/// The file's loud level: the 99th percentile of frame RMS (robust to a stray click).
-fn loud_level(mut rms: Vec<f64>) -> f64 {
+/// The file's loud level: the 99th percentile of frame RMS (robust to a stray click). The one
+/// definition: the analysis's silence gate ([`Analysis::loud_level`]), the vocoder and the
+/// lip-sync's level features all read it.
+pub(crate) fn loud_level(mut rms: Vec<f64>) -> f64 {
     if rms.is_empty() {
         return 0.0;
     }

@@ -5,7 +5,7 @@
 
 /// The sample layouts hound reads (`Sample::read` for `i32` and `f32`): (bytes per sample, bits).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Layout {
+enum PcmLayout {
     /// (1, 8): unsigned, offset by 128.
     U8,
     /// (2, 16): little-endian signed.
@@ -23,7 +23,7 @@ enum Layout {
 /// How to convert a WAV file's data chunk.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(super) struct PcmFormat {
-    layout: Layout,
+    layout: PcmLayout,
     /// 1 / 2^(bits − 1) for integers, 1 for float.
     scale: f64,
 }
@@ -68,16 +68,16 @@ impl PcmFormat {
         // (WAVE_FORMAT_EXTENSIBLE's valid bits, when given).
         let bits = spec.bits_per_sample;
         let layout = match (spec.sample_format, block_align / channels, bits) {
-            (hound::SampleFormat::Int, 1, 8) => Layout::U8,
-            (hound::SampleFormat::Int, 2, 16) => Layout::I16,
-            (hound::SampleFormat::Int, 3, 24) => Layout::I24,
-            (hound::SampleFormat::Int, 4, 24) => Layout::I24In4,
-            (hound::SampleFormat::Int, 4, 32) => Layout::I32,
-            (hound::SampleFormat::Float, 4, 32) => Layout::F32,
+            (hound::SampleFormat::Int, 1, 8) => PcmLayout::U8,
+            (hound::SampleFormat::Int, 2, 16) => PcmLayout::I16,
+            (hound::SampleFormat::Int, 3, 24) => PcmLayout::I24,
+            (hound::SampleFormat::Int, 4, 24) => PcmLayout::I24In4,
+            (hound::SampleFormat::Int, 4, 32) => PcmLayout::I32,
+            (hound::SampleFormat::Float, 4, 32) => PcmLayout::F32,
             _ => return None,
         };
         let scale = match layout {
-            Layout::F32 => 1.0,
+            PcmLayout::F32 => 1.0,
             _ => 1.0 / 2f64.powi(i32::from(bits) - 1),
         };
         Some(PcmFormat { layout, scale })
@@ -86,10 +86,10 @@ impl PcmFormat {
     /// Bytes one sample takes.
     pub(super) fn bytes_per_sample(&self) -> usize {
         match self.layout {
-            Layout::U8 => 1,
-            Layout::I16 => 2,
-            Layout::I24 => 3,
-            Layout::I24In4 | Layout::I32 | Layout::F32 => 4,
+            PcmLayout::U8 => 1,
+            PcmLayout::I16 => 2,
+            PcmLayout::I24 => 3,
+            PcmLayout::I24In4 | PcmLayout::I32 | PcmLayout::F32 => 4,
         }
     }
 
@@ -98,27 +98,29 @@ impl PcmFormat {
     pub(super) fn convert(&self, bytes: &[u8], out: &mut Vec<f64>) {
         let scale = self.scale;
         match self.layout {
-            Layout::U8 => out.extend(bytes.iter().map(|&b| f64::from(i32::from(b) - 128) * scale)),
-            Layout::I16 => out.extend(
+            PcmLayout::U8 => {
+                out.extend(bytes.iter().map(|&b| f64::from(i32::from(b) - 128) * scale))
+            }
+            PcmLayout::I16 => out.extend(
                 bytes
                     .chunks_exact(2)
                     .map(|b| f64::from(i16::from_le_bytes([b[0], b[1]])) * scale),
             ),
-            Layout::I24 => out.extend(bytes.chunks_exact(3).map(|b| {
+            PcmLayout::I24 => out.extend(bytes.chunks_exact(3).map(|b| {
                 // Sign-extended from bit 23: the three bytes in the top of an i32, shifted down.
                 f64::from(i32::from_le_bytes([0, b[0], b[1], b[2]]) >> 8) * scale
             })),
-            Layout::I24In4 => out.extend(
+            PcmLayout::I24In4 => out.extend(
                 bytes
                     .chunks_exact(4)
                     .map(|b| f64::from(i32::from_le_bytes([0, b[0], b[1], b[2]]) >> 8) * scale),
             ),
-            Layout::I32 => out.extend(
+            PcmLayout::I32 => out.extend(
                 bytes
                     .chunks_exact(4)
                     .map(|b| f64::from(i32::from_le_bytes([b[0], b[1], b[2], b[3]])) * scale),
             ),
-            Layout::F32 => out.extend(
+            PcmLayout::F32 => out.extend(
                 bytes
                     .chunks_exact(4)
                     .map(|b| f64::from(f32::from_le_bytes([b[0], b[1], b[2], b[3]]))),

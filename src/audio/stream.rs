@@ -22,7 +22,7 @@ pub struct AudioStream {
     path: PathBuf,
     sample_rate_hz: u32,
     channels: usize,
-    source: Source,
+    source: StreamSource,
     /// Interleaved samples read so far (for error messages).
     read: usize,
     /// Mono samples handed out so far.
@@ -30,7 +30,7 @@ pub struct AudioStream {
     interleaved: Vec<f64>,
 }
 
-enum Source {
+enum StreamSource {
     Wav {
         samples: WavSamples,
         declared: usize,
@@ -136,7 +136,7 @@ impl AudioStream {
                         path: path.into(),
                         sample_rate_hz: spec.sample_rate,
                         channels: usize::from(spec.channels),
-                        source: Source::Wav { samples, declared },
+                        source: StreamSource::Wav { samples, declared },
                         read: 0,
                         delivered: 0,
                         interleaved: Vec::new(),
@@ -170,7 +170,7 @@ impl AudioStream {
             path: path.into(),
             sample_rate_hz: decoder.rate,
             channels: decoder.channels,
-            source: Source::Compressed {
+            source: StreamSource::Compressed {
                 decoder: Box::new(decoder),
                 pending: Vec::new(),
                 position: 0,
@@ -187,7 +187,7 @@ impl AudioStream {
             path: path.into(),
             sample_rate_hz: audio.sample_rate_hz,
             channels: usize::from(audio.source_channels),
-            source: Source::Memory { audio, position: 0 },
+            source: StreamSource::Memory { audio, position: 0 },
             read: 0,
             delivered: 0,
             interleaved: Vec::new(),
@@ -197,8 +197,10 @@ impl AudioStream {
     /// Starts again from the first sample (a second pass over the file).
     pub fn restart(&mut self) -> Result<()> {
         match &mut self.source {
-            Source::Memory { position, .. } => *position = 0,
-            Source::Wav { .. } | Source::Compressed { .. } => *self = Self::open(&self.path)?,
+            StreamSource::Memory { position, .. } => *position = 0,
+            StreamSource::Wav { .. } | StreamSource::Compressed { .. } => {
+                *self = Self::open(&self.path)?
+            }
         }
         self.read = 0;
         self.delivered = 0;
@@ -225,14 +227,14 @@ impl AudioStream {
     pub fn read(&mut self, max_samples: usize, out: &mut Vec<f64>) -> Result<usize> {
         let max_samples = max_samples.max(1);
         let n = match &mut self.source {
-            Source::Memory { audio, position } => {
+            StreamSource::Memory { audio, position } => {
                 let end = (*position + max_samples).min(audio.samples.len());
                 out.extend_from_slice(&audio.samples[*position..end]);
                 let n = end - *position;
                 *position = end;
                 n
             }
-            Source::Compressed {
+            StreamSource::Compressed {
                 decoder,
                 pending,
                 position,
@@ -255,7 +257,7 @@ impl AudioStream {
                 *position = end;
                 n
             }
-            Source::Wav { samples, declared } => {
+            StreamSource::Wav { samples, declared } => {
                 let channels = self.channels;
                 let want = max_samples * channels;
                 self.interleaved.clear();

@@ -132,14 +132,10 @@ impl FeatureMatrix {
     }
 }
 
-/// The file's loud level: the 99th-percentile frame RMS (as the analysis core's silence gate).
+/// The file's loud level from its frames ([`crate::analysis::loud_level`], the figure the
+/// analysis computed as [`crate::Analysis::loud_level`]).
 pub fn loud_level<F: FrameView + ?Sized>(frames: &F) -> f64 {
-    if frames.is_empty() {
-        return 0.0;
-    }
-    let mut rms: Vec<f64> = (0..frames.len()).map(|t| frames.rms(t)).collect();
-    rms.sort_by(f64::total_cmp);
-    rms[((rms.len() - 1) as f64 * 0.99).round() as usize]
+    crate::analysis::loud_level((0..frames.len()).map(|t| frames.rms(t)).collect())
 }
 
 /// Frame level in dB relative to the file's loud level, floored at −100 dB (and −100 dB for
@@ -385,6 +381,25 @@ mod tests {
     use crate::analysis::Frame;
     use crate::analysis::levinson::reflection_to_lpc;
     use rand::{RngExt, SeedableRng};
+
+    /// The lip-sync's loud level is the analysis's own figure, to the bit, at the built-in
+    /// set's settings and at the analysis defaults (with and without the input high-pass).
+    #[test]
+    fn the_loud_level_is_the_analysis_figure() {
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/samples/slt-fox-16k-s16.wav");
+        let audio = crate::read_audio(path).unwrap();
+        for config in [
+            crate::lipsync::ReferenceSet::builtin().analysis,
+            crate::AnalysisConfig::for_rate(16_000),
+        ] {
+            let analysis = crate::analysis::analyze(&audio, config).unwrap();
+            assert!(analysis.loud_level > 1e-3, "{}", analysis.loud_level);
+            assert_eq!(
+                loud_level(analysis.frames.as_slice()).to_bits(),
+                analysis.loud_level.to_bits()
+            );
+        }
+    }
 
     #[test]
     fn cepstrum_recursion_matches_the_log_spectrum_cosine_series() {

@@ -717,24 +717,6 @@ fn stream_frames(
 mod tests {
     use super::*;
 
-    /// The command line's names (clap's, with the `cli` feature) are the enums' own names, so
-    /// `--classifier`, `--decoder` and `-f` parse what `name()` prints and the metadata says.
-    #[cfg(feature = "cli")]
-    #[test]
-    fn command_line_names_are_the_named_values() {
-        use clap::ValueEnum;
-        fn check<T: ValueEnum + Copy + std::fmt::Debug>(all: &[T], name: fn(T) -> &'static str) {
-            assert_eq!(T::value_variants().len(), all.len());
-            for &v in all {
-                let cli = v.to_possible_value().expect("no hidden values");
-                assert_eq!(cli.get_name(), name(v), "{v:?}");
-            }
-        }
-        check(&ClassifierKind::ALL, ClassifierKind::name);
-        check(&DecoderKind::ALL, DecoderKind::name);
-        check(&export::Format::ALL, export::Format::name);
-    }
-
     /// Every range a flag of `lpvox lipsync` has is checked by the library's configs, so an
     /// embedder gets the same one-line errors.
     #[test]

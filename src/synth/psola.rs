@@ -345,7 +345,7 @@ pub(crate) fn overlap_add_with_positions(
     let mut position = vec![0.0; len];
     let mut weight = vec![0.0; len];
     let mut ola = OverlapAdd::new();
-    while let Next::Segment(segment, next) =
+    while let Next::Grain(segment, next) =
         ola.next(marks, 0, true, len, true, rate_hz, tempo, |p| {
             Some(period_scale(p))
         })
@@ -382,7 +382,7 @@ pub(crate) struct OverlapAdd {
 /// What [`OverlapAdd::next`] found.
 pub(crate) enum Next {
     /// The next synthesis mark's segment, and the state after it.
-    Segment(Segment, OverlapAdd),
+    Grain(Grain, OverlapAdd),
     /// It needs a mark, a period scale or output samples not known yet.
     Wait,
     /// Every synthesis mark is laid.
@@ -392,7 +392,7 @@ pub(crate) enum Next {
 /// One period of residual to add: the residual around `centre` under a Hann window rising over
 /// `halves.0` samples and falling over `halves.1`, times `gain`, centred at output time `at`.
 #[derive(Clone, Copy, Debug)]
-pub(crate) struct Segment {
+pub(crate) struct Grain {
     pub(crate) centre: f64,
     pub(crate) halves: (f64, f64),
     pub(crate) at: f64,
@@ -480,7 +480,7 @@ impl OverlapAdd {
             // The output period is the analysis period after this mark, rescaled; 1/√scale
             // keeps the power with more or fewer periods per second.
             next.t = t + right / scale;
-            Segment {
+            Grain {
                 centre: mark.position,
                 halves,
                 at: t,
@@ -488,7 +488,7 @@ impl OverlapAdd {
             }
         } else {
             next.t = t + right;
-            Segment {
+            Grain {
                 centre: mark.position,
                 halves,
                 at: t,
@@ -498,7 +498,7 @@ impl OverlapAdd {
         next.used = Some(j);
         next.previous_voiced = mark.voiced;
         next.last_t = t;
-        Next::Segment(segment, next)
+        Next::Grain(segment, next)
     }
 }
 
@@ -529,12 +529,12 @@ impl SourceSums<'_> {
 pub(crate) fn add_segment(
     residual: &[f64],
     residual_base: usize,
-    segment: &Segment,
+    segment: &Grain,
     out: &mut [f64],
     source: &mut SourceSums<'_>,
     out_base: usize,
 ) -> usize {
-    let Segment {
+    let Grain {
         centre,
         halves: (left, right),
         at,

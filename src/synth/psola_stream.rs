@@ -172,7 +172,7 @@ impl PsolaStream {
             match next {
                 Next::Done => self.done = true,
                 Next::Wait => break,
-                Next::Segment(segment, state) => {
+                Next::Grain(segment, state) => {
                     // Every residual sample the window reads (and the one after, for the
                     // interpolation) must be final.
                     if !finished && segment.centre + segment.halves.1 + 2.0 > residual_end as f64 {

@@ -315,14 +315,14 @@ impl Graph {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::lipsync::transcript::{Source, Word};
+    use crate::lipsync::transcript::{PronunciationSource, Word};
 
     fn word(text: &str, prons: &[&[Phone]]) -> Word {
         Word {
             text: text.to_owned(),
             span: 0..text.len(),
             pronunciations: prons.iter().map(|p| p.to_vec()).collect(),
-            source: Source::Dictionary,
+            source: PronunciationSource::Dictionary,
         }
     }
 

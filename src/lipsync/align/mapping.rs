@@ -3,7 +3,9 @@
 
 use super::{AlignedPhone, Alignment};
 use crate::lipsync::classes::{PhonemeClass, Shape};
+#[cfg(test)]
 use crate::lipsync::cues::Segment;
+#[cfg(test)]
 use crate::lipsync::decode::CostMatrix;
 use crate::lipsync::transcript::Phone;
 
@@ -31,6 +33,7 @@ pub(crate) fn script_class(phone: Phone) -> PhonemeClass {
 
 /// The phone spans as the thirteen-class script ([`script_class`]), runs of one class merged;
 /// covers what the phones cover.
+#[cfg(test)]
 pub(crate) fn class_segments(alignment: &Alignment) -> Vec<Segment<PhonemeClass>> {
     let mut out: Vec<Segment<PhonemeClass>> = Vec::with_capacity(alignment.phones.len());
     for p in &alignment.phones {
@@ -117,6 +120,7 @@ pub(crate) fn shape_costs_into(
 }
 
 /// [`shape_costs_into`] for `frames` frames, as a cost matrix for the shape decoder.
+#[cfg(test)]
 pub(crate) fn shape_costs(
     alignment: &Alignment,
     frame_rate_hz: f64,

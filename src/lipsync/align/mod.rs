@@ -58,10 +58,6 @@
 //! the phone spans into the thirteen-class script and into mouth-shape costs for the shape
 //! decoder.
 
-// The lip-sync that calls this is being rewritten (issue 10); until the lead integrates it, the
-// crate itself uses it only in the tests.
-#![allow(dead_code)]
-
 pub(crate) mod graph;
 pub(crate) mod mapping;
 pub(crate) mod viterbi;

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use rand::{RngExt, SeedableRng};
 
 use super::{Alignment, PHONES, PhoneScores};
-use crate::lipsync::transcript::{Phone, Transcript, pronounce};
+use crate::lipsync::transcript::{Phone, pronounce};
 
 /// How noisy scores are made from a label per frame.
 #[derive(Clone, Copy, Debug)]
@@ -136,7 +136,6 @@ pub(super) fn perturb_pronunciation(
 /// A labelled utterance.
 #[derive(Clone, Debug)]
 pub(super) struct Utterance {
-    pub(super) name: String,
     pub(super) speaker: String,
     pub(super) text: String,
     pub(super) duration_s: f64,
@@ -215,7 +214,6 @@ pub(super) fn load_utterances(dir: &Path) -> Vec<Utterance> {
                 })
                 .collect();
             out.push(Utterance {
-                name,
                 speaker,
                 text,
                 duration_s,
@@ -481,9 +479,4 @@ pub(super) fn synthetic(n_words: usize, seed: u64) -> (String, Vec<Phone>, Vec<(
     }
     pause(&mut rng, &mut labels);
     (text, labels, spans)
-}
-
-/// Reads `text` as a transcript.
-pub(super) fn transcript_of(text: &str) -> Transcript {
-    pronounce(text)
 }

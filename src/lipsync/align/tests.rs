@@ -952,7 +952,7 @@ fn prior_division_favours_the_rarer_phone_on_a_tie() {
             text: "uh".to_owned(),
             span: 0..2,
             pronunciations: vec![vec![AH], vec![IH]],
-            source: crate::lipsync::transcript::Source::Dictionary,
+            source: crate::lipsync::transcript::PronunciationSource::Dictionary,
         }],
         notes: vec![],
     };

@@ -79,6 +79,7 @@ pub(crate) struct SearchStats {
 
 impl SearchStats {
     /// Bytes the search held at most beyond the model and the four score vectors.
+    #[cfg(test)]
     pub(crate) fn memory_bytes(&self) -> usize {
         self.bound_bytes + self.checkpoint_bytes + self.back_pointer_bytes
     }

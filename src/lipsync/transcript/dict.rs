@@ -185,6 +185,7 @@ pub(crate) struct Dictionary {
     stream: &'static [u8],
     /// The codes of prefix lengths, word bytes and phones.
     codes: [Huffman; 3],
+    #[cfg_attr(not(test), allow(dead_code))] // the tests walk every entry
     entries: usize,
     /// Bit offset of the first entry of each block.
     blocks: Vec<u32>,
@@ -250,6 +251,7 @@ impl Dictionary {
     }
 
     /// Number of words.
+    #[cfg(test)]
     pub(crate) fn len(&self) -> usize {
         self.entries
     }
@@ -305,6 +307,7 @@ impl Dictionary {
     }
 
     /// Every entry, in byte order of the words: `f(word, pronunciations)`.
+    #[cfg(test)]
     pub(crate) fn for_each(&self, mut f: impl FnMut(&str, Vec<Vec<Phone>>)) {
         let mut c = Cursor { dict: self, bit: 0 };
         let mut buf = [0u8; MAX_WORD_BYTES];

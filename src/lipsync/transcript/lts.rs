@@ -30,8 +30,6 @@ const QUESTION_BYTES: usize = 5;
 pub(crate) struct LetterToSound {
     /// Letters either side that the trees may ask about.
     window: usize,
-    /// Earlier letters whose phones the trees may ask about.
-    previous: usize,
     /// What each class gives: zero, one or two phones.
     classes: Vec<Vec<Phone>>,
     /// Offset in `area` of the tree of each letter a..z.
@@ -47,6 +45,7 @@ pub(crate) fn model() -> &'static LetterToSound {
 
 /// Whether a dictionary word was held out of the model's training: FNV-1a (32-bit) of its
 /// bytes is 0 mod 20, the rule of `scripts/train_lts.py`.
+#[cfg(test)]
 pub(crate) fn is_held_out(word: &str) -> bool {
     let mut h: u32 = 0x811c_9dc5;
     for b in word.bytes() {
@@ -98,7 +97,6 @@ impl LetterToSound {
         }
         let model = LetterToSound {
             window,
-            previous,
             classes,
             roots,
             area: &data[at..],

@@ -7,10 +7,6 @@
 //! what cannot be read is skipped with a note, and empty text gives no words (the caller
 //! decides whether that is an error).
 
-// The aligner that calls this is not written yet (issue 11); until then the crate itself uses
-// none of it outside the tests.
-#![allow(dead_code)]
-
 pub(crate) mod dict;
 mod fold_table;
 pub(crate) mod lts;
@@ -23,7 +19,7 @@ pub(crate) use phone::Phone;
 
 /// Where a word's pronunciations came from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub(crate) enum Source {
+pub(crate) enum PronunciationSource {
     /// The CMU Pronouncing Dictionary (for "zorblax's" or "CDs", the dictionary's or rules'
     /// stem with the possessive or plural ending added is still counted by its stem's source).
     Dictionary,
@@ -41,7 +37,7 @@ pub(crate) struct Word {
     /// Every pronunciation, none empty, at least one.
     pub(crate) pronunciations: Vec<Vec<Phone>>,
     /// Where they came from.
-    pub(crate) source: Source,
+    pub(crate) source: PronunciationSource,
 }
 
 /// A text read out as words.
@@ -101,7 +97,7 @@ fn with_s_ending(pronunciations: Vec<Vec<Phone>>) -> Vec<Vec<Phone>> {
 fn pronounce_word(
     dict: &dict::Dictionary,
     spoken: &normalize::Spoken,
-) -> (Vec<Vec<Phone>>, Source) {
+) -> (Vec<Vec<Phone>>, PronunciationSource) {
     let text = spoken.text.as_str();
     if spoken.letter {
         // Letter names are the dictionary's "a." "b." ...; "d's" is "d.'s" or "d." + ending.
@@ -112,20 +108,20 @@ fn pronounce_word(
         if plural {
             let p = dict.lookup(&format!("{letter}.'s"));
             if !p.is_empty() {
-                return (p, Source::Dictionary);
+                return (p, PronunciationSource::Dictionary);
             }
         }
         let p = dict.lookup(&format!("{letter}."));
         if !p.is_empty() {
             return (
                 if plural { with_s_ending(p) } else { p },
-                Source::Dictionary,
+                PronunciationSource::Dictionary,
             );
         }
     }
     let p = dict.lookup(text);
     if !p.is_empty() {
-        return (p, Source::Dictionary);
+        return (p, PronunciationSource::Dictionary);
     }
     // Possessives and plural possessives of words the dictionary has.
     let (stem, ending) = if let Some(stem) = text.strip_suffix("'s") {
@@ -140,14 +136,14 @@ fn pronounce_word(
         if !p.is_empty() {
             return (
                 if ending { with_s_ending(p) } else { p },
-                Source::Dictionary,
+                PronunciationSource::Dictionary,
             );
         }
     }
     let p = vec![lts::model().pronounce(stem)];
     (
         if ending { with_s_ending(p) } else { p },
-        Source::LetterToSound,
+        PronunciationSource::LetterToSound,
     )
 }
 
@@ -178,7 +174,11 @@ mod tests {
             ]
         );
         assert!(t.notes.is_empty());
-        assert!(t.words.iter().all(|w| w.source == Source::Dictionary));
+        assert!(
+            t.words
+                .iter()
+                .all(|w| w.source == PronunciationSource::Dictionary)
+        );
         assert_eq!(&text[t.words[0].span.clone()], "Dr.");
         assert_eq!(&text[t.words[4].span.clone()], "$5.50");
         assert_eq!(
@@ -215,17 +215,21 @@ mod tests {
         assert_eq!(t.words[5].pronunciations, [phones("Y UW Z")]);
         // Possessives the dictionary lacks: the stem's pronunciations and the ending.
         let t = pronounce("speech's mouth's kiss's Zorblax's");
-        assert_eq!(t.words[0].source, Source::Dictionary);
+        assert_eq!(t.words[0].source, PronunciationSource::Dictionary);
         assert_eq!(t.words[0].pronunciations, [phones("S P IY CH IH Z")]);
         assert_eq!(t.words[1].pronunciations, [phones("M AW TH S")]);
         assert_eq!(t.words[2].pronunciations, [phones("K IH S IH Z")]);
-        assert_eq!(t.words[3].source, Source::LetterToSound);
+        assert_eq!(t.words[3].source, PronunciationSource::LetterToSound);
         let z = &t.words[3].pronunciations[0];
         assert!(z.ends_with(&phones("S IH Z")), "{z:?}");
         for name in ["Zorblax", "Xiomara", "Blorptastic"] {
             let t = pronounce(name);
             assert_eq!(t.words.len(), 1);
-            assert_eq!(t.words[0].source, Source::LetterToSound, "{name}");
+            assert_eq!(
+                t.words[0].source,
+                PronunciationSource::LetterToSound,
+                "{name}"
+            );
             assert!(t.words[0].pronunciations[0].iter().any(|p| p.is_vowel()));
         }
     }
@@ -259,13 +263,13 @@ mod tests {
         let rules: Vec<&str> = t
             .words
             .iter()
-            .filter(|w| w.source != Source::Dictionary)
+            .filter(|w| w.source != PronunciationSource::Dictionary)
             .map(|w| w.text.as_str())
             .collect();
         assert!(rules.is_empty(), "{rules:?}");
         let t = pronounce("Ms. Smith");
         assert_eq!(t.words[0].text, "miz");
-        assert_eq!(t.words[0].source, Source::LetterToSound);
+        assert_eq!(t.words[0].source, PronunciationSource::LetterToSound);
     }
 
     proptest::proptest! {
@@ -306,7 +310,7 @@ mod tests {
                     proptest::prop_assert!(!p.is_empty());
                     proptest::prop_assert!(!p.contains(&Phone::Sil));
                 }
-                if w.source == Source::LetterToSound {
+                if w.source == PronunciationSource::LetterToSound {
                     proptest::prop_assert!(w.pronunciations[0].iter().any(|p| p.is_vowel()));
                 }
             }
