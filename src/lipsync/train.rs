@@ -343,7 +343,6 @@ pub fn train(
             templates: centroids,
         });
     }
-    let class_total: usize = class_counts.iter().sum();
     let mixture = |data: Vec<f64>, seed: u64| -> Result<Option<super::gmm::DiagonalGmm>> {
         let data = subsample(data, dims, config.max_frames_per_class);
         if data.len() / dims < 2 {
@@ -352,32 +351,26 @@ pub fn train(
         let settings = GmmTraining { seed, ..config.gmm };
         train_gmm(&data, dims, &settings).map(Some)
     };
-    let mut phoneme_classes = Vec::new();
     if !config.mixtures {
         feats_by_class.iter_mut().for_each(Vec::clear);
         feats_by_shape.iter_mut().for_each(Vec::clear);
     }
-    for class in PhonemeClass::ALL {
-        let data = std::mem::take(&mut feats_by_class[class.index()]);
-        if let Some(m) = mixture(data, config.gmm.seed + 100 + class.index() as u64)? {
-            phoneme_classes.push(ClassModel {
-                label: class,
-                prior: class_counts[class.index()] as f64 / class_total as f64,
-                mixture: m,
-            });
-        }
-    }
-    let mut shape_classes = Vec::new();
-    for shape in Shape::ALL {
-        let data = std::mem::take(&mut feats_by_shape[shape.index()]);
-        if let Some(m) = mixture(data, config.gmm.seed + 200 + shape.index() as u64)? {
-            shape_classes.push(ClassModel {
-                label: shape,
-                prior: shape_counts[shape.index()] as f64 / frames_total as f64,
-                mixture: m,
-            });
-        }
-    }
+    let phoneme_classes = class_models(
+        &PhonemeClass::ALL,
+        PhonemeClass::index,
+        &mut feats_by_class,
+        &class_counts,
+        config.gmm.seed + 100,
+        &mixture,
+    )?;
+    let shape_classes = class_models(
+        &Shape::ALL,
+        Shape::index,
+        &mut feats_by_shape,
+        &shape_counts,
+        config.gmm.seed + 200,
+        &mixture,
+    )?;
     let network = match &config.network {
         Some(net) => Some(train_net(utterances, config, net)?),
         None => None,
@@ -417,6 +410,31 @@ pub fn train(
         reason,
     })?;
     Ok(set)
+}
+
+/// One mixture per label that has frames (`feats[index(label)]`, taken), seeded `seed +
+/// index`, with its share of the frames `counts` as prior: the class and the shape models.
+fn class_models<L: Copy>(
+    labels: &[L],
+    index: fn(L) -> usize,
+    feats: &mut [Vec<f64>],
+    counts: &[usize],
+    seed: u64,
+    mixture: &dyn Fn(Vec<f64>, u64) -> Result<Option<super::gmm::DiagonalGmm>>,
+) -> Result<Vec<ClassModel<L>>> {
+    let total: usize = counts.iter().sum();
+    let mut models = Vec::new();
+    for &label in labels {
+        let i = index(label);
+        if let Some(m) = mixture(std::mem::take(&mut feats[i]), seed + i as u64)? {
+            models.push(ClassModel {
+                label,
+                prior: counts[i] as f64 / total as f64,
+                mixture: m,
+            });
+        }
+    }
+    Ok(models)
 }
 
 /// The network's training data: the band prior (the mean of the mel bands over every speech
