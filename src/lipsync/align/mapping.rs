@@ -64,9 +64,13 @@ pub(crate) struct ShapeCostSettings {
 }
 
 impl Default for ShapeCostSettings {
+    /// The alignment all but decides the shapes where it has words: leave-one-speaker-out
+    /// (3 seeds of the fold networks) mismatch costs 4 → 128 raised the shapes macro 0.747 →
+    /// 0.780 and closures 0.728 / 0.211 false → 0.782 / 0.123, and still helped with a quarter
+    /// of the words wrong (0.730 → 0.743); 64–400 score within 0.002 (docs/lipsync-model.md).
     fn default() -> Self {
         ShapeCostSettings {
-            mismatch_cost: 4.0,
+            mismatch_cost: 128.0,
             weight_by_confidence: true,
             unmatched_weight: 0.5,
         }
@@ -213,7 +217,10 @@ mod tests {
     #[test]
     fn shape_costs_are_free_for_the_aligned_shape_and_shared_across_boundaries() {
         let a = alignment();
-        let s = ShapeCostSettings::default();
+        let s = ShapeCostSettings {
+            mismatch_cost: 4.0,
+            ..Default::default()
+        };
         // 20 frames/s: frame n covers [n/20, (n+1)/20).
         let m = shape_costs(&a, 20.0, 16, &s);
         let row = |n: usize| m.row(n).to_vec();
