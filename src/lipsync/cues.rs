@@ -285,6 +285,25 @@ pub fn stop_closures(path: &mut [Shape], longest: usize) {
     }
 }
 
+/// Draws closed lips (A) over every span `(start_s, end_s)` of `closures` on which the decoded
+/// `path` (one shape per animation frame at `fps`) shows none: the span's frames, widened to
+/// `min_hold` frames about its centre. An animator's rule (and Rhubarb's with a dialog file):
+/// a known M, B or P is always seen closed, however short the decoder found it.
+pub fn keep_closures(path: &mut [Shape], closures: &[(f64, f64)], fps: f64, min_hold: usize) {
+    let n = path.len();
+    for &(a, b) in closures {
+        let first = ((a * fps).floor().max(0.0) as usize).min(n);
+        let end = ((b * fps).ceil().max(0.0) as usize).clamp(first, n);
+        if first == end || path[first..end].contains(&Shape::A) {
+            continue;
+        }
+        let len = (end - first).max(min_hold).min(n);
+        let centre = 0.5 * (a + b) * fps;
+        let start = ((centre - 0.5 * len as f64).round().max(0.0) as usize).min(n - len);
+        path[start..start + len].fill(Shape::A);
+    }
+}
+
 /// Cues from one shape per animation frame: frame j spans [j / fps, (j + 1) / fps), the last
 /// ends at `duration_s`; shapes outside the allowed set become their basic substitutes.
 pub fn build_cues(path: &[Shape], duration_s: f64, timing: &CueTiming) -> Vec<Segment<Shape>> {
@@ -310,6 +329,30 @@ pub fn build_cues(path: &[Shape], duration_s: f64, timing: &CueTiming) -> Vec<Se
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A known closure the decoder dropped is drawn A for at least the minimum hold, centred on
+    /// it; one already shown, and the shapes elsewhere, are left alone.
+    #[test]
+    fn keep_closures_draws_every_known_closure() {
+        use Shape::*;
+        // 30 fps: frame j spans [j/30, (j+1)/30).
+        let mut path = vec![X, C, C, C, C, C, D, D, D, B, B, A, A, X];
+        let closures = [
+            (0.100, 0.130), // 30 ms inside frame 3: 2 frames about 0.115 s, frames 2-3
+            (0.360, 0.400), // frames 10-11, already A at 11: kept as it is
+            (0.440, 0.600), // runs past the end: clamped
+        ];
+        keep_closures(&mut path, &closures, 30.0, 2);
+        assert_eq!(path, vec![X, C, A, A, C, C, D, D, D, B, B, A, A, A]);
+        // Longer than the hold: every frame it touches.
+        let mut path = vec![C; 10];
+        keep_closures(&mut path, &[(0.05, 0.16)], 30.0, 2);
+        assert_eq!(path, [C, A, A, A, A, C, C, C, C, C]);
+        // Nothing to draw on.
+        let mut empty: Vec<Shape> = Vec::new();
+        keep_closures(&mut empty, &[(0.0, 1.0)], 30.0, 2);
+        assert!(empty.is_empty());
+    }
     use crate::analysis::Frame;
 
     fn frames(count: usize, hop: usize) -> Vec<Frame> {

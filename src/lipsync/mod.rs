@@ -282,6 +282,9 @@ struct Classified {
     shape_decoder: DecoderSettings,
     /// A rest this short between other shapes becomes B (a stop closure), seconds.
     stop_closure_s: f64,
+    /// Spans (start, end, seconds) that must show closed lips: a transcript's aligned M, B and
+    /// P ([`cues::keep_closures`]); empty without text.
+    closures: Vec<(f64, f64)>,
 }
 
 /// A decoder fed a frame of costs at a time.
@@ -531,6 +534,7 @@ fn classify_frames<F: FrameView>(
         anim: anim.finish(),
         shape_decoder: config.shape_decoder.unwrap_or(shape_decoder),
         stop_closure_s,
+        closures: Vec::new(),
     })
 }
 
@@ -551,6 +555,7 @@ fn decode_frames<F: FrameView + ?Sized>(
         anim,
         shape_decoder,
         stop_closure_s,
+        closures,
     } = classified;
     let rate_hz = analysis.sample_rate_hz;
     // The phonetic script, at the analysis rate.
@@ -568,6 +573,12 @@ fn decode_frames<F: FrameView + ?Sized>(
     if config.decoder == DecoderKind::Viterbi {
         let longest = (stop_closure_s * config.fps + 1e-9).floor() as usize;
         cues::stop_closures(&mut shape_labels, longest);
+        cues::keep_closures(
+            &mut shape_labels,
+            &closures,
+            config.fps,
+            config.min_hold_frames,
+        );
     }
     let mouth_cues = build_cues(
         &shape_labels,

@@ -224,6 +224,8 @@ pub(crate) fn with_transcript<F: FrameView>(
     for (v, e) in classified.anim.data.iter_mut().zip(&extra) {
         *v += e;
     }
+    // Every M, B and P of a word the aligner is sure of shows closed lips.
+    classified.closures = closure_spans(&alignment);
     notes.extend(
         alignment.notes[transcript.notes.len().min(alignment.notes.len())..]
             .iter()
@@ -232,6 +234,22 @@ pub(crate) fn with_transcript<F: FrameView>(
     let mut result = decode_frames(&*frames, classified, analysis, duration_s, config);
     result.text = Some(TextTiming::from_alignment(&alignment));
     Ok(TextLipSync { result, notes })
+}
+
+/// The aligned M, B and P (runs of them merged) of the words not flagged low-confidence.
+fn closure_spans(alignment: &Alignment) -> Vec<(f64, f64)> {
+    let mut spans: Vec<(f64, f64)> = Vec::new();
+    for p in &alignment.phones {
+        let sure = p.word.is_some_and(|w| !alignment.words[w].low_confidence);
+        if !(sure && p.phone.shape() == super::Shape::A) {
+            continue;
+        }
+        match spans.last_mut() {
+            Some(last) if (last.1 - p.start_s).abs() < 1e-9 => last.1 = p.end_s,
+            _ => spans.push((p.start_s, p.end_s)),
+        }
+    }
+    spans
 }
 
 #[cfg(test)]
