@@ -12,6 +12,7 @@ pub(crate) mod filter;
 pub(crate) mod formants;
 mod grid;
 pub(crate) mod kernels;
+pub mod levels;
 pub mod levinson;
 pub(crate) mod pitch;
 pub(crate) mod spectrum;
@@ -24,7 +25,8 @@ pub use formants::{Formant, formants};
 pub use grid::{FrameGrid, GridPoint};
 pub use spectrum::LpcSpectrum;
 pub use stream::{
-    AnalysisStream, LoudnessMeter, StreamInfo, analyze_file, measure_file, stream_file,
+    AnalysisStream, LiveAnalysis, LoudnessMeter, StreamInfo, analyze_file, measure_file,
+    stream_file,
 };
 pub use window::WindowKind;
 
@@ -412,22 +414,31 @@ impl Analyzer {
         }
     }
 
-    /// LPC of the frame centred at `centre` (fractional sample index).
-    fn lpc_frame(
+    /// LPC of the frame centred at `centre` (fractional sample index); its coefficient and
+    /// reflection buffers are those of `spare` (a frame no longer needed) when given, so a
+    /// stream that hands its frames back allocates none.
+    fn lpc_frame_reusing(
         &mut self,
         view: &SignalView<'_>,
         mu: f64,
         centre: f64,
         start_sample: usize,
         end_sample: usize,
+        spare: Option<Frame>,
     ) -> Frame {
         let len = self.window.len();
         let raw_energy = self.window_frame(view, mu, self.grid.window_start_at(centre));
         autocorrelation_padded(&self.frame, len, 0, &mut self.r);
         let r0 = self.r[0];
         let order = self.config.order;
-        let mut coefficients = vec![0.0; order];
-        let mut reflection = vec![0.0; order];
+        let (mut coefficients, mut reflection) = match spare {
+            Some(f) => (f.coefficients, f.reflection),
+            None => (Vec::new(), Vec::new()),
+        };
+        coefficients.clear();
+        coefficients.resize(order, 0.0);
+        reflection.clear();
+        reflection.resize(order, 0.0);
         let (error, gain) = if r0 > 1e-20 * len as f64 {
             // White-noise correction of −90 dB keeps R positive definite on any input.
             self.r[0] *= 1.0 + 1e-9;

@@ -88,16 +88,64 @@ impl<'a> LoudnessMeter<'a> {
     }
 }
 
+/// The analyzer a stream runs: borrowed ([`Analyzer::stream`]) or its own
+/// ([`Analyzer::into_live_stream`]).
+enum AnalyzerRef<'a> {
+    Borrowed(&'a mut Analyzer),
+    Owned(Box<Analyzer>),
+}
+
+impl std::ops::Deref for AnalyzerRef<'_> {
+    type Target = Analyzer;
+    fn deref(&self) -> &Analyzer {
+        match self {
+            AnalyzerRef::Borrowed(a) => a,
+            AnalyzerRef::Owned(a) => a,
+        }
+    }
+}
+
+impl std::ops::DerefMut for AnalyzerRef<'_> {
+    fn deref_mut(&mut self) -> &mut Analyzer {
+        match self {
+            AnalyzerRef::Borrowed(a) => a,
+            AnalyzerRef::Owned(a) => a,
+        }
+    }
+}
+
 /// A frame that is analysed but not yet decided (voicing, F0).
 #[derive(Debug)]
 struct Pending {
     frame: Frame,
     pitch: Option<FramePitch>,
+    /// The voicing gate (RMS) of this frame in a live stream: from the running loud level of
+    /// the frames up to it.
+    gate: f64,
+}
+
+/// Most emitted frames a stream keeps to reuse their buffers.
+const SPARE_FRAMES: usize = 64;
+
+/// Settings of a live (real-time) analysis stream, [`Analyzer::live_stream`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct LiveAnalysis {
+    /// Frames after a frame's pitch search by which its voicing decision is final, and again
+    /// by which its F0 is (the fixed-lag Viterbi decisions of [`VoicingPath::with_lag`] and
+    /// [`F0Path::with_lag`]): every frame leaves the stream at most `2 × decision_lag_frames`
+    /// frames after its pitch search.
+    pub decision_lag_frames: usize,
+}
+
+/// The live stream's running loud level (the voicing gate) and frame pools.
+#[derive(Debug)]
+struct Live {
+    levels: super::levels::RunningLevels,
 }
 
 /// Pass 2: the frames of a signal fed a block at a time.
 pub struct AnalysisStream<'a> {
-    analyzer: &'a mut Analyzer,
+    analyzer: AnalyzerRef<'a>,
     high_pass: Option<HighPass4>,
     grid: FrameGrid,
     mu: f64,
@@ -124,6 +172,11 @@ pub struct AnalysisStream<'a> {
     to_track: usize,
     f0: F0Path,
     f0s: Vec<Option<f64>>,
+    /// A live stream's running loud level (`None`: the gate is the whole file's).
+    live: Option<Live>,
+    /// Frames and pitch results handed out before, whose buffers the next ones reuse.
+    spare_frames: Vec<Frame>,
+    spare_pitch: Vec<FramePitch>,
     /// Whether samples no later frame reads are dropped (false: the whole signal and residual
     /// stay, for [`Analyzer::analyze_signal`]).
     forget: bool,
@@ -154,11 +207,36 @@ impl Analyzer {
     /// Pass 2 of a streamed analysis, given the signal's loud level from
     /// [`loudness_meter`](Self::loudness_meter).
     pub fn stream(&mut self, loud_level: f64) -> AnalysisStream<'_> {
-        let cfg = self.config;
+        AnalysisStream::over(AnalyzerRef::Borrowed(self), loud_level)
+    }
+
+    /// A one-pass stream for real time: no first pass over the file. The voicing gate follows
+    /// a running loud level (the 99th-percentile frame RMS of the frames so far, from the
+    /// start-up value of [`super::levels::RunningLevels`]) and the voicing and F0 decisions are
+    /// final a bounded number of frames after each frame ([`LiveAnalysis`]), so a frame leaves
+    /// the stream a fixed time after its samples arrive. Its frames are the same however the
+    /// signal is cut into blocks; they differ from the offline analysis's (which waits for the
+    /// file's loud level and for the survivors of its Viterbi paths to meet).
+    pub fn live_stream(&mut self, live: LiveAnalysis) -> AnalysisStream<'_> {
+        let stream = self.stream(0.0);
+        stream.into_live(live)
+    }
+
+    /// [`live_stream`](Self::live_stream) owning its analyzer (a stream that can be kept in a
+    /// struct of its own).
+    pub fn into_live_stream(self, live: LiveAnalysis) -> AnalysisStream<'static> {
+        AnalysisStream::over(AnalyzerRef::Owned(Box::new(self)), 0.0).into_live(live)
+    }
+}
+
+impl<'a> AnalysisStream<'a> {
+    /// A fresh stream over `analyzer` (pass 2, with the silence gate from `loud_level`).
+    fn over(analyzer: AnalyzerRef<'a>, loud_level: f64) -> Self {
+        let cfg = analyzer.config;
         let rate = f64::from(cfg.sample_rate_hz);
         AnalysisStream {
-            high_pass: self.high_pass(),
-            grid: self.grid,
+            high_pass: analyzer.high_pass(),
+            grid: analyzer.grid,
             mu: pre_emphasis_coefficient(cfg.pre_emphasis_hz, rate),
             gate: loud_level * 10f64.powf(-cfg.silence_db / 20.0),
             signal: Tail::default(),
@@ -166,7 +244,7 @@ impl Analyzer {
             combined: vec![0.0; cfg.order + 1],
             next_lpc: 0,
             residual_end: 0,
-            prepare: self.pitch.prepare_stream(),
+            prepare: analyzer.pitch.prepare_stream(),
             prepared: Tail::default(),
             prepare_at: 0,
             next_pitch: 0,
@@ -177,11 +255,28 @@ impl Analyzer {
             to_track: 0,
             f0: F0Path::new(1.0 / cfg.frame_rate_hz, cfg.f0_min_hz),
             f0s: Vec::new(),
+            live: None,
+            spare_frames: Vec::new(),
+            spare_pitch: Vec::new(),
             forget: true,
-            analyzer: self,
+            analyzer,
         }
     }
 
+    fn into_live(self, live: LiveAnalysis) -> Self {
+        let cfg = self.analyzer.config;
+        let lag = live.decision_lag_frames;
+        let mut stream = self;
+        stream.voicing = VoicingPath::with_lag(cfg.voicing_threshold, VOICING_SWITCH_COST, lag);
+        stream.f0 = F0Path::with_lag(1.0 / cfg.frame_rate_hz, cfg.f0_min_hz, lag);
+        stream.live = Some(Live {
+            levels: super::levels::RunningLevels::new(),
+        });
+        stream
+    }
+}
+
+impl Analyzer {
     /// The input high-pass of the configuration, if it has one.
     fn high_pass(&self) -> Option<HighPass4> {
         let cfg = self.config;
@@ -275,9 +370,21 @@ impl AnalysisStream<'_> {
             let start = self.grid.hop_start(n).min(known_len);
             let end_sample = self.grid.hop_start(n + 1).min(known_len);
             let view = self.signal.view(known_len);
-            let frame =
-                self.analyzer
-                    .lpc_frame(&view, self.mu, self.grid.centre(n), start, end_sample);
+            let frame = self.analyzer.lpc_frame_reusing(
+                &view,
+                self.mu,
+                self.grid.centre(n),
+                start,
+                end_sample,
+                self.spare_frames.pop(),
+            );
+            let gate = match &mut self.live {
+                Some(live) => {
+                    live.levels.push_rms(frame.rms);
+                    live.levels.loud_rms() * 10f64.powf(-self.analyzer.config.silence_db / 20.0)
+                }
+                None => self.gate,
+            };
             emphasis_into_predictor(&frame.coefficients, self.mu, &mut self.combined);
             // The residual buffer shadows the signal buffer sample for sample.
             self.residual.data.resize(self.signal.data.len(), 0.0);
@@ -291,7 +398,11 @@ impl AnalysisStream<'_> {
                 &mut self.residual.data,
             );
             self.residual_end = end_sample;
-            self.pending.push_back(Pending { frame, pitch: None });
+            self.pending.push_back(Pending {
+                frame,
+                pitch: None,
+                gate,
+            });
             self.next_lpc += 1;
         }
 
@@ -316,13 +427,16 @@ impl AnalysisStream<'_> {
             if end.is_none() && first + len as isize > self.prepared.end() as isize {
                 break;
             }
-            let pitch =
-                self.analyzer
-                    .pitch
-                    .frame_at(&self.prepared.data, self.prepared.base, centre);
+            let mut pitch = self.spare_pitch.pop().unwrap_or_default();
+            self.analyzer.pitch.frame_into(
+                &self.prepared.data,
+                self.prepared.base,
+                centre,
+                &mut pitch,
+            );
             let slot = &mut self.pending[n - self.first_pending];
             slot.frame.voicing_error = pitch.voicing_error;
-            let allowed = slot.frame.rms > self.gate && !pitch.candidates.is_empty();
+            let allowed = slot.frame.rms > slot.gate && !pitch.candidates.is_empty();
             self.voicing
                 .push(pitch.voicing_error, allowed, &mut self.voiced);
             slot.pitch = Some(pitch);
@@ -374,7 +488,9 @@ impl AnalysisStream<'_> {
     fn emit(&mut self, sink: &mut impl FnMut(FrameHop<'_>)) {
         let done = self.f0s.len();
         for f0 in self.f0s.drain(..) {
-            let Pending { mut frame, .. } = self.pending.pop_front().expect("a decided frame");
+            let Pending {
+                mut frame, pitch, ..
+            } = self.pending.pop_front().expect("a decided frame");
             frame.f0_hz = f0;
             frame.voiced = f0.is_some();
             let signal = self.signal.slice(frame.start_sample, frame.end_sample);
@@ -384,6 +500,11 @@ impl AnalysisStream<'_> {
                 signal,
                 residual,
             });
+            // A few spares cover the frames in flight; more would only hold memory.
+            if self.spare_frames.len() < SPARE_FRAMES {
+                self.spare_frames.push(frame);
+                self.spare_pitch.extend(pitch);
+            }
         }
         self.first_pending += done;
         self.voiced.drain(..done);
@@ -524,7 +645,8 @@ pub fn analyze_file<S>(
 
 #[cfg(test)]
 mod tests {
-    use super::super::{AnalysisConfig, Analyzer, FrameHop, WindowKind};
+    use super::super::{AnalysisConfig, Analyzer, Frame, FrameGrid, FrameHop, WindowKind};
+    use super::LiveAnalysis;
     use rand::{RngExt, SeedableRng};
     use std::path::Path;
 
@@ -644,6 +766,84 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// The live stream (one pass, running loud level, fixed-lag decisions): the same frames
+    /// however the signal is cut, and every frame out a bounded time after its centre — the
+    /// pitch search's reach plus two decision lags — whatever the signal; the offline stream's
+    /// decisions on the same signal wait far longer for some frames.
+    #[test]
+    fn the_live_stream_is_blocking_invariant_and_its_delay_is_bounded() {
+        let config = AnalysisConfig {
+            frame_rate_hz: 100.0,
+            high_pass_hz: 60.0,
+            ..AnalysisConfig::default()
+        };
+        let rate = f64::from(config.sample_rate_hz);
+        let x = signal(rate, 2.3, 5);
+        let live_frames = |lag: usize, block: usize| {
+            let mut analyzer = Analyzer::new(config).unwrap();
+            let mut stream = analyzer.live_stream(LiveAnalysis {
+                decision_lag_frames: lag,
+            });
+            let mut frames: Vec<(Frame, usize)> = Vec::new();
+            let mut pushed = 0;
+            for b in x.chunks(block) {
+                pushed += b.len();
+                stream.push(b, &mut |hop| frames.push((hop.frame.clone(), pushed)));
+            }
+            stream.finish(&mut |hop| frames.push((hop.frame.clone(), usize::MAX)));
+            frames
+        };
+        let grid = FrameGrid::new(&config);
+        let worst_delay = |frames: &[(Frame, usize)]| {
+            frames
+                .iter()
+                .enumerate()
+                .filter(|(_, (_, at))| *at != usize::MAX)
+                .map(|(n, (_, at))| *at as f64 - grid.centre(n))
+                .fold(0.0f64, f64::max)
+        };
+        let hop = grid.hop_samples();
+        let mut base_delay = 0.0;
+        for lag in [0usize, 3] {
+            let one = live_frames(lag, 1);
+            assert_eq!(one.len(), grid.count(x.len()));
+            for block in [7, 160, 5000] {
+                let other = live_frames(lag, block);
+                let a: Vec<&Frame> = one.iter().map(|(f, _)| f).collect();
+                let b: Vec<&Frame> = other.iter().map(|(f, _)| f).collect();
+                assert_eq!(a, b, "lag {lag}, blocks of {block}");
+            }
+            let delay = worst_delay(&one);
+            if lag == 0 {
+                base_delay = delay;
+                // The pitch window (1/30 s here) reaches half its length past the centre, and
+                // the residual's low-pass and decimation add a little more (30 ms in all).
+                assert!(delay < 0.035 * rate, "{} ms", delay / rate * 1000.0);
+            } else {
+                // Each of the voicing and F0 paths adds at most its lag.
+                assert!(
+                    delay <= base_delay + 2.0 * lag as f64 * hop + 1.0,
+                    "lag {lag}: {delay} vs {base_delay}"
+                );
+            }
+            assert!(one.iter().any(|(f, _)| f.voiced) && one.iter().any(|(f, _)| !f.voiced));
+        }
+        // The offline stream holds frames until its survivors meet: longer than the live bound.
+        let mut analyzer = Analyzer::new(config).unwrap();
+        let mut meter = analyzer.loudness_meter();
+        meter.push(&x);
+        let loud = meter.finish();
+        let mut stream = analyzer.stream(loud);
+        let mut offline: Vec<(Frame, usize)> = Vec::new();
+        for (i, v) in x.iter().enumerate() {
+            stream.push(std::slice::from_ref(v), &mut |hop| {
+                offline.push((hop.frame.clone(), i + 1))
+            });
+        }
+        stream.finish(&mut |hop| offline.push((hop.frame.clone(), usize::MAX)));
+        assert!(worst_delay(&offline) > base_delay + 2.0 * hop);
     }
 
     #[test]

@@ -38,6 +38,7 @@ pub mod features;
 pub mod frames;
 mod gemm;
 pub mod gmm;
+mod live;
 pub mod net;
 pub mod nettrain;
 pub mod noise;
@@ -51,6 +52,7 @@ pub(crate) mod transcript;
 
 pub use classes::{PhonemeClass, Shape, ShapeSet};
 pub use cues::Segment;
+pub use live::{LOOKAHEAD_MS_RANGE, LiveConfig, LiveFrame, LiveLipSync};
 pub use references::ReferenceSet;
 pub use text_mode::{
     TextLipSync, TextTiming, WordTiming, lipsync_file_with_text, lipsync_frames_with_text,

@@ -51,7 +51,7 @@ pub fn shape_pose(shape: Shape) -> FacePose {
 
 /// Level (dB re the file's loud level) at which the jaw gets its shape's nominal opening;
 /// at 0 dB it opens `1 + LOUDNESS_GAIN / 2` times as far, at −20 dB `1 − LOUDNESS_GAIN / 2`.
-const LOUDNESS_GAIN: f64 = 0.4;
+pub(crate) const LOUDNESS_GAIN: f64 = 0.4;
 
 /// The face tracks, one value per animation frame.
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]

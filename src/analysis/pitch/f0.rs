@@ -38,6 +38,8 @@ pub struct F0Path {
     next_total: Vec<f64>,
     /// The undecided frames of the current run: their candidate F0s and back-pointers.
     nodes: std::collections::VecDeque<F0Node>,
+    /// Fixed-lag mode ([`F0Path::with_lag`]).
+    lag: Option<usize>,
 }
 
 /// One undecided frame of an F0 run.
@@ -57,6 +59,18 @@ impl F0Path {
             total: Vec::with_capacity(MAX_CANDIDATES),
             next_total: Vec::with_capacity(MAX_CANDIDATES),
             nodes: std::collections::VecDeque::new(),
+            lag: None,
+        }
+    }
+
+    /// A path whose F0s are final at most `lag` frames after each frame arrives (a fixed-lag
+    /// decision, as [`super::VoicingPath::with_lag`]): an open frame then takes its candidate on
+    /// the best path into the newest frame.
+    pub fn with_lag(frame_step_s: f64, f0_min_hz: f64, lag: usize) -> Self {
+        F0Path {
+            lag: Some(lag),
+            nodes: std::collections::VecDeque::with_capacity(lag + 2),
+            ..F0Path::new(frame_step_s, f0_min_hz)
         }
     }
 
@@ -112,6 +126,7 @@ impl F0Path {
         for (i, s) in states.iter_mut().enumerate().take(count) {
             *s = i as u8;
         }
+        let mut met = false;
         for j in (1..self.nodes.len()).rev() {
             let back = &self.nodes[j].back;
             for s in &mut states[..count] {
@@ -119,11 +134,27 @@ impl F0Path {
             }
             if states[..count].iter().all(|&s| s == states[0]) {
                 self.emit_through(j - 1, usize::from(states[0]), out);
-                return;
+                met = true;
+                break;
             }
         }
-        if self.nodes.len() > MAX_UNDECIDED_FRAMES {
-            self.finish(out);
+        match self.lag {
+            Some(lag) if self.nodes.len() > lag => {
+                // Fixed lag: the best path into the newest frame decides the oldest open ones.
+                let j = self.nodes.len() - 1 - lag;
+                let mut idx = self
+                    .total
+                    .iter()
+                    .enumerate()
+                    .max_by(|a, b| a.1.total_cmp(b.1))
+                    .map_or(0, |(i, _)| i);
+                for i in (j + 1..self.nodes.len()).rev() {
+                    idx = usize::from(self.nodes[i].back[idx]);
+                }
+                self.emit_through(j, idx, out);
+            }
+            None if !met && self.nodes.len() > MAX_UNDECIDED_FRAMES => self.finish(out),
+            _ => {}
         }
     }
 
@@ -273,6 +304,69 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// Fixed-lag paths: every frame is decided once `lag` more have arrived; a lag longer than
+    /// the signal gives the whole-signal paths exactly; a lag of 0 decides each frame as the
+    /// plain forward pass's best state.
+    #[test]
+    fn fixed_lag_paths_decide_within_their_lag() {
+        let mut rng = rand::rngs::ChaCha8Rng::seed_from_u64(12);
+        let mut differed = 0;
+        for case in 0..200 {
+            let n = rng.random_range(1..300);
+            let mut e = rng.random_range(0.0..1.0);
+            let pitch: Vec<FramePitch> = (0..n)
+                .map(|_| {
+                    if rng.random_range(0.0..1.0) < 0.2 {
+                        e = rng.random_range(0.0..1.0);
+                    }
+                    let k = rng.random_range(0..=MAX_CANDIDATES);
+                    FramePitch {
+                        voicing_error: (e + rng.random_range(-0.1..0.1f64)).clamp(0.0, 1.0),
+                        candidates: (0..k)
+                            .map(|_| PitchCandidate {
+                                f0_hz: 80.0 * 2f64.powf(rng.random_range(0.0..2.3)),
+                                strength: rng.random_range(0.0..1.0),
+                            })
+                            .collect(),
+                    }
+                })
+                .collect();
+            let allowed: Vec<bool> = pitch.iter().map(|p| !p.candidates.is_empty()).collect();
+            let want = reference_decide_voicing(&pitch, &allowed, 0.3, 0.1);
+            for lag in [0usize, 1, 4, 1000] {
+                let mut path = VoicingPath::with_lag(0.3, 0.1, lag);
+                let mut f0 = F0Path::with_lag(0.01, 76.9, lag);
+                let (mut voiced, mut f0s) = (Vec::new(), Vec::new());
+                let mut fed = 0;
+                for (i, (p, &a)) in pitch.iter().zip(&allowed).enumerate() {
+                    path.push(p.voicing_error, a, &mut voiced);
+                    assert!(voiced.len() + lag > i, "case {case} lag {lag}: frame {i}");
+                    while fed < voiced.len() {
+                        f0.push(&pitch[fed], voiced[fed], &mut f0s);
+                        fed += 1;
+                    }
+                    assert!(f0s.len() + 2 * lag > i, "case {case} lag {lag}: F0 of {i}");
+                }
+                path.finish(&mut voiced);
+                while fed < voiced.len() {
+                    f0.push(&pitch[fed], voiced[fed], &mut f0s);
+                    fed += 1;
+                }
+                f0.finish(&mut f0s);
+                assert_eq!(voiced.len(), n);
+                assert_eq!(f0s.len(), n);
+                if lag >= n {
+                    assert_eq!(voiced, want, "case {case}");
+                    assert_eq!(f0s, reference_track_f0(&pitch, &want, 0.01, 76.9));
+                } else if voiced != want {
+                    differed += 1;
+                }
+            }
+        }
+        // Short lags do change some decisions (the test would not notice a lag that is ignored).
+        assert!(differed > 10, "{differed}");
     }
 
     #[test]

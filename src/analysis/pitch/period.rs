@@ -82,7 +82,17 @@ impl PitchTracker {
     /// [`frame`](Self::frame) on a window of the prepared residual: `prepared[i]` is decimated
     /// sample `base + i`, samples past its end count as zero, and the frame's span
     /// ([`frame_span`](Self::frame_span)) must not reach below `base` (unless below zero).
+    #[cfg(test)]
     pub fn frame_at(&mut self, prepared: &[f64], base: usize, centre: f64) -> FramePitch {
+        let mut out = FramePitch::default();
+        self.frame_into(prepared, base, centre, &mut out);
+        out
+    }
+
+    /// The voicing error and F0 candidates of a frame (as `frame_at`) into `out`, reusing its
+    /// candidate list (no allocation once
+    /// it has held [`MAX_CANDIDATES`] peaks plus one).
+    pub fn frame_into(&mut self, prepared: &[f64], base: usize, centre: f64, out: &mut FramePitch) {
         let (start, len) = self.frame_span(centre);
         let end = base + prepared.len();
         let mut mean = 0.0;
@@ -101,12 +111,10 @@ impl PitchTracker {
             *slot = (*slot - mean) * w;
         }
         let r0 = dot(&self.frame[..len], &self.frame[..len]);
-        let silent = FramePitch {
-            voicing_error: 1.0,
-            candidates: Vec::new(),
-        };
+        out.voicing_error = 1.0;
+        out.candidates.clear();
         if r0.is_nan() || r0 <= 1e-20 {
-            return silent;
+            return;
         }
         let first = self.lag_min - 1;
         let top = self.lag_max + 1;
@@ -122,7 +130,7 @@ impl PitchTracker {
         let rho = |lag: usize, r: &[f64]| r[lag] / self.window_correlation[lag].max(1e-3);
         let rate = self.sample_rate_hz / self.decimation as f64;
         let mut best = 0.0f64;
-        let mut candidates: Vec<PitchCandidate> = Vec::new();
+        let candidates = &mut out.candidates;
         for lag in self.lag_min..=self.lag_max {
             let (prev, here, next) = (
                 rho(lag - 1, &self.r),
@@ -150,10 +158,7 @@ impl PitchTracker {
         }
         candidates.sort_by(|a, b| b.strength.total_cmp(&a.strength));
         candidates.truncate(MAX_CANDIDATES);
-        FramePitch {
-            voicing_error: (1.0 - best).clamp(0.0, 1.0),
-            candidates,
-        }
+        out.voicing_error = (1.0 - best).clamp(0.0, 1.0);
     }
 }
 

@@ -43,6 +43,8 @@ pub struct VoicingPath {
     back: std::collections::VecDeque<[u8; 2]>,
     frames: usize,
     decided: usize,
+    /// Fixed-lag mode ([`VoicingPath::with_lag`]): frame k is final once frame k + lag is in.
+    lag: Option<usize>,
 }
 
 impl VoicingPath {
@@ -55,6 +57,20 @@ impl VoicingPath {
             back: std::collections::VecDeque::new(),
             frames: 0,
             decided: 0,
+            lag: None,
+        }
+    }
+
+    /// A path whose decisions are final at most `lag` frames after each frame arrives (a
+    /// fixed-lag Viterbi decision, for real time): when the survivors have not met by then,
+    /// the frame takes its state on the best path into the newest frame. With lag 0 every
+    /// frame is decided on arrival. The decisions may then differ from the whole-signal path
+    /// (which [`VoicingPath::new`] reproduces exactly).
+    pub fn with_lag(threshold: f64, switch_cost: f64, lag: usize) -> Self {
+        VoicingPath {
+            lag: Some(lag),
+            back: std::collections::VecDeque::with_capacity(lag + 2),
+            ..VoicingPath::new(threshold, switch_cost)
         }
     }
 
@@ -107,6 +123,17 @@ impl VoicingPath {
                 self.emit_through(last, state, out);
             }
             None => {}
+        }
+        if let Some(lag) = self.lag {
+            if self.back.len() > lag {
+                // Fixed lag: the best path into the newest frame decides the oldest open ones.
+                let j = self.back.len() - 1 - lag;
+                let mut state = u8::from(self.cost[1] < self.cost[0]);
+                for i in (j + 1..self.back.len()).rev() {
+                    state = self.back[i][usize::from(state)];
+                }
+                self.emit_through(j, state, out);
+            }
         }
     }
 
