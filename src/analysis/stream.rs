@@ -272,6 +272,16 @@ impl<'a> AnalysisStream<'a> {
         stream.live = Some(Live {
             levels: super::levels::RunningLevels::new(),
         });
+        // The buffers at the most they hold between compactions (about twice
+        // `COMPACT_SAMPLES`), so a long-running stream stops allocating after its first frames.
+        let most = 2 * crate::tail::COMPACT_SAMPLES + 8192;
+        for tail in [
+            &mut stream.signal,
+            &mut stream.residual,
+            &mut stream.prepared,
+        ] {
+            tail.data.reserve(most);
+        }
         stream
     }
 }
