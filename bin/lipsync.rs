@@ -265,7 +265,11 @@ pub fn overlay(args: &AnalysisArgs, base: AnalysisConfig) -> Result<AnalysisConf
 #[command(after_long_help = BATCH_HELP)]
 pub struct LipsyncArgs {
     /// Input audio files (WAV, FLAC, Ogg Vorbis, MP3) and folders (with -O)
-    #[arg(required = true, value_name = "INPUT")]
+    #[arg(
+        required_unless_present = "live",
+        conflicts_with = "live",
+        value_name = "INPUT"
+    )]
     pub inputs: Vec<PathBuf>,
     /// Output file (one input); standard output when absent
     #[arg(short, long, value_name = "FILE")]
@@ -275,6 +279,8 @@ pub struct LipsyncArgs {
     pub format: Option<FormatArg>,
     #[command(flatten)]
     pub lipsync: LipSyncArgs,
+    #[command(flatten)]
+    pub live: crate::live::LiveArgs,
     #[command(flatten)]
     pub decoder: NetDecoderArgs,
     #[command(flatten)]
@@ -307,6 +313,9 @@ pub fn run_lipsync(args: LipsyncArgs) -> Result<ExitCode> {
     let mut refs = load_refs(args.lipsync.refs.as_deref())?;
     if refs.has_network() {
         args.decoder.apply_to(refs.to_mut())?;
+    }
+    if args.live.live {
+        return crate::live::run(&args.live, &refs, args.lipsync.fps);
     }
     let config = args.lipsync.config(&refs)?;
     let analysis_config = overlay(&args.analysis, config.analysis_for(&refs))?;

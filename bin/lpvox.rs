@@ -6,6 +6,7 @@ mod analyze;
 mod common;
 mod lipsync;
 mod lipsync_text;
+mod live;
 #[cfg(feature = "plot")]
 mod plot;
 #[cfg(feature = "plot")]

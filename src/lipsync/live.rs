@@ -454,6 +454,20 @@ impl LiveLipSync {
         self.analysis_delay_s
     }
 
+    /// The stream position by which the next animation frame is final, seconds: its time plus
+    /// the look-ahead plus one analysis hop. A caller that reads its input in blocks ends a
+    /// block there (reads no further before polling) to emit each frame within that bound.
+    pub fn next_deadline_s(&self) -> f64 {
+        self.next_anim as f64 / self.config.fps
+            + self.config.lookahead_ms / 1000.0
+            + 1.0 / self.analysis.frame_rate_hz
+    }
+
+    /// Samples pushed so far, counting every channel (a partial interleaved frame included).
+    pub fn samples_pushed(&self) -> u64 {
+        self.input_frames * u64::from(self.config.channels) + self.partial.len() as u64
+    }
+
     /// Seconds of audio pushed so far.
     pub fn position_s(&self) -> f64 {
         self.input_frames as f64 / f64::from(self.config.sample_rate_hz)
@@ -499,7 +513,7 @@ impl LiveLipSync {
                 "sample",
                 samples[i],
                 format!(
-                    "a finite value (sample {} of the stream is not)",
+                    "expected finite samples (sample {} of the stream)",
                     self.input_frames * ch as u64 + self.partial.len() as u64
                 ),
             )),
