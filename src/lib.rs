@@ -123,6 +123,8 @@
 
 pub mod analysis;
 pub mod audio;
+#[cfg(feature = "capi")]
+pub mod capi;
 pub mod error;
 pub mod lipsync;
 mod names;

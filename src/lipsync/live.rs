@@ -85,6 +85,9 @@ use crate::analysis::{AnalysisConfig, Analyzer, Frame, FrameGrid, LiveAnalysis};
 use crate::audio::RateConverter;
 use crate::error::{Error, Result};
 
+/// Frames of future context the network is given first, when the look-ahead has them.
+const NET_MIN_AHEAD_FRAMES: isize = 2;
+
 /// Look-aheads accepted, milliseconds.
 pub const LOOKAHEAD_MS_RANGE: std::ops::RangeInclusive<f64> = 0.0..=200.0;
 
@@ -371,13 +374,19 @@ impl LiveLipSync {
         let (left, right) = net.context();
         let rate = analysis.frame_rate_hz;
         let hop_s = 1.0 / rate;
-        // The look-ahead past a span's last analysis frame goes to the network's context.
-        let span_frames = (rate / config.fps).ceil() as usize;
-        let ahead = ((config.lookahead_ms / 1000.0 + hop_s - analysis_delay_s) / hop_s).floor();
-        let net_ahead = ((ahead as isize - span_frames as isize - 1).max(0) as usize).min(right);
+        // Analysis frames final within the look-ahead past a frame's time; what is left past
+        // its span's last analysis frame goes to the network's context, and at least
+        // NET_MIN_AHEAD_FRAMES of it when there are that many (the span's last frames are
+        // then left out): measured LOSO at 80 ms, 2 frames beat 0, 1, 3 and 5.
+        let span_frames = (rate / config.fps).ceil() as isize;
+        let ahead =
+            ((config.lookahead_ms / 1000.0 + hop_s - analysis_delay_s) / hop_s).floor() as isize;
+        let net_ahead = (ahead - span_frames - 1)
+            .max(NET_MIN_AHEAD_FRAMES.min(ahead))
+            .clamp(0, right as isize) as usize;
         let d = net.decoder;
         let gate_frames = (d.silence_gate_s * rate).round() as usize;
-        let ring = left + right + 2 * net_ahead + gate_frames + span_frames + 16;
+        let ring = left + right + 2 * net_ahead + gate_frames + span_frames as usize + 16;
         let dims = net.features.dims();
         let stream = analyzer.into_live_stream(LiveAnalysis {
             decision_lag_frames: 0,
