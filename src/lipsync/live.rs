@@ -54,8 +54,9 @@
 //! for block in signal.chunks(160) {
 //!     live.push(block)?;
 //!     while let Some(frame) = live.poll() {
-//!         // Every frame is final within the look-ahead plus one analysis hop of its time.
-//!         assert!(frame.emitted_at_s - frame.time_s <= 0.080 + 0.010 + 1e-9);
+//!         // Final within the look-ahead plus one analysis hop of its time, and out at the end
+//!         // of the block that made it so (here up to 10 ms later).
+//!         assert!(frame.emitted_at_s - frame.time_s <= 0.080 + 0.010 + 0.010 + 1e-9);
 //!         frames.push(frame);
 //!     }
 //! }
