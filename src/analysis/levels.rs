@@ -2,7 +2,7 @@
 //! fixed memory, with a fixed start-up value.
 //!
 //! The offline analysis sets its silence gate from the file's loud level (the 99th-percentile
-//! frame RMS, [`super::loud_level`]) and the lip-sync reads its level features against the 99th,
+//! frame RMS) and the lip-sync reads its level features against the 99th,
 //! 80th and 10th percentiles of the file's frame levels. A stream cannot wait for the file, so
 //! [`RunningLevels`] keeps a histogram of every frame level so far (quarter-decibel bins from
 //! −200 to +40 dBFS: 960 counters, whatever the length of the stream) and answers the same
@@ -98,7 +98,7 @@ impl RunningLevels {
         centre(0)
     }
 
-    /// The loud level so far: the 99th-percentile frame RMS (as [`super::loud_level`]).
+    /// The loud level so far: the 99th-percentile frame RMS (as the offline analysis takes it).
     pub fn loud_rms(&self) -> f64 {
         10f64.powf(self.percentile_db(0.99) / 20.0)
     }

@@ -131,9 +131,8 @@ const SPARE_FRAMES: usize = 64;
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct LiveAnalysis {
     /// Frames after a frame's pitch search by which its voicing decision is final, and again
-    /// by which its F0 is (the fixed-lag Viterbi decisions of [`VoicingPath::with_lag`] and
-    /// [`F0Path::with_lag`]): every frame leaves the stream at most `2 × decision_lag_frames`
-    /// frames after its pitch search.
+    /// by which its F0 is (fixed-lag Viterbi decisions of the voicing and F0 paths): every
+    /// frame leaves the stream at most `2 × decision_lag_frames` frames after its pitch search.
     pub decision_lag_frames: usize,
 }
 

@@ -38,7 +38,7 @@ pub mod features;
 pub mod frames;
 mod gemm;
 pub mod gmm;
-mod live;
+pub mod live;
 pub mod net;
 pub mod nettrain;
 pub mod noise;
