@@ -108,7 +108,7 @@ pub struct LipSyncArgs {
     /// Extended shapes to use besides A-F, like Rhubarb's --extendedShapes ("" = basic only)
     #[arg(long = "extended-shapes", value_name = "GHX", default_value = "GHX")]
     pub extended_shapes: String,
-    /// Shortest mouth cue, animation frames (at least 2)
+    /// Shortest mouth cue, animation frames (at least 2; with --live at least 1)
     #[arg(long = "min-hold", value_name = "FRAMES", default_value_t = 2)]
     pub min_hold: usize,
     /// Closed shapes (A) start this early, ms (rounded to animation frames)
@@ -315,7 +315,7 @@ pub fn run_lipsync(args: LipsyncArgs) -> Result<ExitCode> {
         args.decoder.apply_to(refs.to_mut())?;
     }
     if args.live.live {
-        return crate::live::run(&args.live, &refs, args.lipsync.fps);
+        return crate::live::run(&args.live, &refs, args.lipsync.fps, args.lipsync.min_hold);
     }
     let config = args.lipsync.config(&refs)?;
     let analysis_config = overlay(&args.analysis, config.analysis_for(&refs))?;

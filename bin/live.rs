@@ -66,8 +66,9 @@ struct Layout {
     channels: u16,
 }
 
-/// Runs the live mode with the flags' reference set and frame rate.
-pub fn run(args: &LiveArgs, refs: &ReferenceSet, fps: f64) -> Result<ExitCode> {
+/// Runs the live mode with the flags' reference set, frame rate and minimum hold (`--min-hold`;
+/// 1 is allowed here: the end of the decoder's best path as it stands).
+pub fn run(args: &LiveArgs, refs: &ReferenceSet, fps: f64, min_hold: usize) -> Result<ExitCode> {
     let stdin = std::io::stdin();
     let mut input = stdin.lock();
     let raw = Layout {
@@ -82,6 +83,7 @@ pub fn run(args: &LiveArgs, refs: &ReferenceSet, fps: f64) -> Result<ExitCode> {
         fps,
         sample_rate_hz: layout.rate_hz,
         channels: layout.channels,
+        min_hold_frames: min_hold,
     };
     let mut live = LiveLipSync::new(refs, config)?;
     let (sender, receiver) = sync_channel::<LiveFrame>(QUEUE_FRAMES);

@@ -2,7 +2,7 @@
 //! shared scorer (`../shared/tools/eval_lipsync.py --kind lpvox`): how `docs/realtime.md`
 //! measures the live mode against the offline one.
 //!
-//! `cargo run --release --example live_predict -- REFS.json LOOKAHEAD_MS OUT_DIR FILE.wav...`
+//! `cargo run --release --example live_predict -- [--min-hold N] REFS.json LOOKAHEAD_MS OUT_DIR FILE.wav...`
 //! (REFS `-` for the built-in set). Each file's frames are the stream's offline mode
 //! (`LiveLipSync::run`, which equals any blocking of the stream); consecutive frames of one
 //! shape become one cue, the last ending at the file's end.
@@ -12,7 +12,12 @@ use std::path::Path;
 use lpvox::lipsync::{LiveConfig, LiveLipSync, ReferenceSet};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let args: Vec<String> = std::env::args().skip(1).collect();
+    let mut args: Vec<String> = std::env::args().skip(1).collect();
+    let mut min_hold_frames = LiveConfig::default().min_hold_frames;
+    if args.first().is_some_and(|a| a == "--min-hold") && args.len() > 1 {
+        min_hold_frames = args[1].parse()?;
+        args.drain(..2);
+    }
     if args.len() < 4 {
         return Err("usage: live_predict REFS.json|- LOOKAHEAD_MS OUT_DIR FILE.wav...".into());
     }
@@ -32,6 +37,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let config = LiveConfig {
             lookahead_ms,
             sample_rate_hz: audio.sample_rate_hz,
+            min_hold_frames,
             ..LiveConfig::default()
         };
         let frames = LiveLipSync::run(refs, config, &samples)?;

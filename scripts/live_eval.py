@@ -53,12 +53,27 @@ def metrics(s):
             'closures': s['closures']['caught_rate']}
 
 
+def short_cues(pred):
+    """(mouth cues, cues of one 30 fps frame or less) over a folder's predictions, each file's
+    last cue left out (it may be cut by the end)."""
+    cues = short = 0
+    for name in os.listdir(pred):
+        if not name.endswith('.json'):
+            continue
+        with open(os.path.join(pred, name)) as f:
+            cs = json.load(f).get('mouthCues', [])[:-1]
+        cues += len(cs)
+        short += sum(1 for c in cs if c['end'] - c['start'] < 1.5 / 30)
+    return cues, short
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument('--models', default='/tmp/lm2/models/syn')
     ap.add_argument('--seeds', default='1,2')
     ap.add_argument('--lookaheads', default='80,0')
     ap.add_argument('--per-speaker', action='store_true')
+    ap.add_argument('--min-hold', default=None, help='the live mode\'s minimum hold (default 2)')
     args = ap.parse_args()
     spk = speakers()
     modes = ['offline'] + ['live%s' % l for l in args.lookaheads.split(',')]
@@ -78,8 +93,11 @@ def main():
                         subprocess.run([LPVOX, 'lipsync', '--refs', fold, '-f', 'json', '-O', pred]
                                        + files, check=True, capture_output=True)
                     else:
-                        subprocess.run([PREDICT, fold, mode[4:], pred] + files, check=True)
+                        hold = ['--min-hold', args.min_hold] if args.min_hold else []
+                        subprocess.run([PREDICT] + hold + [fold, mode[4:], pred] + files,
+                                       check=True)
                     row[mode] = metrics(score(pred, speaker))
+                    row[mode]['cues'], row[mode]['short'] = short_cues(pred)
                 rows.append(row)
     keys = ['shape', 'balanced', 'closures']
     if args.per_speaker:
@@ -97,8 +115,10 @@ def main():
         if m != 'offline':
             diff = '  vs offline: ' + ', '.join(
                 '%s %+.3f' % (k, means[k] - mean('offline', k)) for k in keys)
-        print('%-9s shape %.3f  balanced %.3f  closures %.3f%s' % (
-            m, means['shape'], means['balanced'], means['closures'], diff))
+        cues = sum(r[m]['cues'] for r in rows)
+        short = sum(r[m]['short'] for r in rows)
+        print('%-9s shape %.3f  balanced %.3f  closures %.3f%s; single-frame cues %d of %d' % (
+            m, means['shape'], means['balanced'], means['closures'], diff, short, cues))
 
 
 if __name__ == '__main__':

@@ -105,6 +105,7 @@ pub extern "C" fn lpvox_live_create(
             fps,
             sample_rate_hz,
             channels,
+            ..LiveConfig::default()
         };
         match LiveLipSync::new(ReferenceSet::builtin(), config) {
             Ok(live) => {

@@ -104,6 +104,12 @@ pub struct LiveConfig {
     pub sample_rate_hz: u32,
     /// Channels of the pushed audio (interleaved; mixed to mono).
     pub channels: u16,
+    /// Shortest run of one shape given out, animation frames (1–100; default 2, as offline: no
+    /// single-frame shapes). A shape given out is held that long, which delays the next change;
+    /// 1 gives out the end of the decoder's best path as it stands, which is more accurate but
+    /// flickers (LOSO at 80 ms, docs/realtime.md: shape accuracy 0.612 with 2, 0.636 with 1,
+    /// where 26 % of the cues are a single frame).
+    pub min_hold_frames: usize,
 }
 
 impl Default for LiveConfig {
@@ -113,6 +119,7 @@ impl Default for LiveConfig {
             fps: 30.0,
             sample_rate_hz: 16_000,
             channels: 1,
+            min_hold_frames: 2,
         }
     }
 }
@@ -132,6 +139,13 @@ impl LiveConfig {
                 "fps",
                 self.fps,
                 "expected 12-120 animation frames per second",
+            ));
+        }
+        if !(1..=100).contains(&self.min_hold_frames) {
+            return Err(Error::invalid(
+                "minimum hold",
+                self.min_hold_frames,
+                "expected 1-100 animation frames",
             ));
         }
         if self.channels == 0 || self.channels > 64 {
@@ -209,6 +223,8 @@ struct Slot {
 #[derive(Clone, Debug)]
 struct ShapeDecoder {
     hold: usize,
+    /// A shape given out is kept at least this many frames.
+    emit_hold: usize,
     switch_cost: f64,
     score: Vec<f64>,
     next: Vec<f64>,
@@ -218,10 +234,11 @@ struct ShapeDecoder {
 }
 
 impl ShapeDecoder {
-    fn new(hold: usize, switch_cost: f64) -> Self {
+    fn new(hold: usize, emit_hold: usize, switch_cost: f64) -> Self {
         let states = Shape::ALL.len() * hold;
         ShapeDecoder {
             hold,
+            emit_hold,
             switch_cost,
             score: vec![f64::INFINITY; states],
             next: vec![f64::INFINITY; states],
@@ -232,7 +249,7 @@ impl ShapeDecoder {
     }
 
     /// The forward step of [`super::decode::ViterbiStream`] (the same trellis), then the
-    /// label of the best state, kept while the committed one is younger than the hold.
+    /// label of the best state, kept while the one given out is younger than `emit_hold`.
     fn push(&mut self, row: &[f64; 9]) -> usize {
         let (c, l) = (Shape::ALL.len(), self.hold);
         let idx = |label: usize, held: usize| label * l + (held - 1);
@@ -280,7 +297,7 @@ impl ShapeDecoder {
         let best = (0..self.score.len())
             .min_by(|&a, &b| self.score[a].total_cmp(&self.score[b]))
             .map_or(Shape::X.index(), |s| s / l);
-        if self.run == 0 || (best != self.current && self.run >= self.hold) {
+        if self.run == 0 || (best != self.current && self.run >= self.emit_hold) {
             if best != self.current {
                 self.run = 0;
             }
@@ -416,7 +433,11 @@ impl LiveLipSync {
             gate_frames,
             gate_db: d.silence_gate_db,
             analysis_delay_s,
-            decoder: ShapeDecoder::new(2, d.shape_switch_cost),
+            decoder: ShapeDecoder::new(
+                config.min_hold_frames.max(2),
+                config.min_hold_frames,
+                d.shape_switch_cost,
+            ),
             next_anim: 0,
             ready: VecDeque::with_capacity(64),
             input_frames: 0,
@@ -1037,6 +1058,40 @@ mod tests {
             );
             assert!(share > floor, "{lookahead_ms} ms: {share}");
         }
+    }
+
+    /// With a minimum hold of 2 or 3 no shape run is shorter (but the last); with 1, some are.
+    #[test]
+    fn the_minimum_hold_is_kept() {
+        let samples = fox();
+        let refs = ReferenceSet::builtin();
+        for hold in [1usize, 2, 3] {
+            let config = LiveConfig {
+                min_hold_frames: hold,
+                ..LiveConfig::default()
+            };
+            let frames = LiveLipSync::run(refs, config, &samples).unwrap();
+            let mut runs = vec![1usize];
+            for w in frames.windows(2) {
+                if w[1].shape == w[0].shape {
+                    *runs.last_mut().unwrap() += 1;
+                } else {
+                    runs.push(1);
+                }
+            }
+            let shortest = runs[..runs.len() - 1].iter().min().copied().unwrap_or(0);
+            if hold == 1 {
+                assert_eq!(shortest, 1, "{runs:?}");
+            } else {
+                assert!(shortest >= hold, "hold {hold}: {runs:?}");
+            }
+            assert!(runs.len() > 10, "hold {hold}: {runs:?}");
+        }
+        let bad = LiveConfig {
+            min_hold_frames: 0,
+            ..LiveConfig::default()
+        };
+        assert!(LiveLipSync::new(refs, bad).is_err());
     }
 
     #[test]
