@@ -44,7 +44,7 @@ pub struct LipSyncSettingsArgs {
     /// Extended shapes to use besides A-F, like Rhubarb's --extendedShapes ("" = basic only)
     #[arg(long = "extended-shapes", value_name = "GHX", default_value = "GHX")]
     pub extended_shapes: String,
-    /// Shortest mouth cue, animation frames (at least 2)
+    /// Shortest mouth cue, animation frames (at least 2; with --live at least 1)
     #[arg(long = "min-hold", value_name = "FRAMES", default_value_t = 2)]
     pub min_hold: usize,
     /// Closed shapes (A) start this early, ms (rounded to animation frames)
@@ -177,7 +177,11 @@ pub fn overlay(args: &AnalysisArgs, base: AnalysisConfig) -> Result<AnalysisConf
 #[command(after_long_help = BATCH_HELP)]
 pub struct LipSyncArgs {
     /// Input audio files (WAV, FLAC, Ogg Vorbis, MP3) and folders (with -O)
-    #[arg(required = true, value_name = "INPUT")]
+    #[arg(
+        required_unless_present = "live",
+        conflicts_with = "live",
+        value_name = "INPUT"
+    )]
     pub inputs: Vec<PathBuf>,
     /// Output file (one input); standard output when absent
     #[arg(short, long, value_name = "FILE")]
@@ -187,6 +191,8 @@ pub struct LipSyncArgs {
     pub format: Option<Format>,
     #[command(flatten)]
     pub lipsync: LipSyncSettingsArgs,
+    #[command(flatten)]
+    pub live: crate::live::LiveArgs,
     #[command(flatten)]
     pub decoder: NetDecoderArgs,
     #[command(flatten)]
@@ -219,6 +225,9 @@ pub fn run_lipsync(args: LipSyncArgs) -> Result<ExitCode> {
     let mut refs = load_refs(args.lipsync.refs.as_deref())?;
     if refs.has_network() {
         args.decoder.apply_to(refs.to_mut())?;
+    }
+    if args.live.live {
+        return crate::live::run(&args.live, &refs, args.lipsync.fps, args.lipsync.min_hold);
     }
     let config = args.lipsync.config(&refs)?;
     let analysis_config = overlay(&args.analysis, config.analysis_for(&refs))?;

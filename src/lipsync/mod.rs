@@ -38,6 +38,7 @@ pub(crate) mod features;
 pub(crate) mod frames;
 mod gemm;
 pub(crate) mod gmm;
+pub mod live;
 pub(crate) mod net;
 pub(crate) mod nettrain;
 pub(crate) mod noise;
@@ -52,6 +53,7 @@ pub(crate) mod transcript;
 
 pub use classes::{PhonemeClass, Shape, ShapeSet};
 pub use cues::Segment;
+pub use live::{LOOKAHEAD_MS_RANGE, LiveConfig, LiveFrame, LiveLipSync};
 pub use net::NetDecoder;
 pub use references::{DecoderSettings, ReferenceSet};
 pub use text_mode::{
