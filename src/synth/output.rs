@@ -12,6 +12,57 @@ use super::reverb::{Reverb, ReverbStream};
 use super::{COEFFICIENT_BLOCK, Excitation, ReverbKind, SYNTHETIC_HIGH_PASS_HZ, SynthConfig};
 use crate::tail::Tail;
 
+/// Time constant of [`LevelMatch`]'s power averages, in seconds: slow, so the gain follows the
+/// level the resampling loses or gains (a property of the voice's spectrum) and not the
+/// syllables. Pitch round trip x1.2 then x1/1.2, PESQ-WB mean over the first file of each of
+/// the 7 shared speakers: 3.06 with no level match, 2.81 at 0.02 s, 3.06 at 0.1 s, 3.12 at
+/// 0.3 s, 3.13 at 1 s, 3.07 at 3 s.
+pub(super) const LEVEL_MATCH_S: f64 = 1.0;
+
+/// Keeps the output at the input's level under a pitch change by resampling (the resampled
+/// residual moves its power across the band, where the synthesis filter's gain differs: x1.2
+/// measured −2 dB, x2 −7 dB, x0.5 +3.7 dB on the slt sample without it). Per block: the output
+/// power and the target power (the source frames' RMS, interpolated at the block's source
+/// position) are averaged by the same one-pole smoother ([`LEVEL_MATCH_S`]), and the block is
+/// scaled by the root of their ratio, limited to ±12 dB. Deterministic and causal, so streamed and whole-file outputs
+/// agree.
+#[derive(Clone, Debug)]
+pub(super) struct LevelMatch {
+    alpha: f64,
+    target: f64,
+    actual: f64,
+}
+
+impl LevelMatch {
+    /// The matcher for blocks of `block` samples at `sample_rate_hz`.
+    pub(super) fn new(block: usize, sample_rate_hz: f64) -> Self {
+        LevelMatch {
+            alpha: (-(block as f64) / (LEVEL_MATCH_S * sample_rate_hz)).exp(),
+            target: 0.0,
+            actual: 0.0,
+        }
+    }
+
+    /// Scales `block` (output samples) towards `target_rms`, the source's RMS there.
+    pub(super) fn apply(&mut self, block: &mut [f64], target_rms: f64) {
+        if block.is_empty() {
+            return;
+        }
+        let power = block.iter().map(|v| v * v).sum::<f64>() / block.len() as f64;
+        let a = self.alpha;
+        self.actual = a * self.actual + (1.0 - a) * power;
+        self.target = a * self.target + (1.0 - a) * target_rms * target_rms;
+        // Silence on either side: leave the block as it is.
+        if self.actual <= 1e-12 || self.target <= 1e-12 {
+            return;
+        }
+        let gain = (self.target / self.actual).sqrt().clamp(0.25, 4.0);
+        for v in block.iter_mut() {
+            *v *= gain;
+        }
+    }
+}
+
 /// The synthesis lattice, de-emphasis, high-pass and reverb, a block at a time.
 #[derive(Debug)]
 pub(super) struct OutputStage {
@@ -25,6 +76,8 @@ pub(super) struct OutputStage {
     de_emphasis_prev: f64,
     high_pass: Option<HighPass>,
     reverb: Option<ReverbStream>,
+    /// The level kept by a gain (a pitch change by resampling).
+    level: Option<LevelMatch>,
     scratch: Vec<f64>,
 }
 
@@ -51,8 +104,15 @@ impl OutputStage {
                 )
                 .into_stream()
             }),
+            level: None,
             scratch: Vec::with_capacity(COEFFICIENT_BLOCK),
         }
+    }
+
+    /// Keeps the output at the source frames' level ([`LevelMatch`]).
+    pub fn with_level_match(mut self, sample_rate_hz: f64) -> Self {
+        self.level = Some(LevelMatch::new(COEFFICIENT_BLOCK, sample_rate_hz));
+        self
     }
 
     /// Output samples handed on so far (whole blocks, but for the last).
@@ -106,6 +166,9 @@ impl OutputStage {
                 y += self.mu * self.de_emphasis_prev;
                 self.de_emphasis_prev = y;
                 self.scratch.push(y);
+            }
+            if let Some(level) = &mut self.level {
+                level.apply(&mut self.scratch, a.rms + at.w * (b.rms - a.rms));
             }
             if let Some(hp) = &mut self.high_pass {
                 hp.process(&mut self.scratch);

@@ -23,12 +23,25 @@
 use std::collections::VecDeque;
 
 use super::psola::{self, Mark, MarkTrack, Next, OverlapAdd, SourceSums};
-use super::wsola::{self, Wsola};
+use super::wsola::{self, PitchResample, Wsola};
 use crate::analysis::FrameGrid;
+use crate::error::Result;
 use crate::tail::Tail;
 
+/// How the residual is re-timed.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) enum Retiming {
+    /// LP-PSOLA: whole periods, moved and rescaled by the period scale (any pitch control).
+    Psola,
+    /// WSOLA: a tempo change with the pitch kept.
+    Wsola,
+    /// WSOLA to p times the length, then resampled by 1/p: pitch × p with the formants kept
+    /// (a constant factor p).
+    WsolaResampled(f64),
+}
+
 /// The residual re-timed pitch-synchronously, fed a frame and a residual sample at a time.
-#[derive(Clone, Debug)]
+#[derive(Debug)]
 pub(crate) struct PsolaStream {
     rate_hz: f64,
     tempo: f64,
@@ -54,16 +67,32 @@ pub(crate) struct PsolaStream {
     /// signal (`signal`) for the waveform similarity.
     wsola: Option<Wsola>,
     signal: Tail,
+    /// A pitch change with the formants kept: WSOLA re-times the residual to p times the output
+    /// length (into `retimed`, samples `fed..` not yet converted) and this resamples it by 1/p.
+    pitch: Option<PitchResample>,
+    retimed: Tail,
     /// Samples a segment could not add because they were handed on or forgotten already (the
     /// bounds above make it 0; the tests check it).
     pub(crate) missed: usize,
 }
 
 impl PsolaStream {
-    /// A stream at `rate_hz` on the frame grid `grid`, output sample n
-    /// reading the source around n · `tempo`; `keeps_pitch`: re-timed by WSOLA.
-    pub(crate) fn new(rate_hz: f64, grid: FrameGrid, tempo: f64, keeps_pitch: bool) -> Self {
-        PsolaStream {
+    /// A stream at `rate_hz` on the frame grid `grid`, output sample n reading the source around
+    /// n · `tempo`, re-timed by `retiming`.
+    pub(crate) fn new(
+        rate_hz: f64,
+        grid: FrameGrid,
+        tempo: f64,
+        retiming: Retiming,
+    ) -> Result<Self> {
+        let pitch = match retiming {
+            Retiming::WsolaResampled(p) => Some(PitchResample::new(p)?),
+            _ => None,
+        };
+        // WSOLA re-times to p times the output length: source n · tempo / p per re-timed sample.
+        let tempo = pitch.as_ref().map_or(tempo, |p| tempo / p.ratio());
+        let wsola = (retiming != Retiming::Psola).then(|| Wsola::new(rate_hz, tempo));
+        Ok(PsolaStream {
             rate_hz,
             tempo,
             track: MarkTrack::new(rate_hz, grid),
@@ -78,10 +107,12 @@ impl PsolaStream {
             source_weight: Tail::default(),
             pending: VecDeque::new(),
             emitted: 0,
-            wsola: keeps_pitch.then(|| Wsola::new(rate_hz, tempo)),
+            wsola,
             signal: Tail::default(),
+            pitch,
+            retimed: Tail::default(),
             missed: 0,
-        }
+        })
     }
 
     /// Adds the next frame's hop `start..end` and F0.
@@ -123,7 +154,10 @@ impl PsolaStream {
     /// [`psola::MAX_HALF_WINDOW_S`] before their mark.
     pub(crate) fn earliest_read(&self) -> f64 {
         if let Some(w) = &self.wsola {
-            let later = w.earliest_read() as f64 - 1.0;
+            let mut later = w.earliest_read() as f64 - 1.0;
+            if let Some(p) = &self.pitch {
+                later = later.min(p.earliest_position() - 1.0);
+            }
             return self.pending.iter().fold(later, |m, &(_, s)| m.min(s));
         }
         let later = self.earliest_source() - psola::MAX_HALF_WINDOW_S * self.rate_hz - 1.0;
@@ -245,6 +279,9 @@ impl PsolaStream {
         let Some(w) = &mut self.wsola else {
             return self.emitted;
         };
+        // Under a pitch change WSOLA fills the re-timed length instead.
+        let out_len = len;
+        let len = self.pitch.as_ref().map_or(len, |p| p.retimed_len(len));
         // Once finished, both end with the input (zeros past it).
         let known = self.signal.end().min(self.residual.end());
         let signal = &self.signal;
@@ -300,10 +337,40 @@ impl PsolaStream {
             (w.final_below().max(0) as usize).min(len)
         };
         let keep = w.earliest_read().max(0) as usize;
-        self.emit(bound, excitation, positions);
+        let all_laid = finished && w.done(len);
+        let emitted = match self.pitch.take() {
+            None => {
+                self.emit(bound, excitation, positions);
+                self.emitted
+            }
+            Some(mut pitch) => {
+                let (mut retimed, mut retimed_positions) = (
+                    std::mem::take(&mut self.retimed),
+                    std::mem::take(&mut pitch.positions),
+                );
+                let fed = self.emitted;
+                self.emit(bound, &mut retimed, &mut retimed_positions);
+                pitch.positions = retimed_positions;
+                pitch.push(
+                    retimed.slice(fed, self.emitted),
+                    all_laid,
+                    excitation,
+                    positions,
+                );
+                retimed.forget_below(self.emitted);
+                self.retimed = retimed;
+                let produced = pitch.produced();
+                self.pitch = Some(pitch);
+                if all_laid {
+                    out_len
+                } else {
+                    produced.min(out_len)
+                }
+            }
+        };
         self.residual.forget_below(keep);
         self.signal.forget_below(keep);
-        self.emitted
+        emitted
     }
 
     /// Hands the re-timed samples `emitted..bound` on to `excitation`, their source positions
@@ -417,7 +484,7 @@ mod tests {
             let len = (residual.len() as f64 / tempo).round() as usize;
             let scale_at = |_: f64| scale;
             let expected = psola::overlap_add(&residual, &marks, rate, tempo, len, scale_at);
-            let mut stream = PsolaStream::new(rate, grid, tempo, false);
+            let mut stream = PsolaStream::new(rate, grid, tempo, Retiming::Psola).unwrap();
             let mut got = Tail::default();
             let mut positions = Tail::default();
             for &(s, e, f0) in &frames {

@@ -63,6 +63,10 @@ pub(super) struct FrameQueue {
     fills_gaps: bool,
     /// The formant shifter and its factor, when the synthesis filters are shifted.
     shifter: Option<(FormantShifter, f64)>,
+    /// Bandwidth expansion γ of the filters (analysis and synthesis): a_k → γ^k a_k.
+    expansion: Option<f64>,
+    /// The expanded predictor coefficients of the frame being pushed (reused).
+    expanded: Vec<f64>,
     frames: VecDeque<SynthFrame>,
     base: usize,
     /// Frames below this index have their carried F0.
@@ -84,6 +88,8 @@ impl FrameQueue {
             order,
             fills_gaps,
             shifter: (formant_shift != 1.0).then(|| (FormantShifter::new(), formant_shift)),
+            expansion: None,
+            expanded: Vec::new(),
             frames: VecDeque::new(),
             base: 0,
             filled: 0,
@@ -123,16 +129,39 @@ impl FrameQueue {
         self.frames.get(m.checked_sub(self.base)?)
     }
 
+    /// Expands every frame's formant bandwidths, analysis and synthesis filters alike:
+    /// a_k → γ^k a_k moves every pole to γ times its radius.
+    pub fn with_expansion(mut self, gamma: f64) -> Self {
+        self.expansion = Some(gamma);
+        self
+    }
+
     /// Adds the next frame and fills what its F0 makes known.
     pub fn push(&mut self, frame: &Frame) {
-        let k = frame.reflection.clone();
+        let mut k = frame.reflection.clone();
+        let mut coefficients = &frame.coefficients[..];
+        if let Some(gamma) = self.expansion {
+            self.expanded.clear();
+            let mut g = 1.0;
+            self.expanded.extend(frame.coefficients.iter().map(|a| {
+                g *= gamma;
+                g * a
+            }));
+            // Poles at γ times a radius below 1 stay inside: the step-down cannot fail but on
+            // rounding, where the frame keeps its own filter.
+            let mut expanded_k = vec![0.0; k.len()];
+            if crate::analysis::levinson::lpc_to_reflection(&self.expanded, &mut expanded_k) {
+                k = expanded_k;
+                coefficients = &self.expanded;
+            }
+        }
         let c: Vec<f64> = k.iter().map(|&k| lattice::cosine(k)).collect();
         let level = frame.gain / c.iter().product::<f64>();
         let (k, c, analysis) = match &mut self.shifter {
             None => (k, c, None),
             Some((shifter, factor)) => {
                 let mut shifted = vec![0.0; self.order];
-                shifter.shift(&frame.coefficients, *factor, &mut shifted);
+                shifter.shift(coefficients, *factor, &mut shifted);
                 let sc = shifted.iter().map(|&k| lattice::cosine(k)).collect();
                 (shifted, sc, Some((k, c)))
             }

@@ -6,6 +6,7 @@
 use super::bands::{self, BANDS, BandVoicing, FilterKind, SHAPING_HALF_TAPS, ShapingBank};
 use super::excitation::{self, PulseShape};
 use super::lattice::{self, LatticeInverse, LatticeSynthesis, StageCoefficients};
+use super::psola_stream::Retiming;
 use super::residual::block_position;
 use super::vocoder::{
     BandWindow, SHAPING_BLOCK, add_shaped_pulse_at, band_mix, block_noise_filter, median_f0,
@@ -22,6 +23,17 @@ pub(crate) fn synthesize(cfg: &SynthConfig, analysis: &Analysis) -> Vec<f64> {
     if analysis.frames.is_empty() {
         return Vec::new();
     }
+    // A pitch change by resampling widens every filter's bandwidths, analysis and synthesis.
+    let expanded;
+    let analysis = match cfg.retiming() {
+        Retiming::WsolaResampled(_)
+            if cfg.excitation == Excitation::Residual && !cfg.keeps_pitch() =>
+        {
+            expanded = expand_bandwidths(analysis, super::wsola::PITCH_BANDWIDTH_EXPANSION);
+            &expanded
+        }
+        _ => analysis,
+    };
     let table = ReferenceFilters::new(analysis);
     let mu = analysis.pre_emphasis_coefficient();
     let (excitation, positions) = match cfg.excitation {
@@ -45,6 +57,18 @@ pub(crate) fn synthesize(cfg: &SynthConfig, analysis: &Analysis) -> Vec<f64> {
     let mut out = table.synthesize(&excitation, cfg.tempo, positions.as_deref());
     de_emphasis(&mut out, mu);
     let rate = f64::from(analysis.config.sample_rate_hz);
+    if let (Retiming::WsolaResampled(_), Some(positions)) = (cfg.retiming(), &positions) {
+        // The level kept block by block, at each block's source position.
+        let grid = FrameGrid::new(&analysis.config);
+        let count = analysis.frames.len();
+        let mut level = super::output::LevelMatch::new(COEFFICIENT_BLOCK, rate);
+        let len = out.len();
+        for (b, block) in out.chunks_mut(COEFFICIENT_BLOCK).enumerate() {
+            let at = grid.locate(positions[super::residual::block_source(b, len)], count);
+            let (x, y) = (analysis.frames[at.m0].rms, analysis.frames[at.m1].rms);
+            level.apply(block, x + at.w * (y - x));
+        }
+    }
     if cfg.excitation != Excitation::Residual {
         bands::high_pass(&mut out, SYNTHETIC_HIGH_PASS_HZ, rate);
     }
@@ -64,10 +88,25 @@ fn stretched_residual(
     residual: &[f64],
 ) -> (Vec<f64>, Option<Vec<f64>>) {
     let rate = f64::from(analysis.config.sample_rate_hz);
-    if cfg.keeps_pitch() {
-        let len = cfg.output_len(residual.len());
-        let (e, p) = super::wsola::wsola_whole(&analysis.signal, residual, rate, cfg.tempo, len);
-        return (e, Some(p));
+    let len = cfg.output_len(residual.len());
+    match cfg.retiming() {
+        Retiming::Wsola => {
+            let (e, p) =
+                super::wsola::wsola_whole(&analysis.signal, residual, rate, cfg.tempo, len);
+            return (e, Some(p));
+        }
+        Retiming::WsolaResampled(pitch) => {
+            let (e, p) = super::wsola::wsola_pitch_whole(
+                &analysis.signal,
+                residual,
+                rate,
+                cfg.tempo,
+                pitch,
+                len,
+            );
+            return (e, Some(p));
+        }
+        Retiming::Psola => {}
     }
     let marks = psola::pitch_marks(analysis, residual);
     let grid = FrameGrid::new(&analysis.config);
@@ -94,6 +133,27 @@ fn stretched_residual(
         },
     );
     (excitation, None)
+}
+
+/// `analysis` with every frame's poles moved to `gamma` times their radius (a_k → γ^k a_k; a
+/// frame whose step-down fails keeps its filter).
+fn expand_bandwidths(analysis: &Analysis, gamma: f64) -> Analysis {
+    let mut out = analysis.clone();
+    for f in &mut out.frames {
+        // γ^k by repeated products, as the stream's frame queue forms them.
+        let mut a = f.coefficients.clone();
+        let mut g = 1.0;
+        for a in &mut a {
+            g *= gamma;
+            *a *= g;
+        }
+        let mut k = vec![0.0; a.len()];
+        if crate::analysis::levinson::lpc_to_reflection(&a, &mut k) {
+            f.coefficients = a;
+            f.reflection = k;
+        }
+    }
+    out
 }
 
 /// The lattice residual of an analysis (for tests of the parts that read it).

@@ -27,10 +27,11 @@
 //! Every configuration streams.
 
 use super::output::OutputStage;
-use super::psola_stream::PsolaStream;
+use super::psola_stream::{PsolaStream, Retiming};
 use super::queue::FrameQueue;
 use super::residual::ResidualStage;
 use super::vocoder::VocoderStage;
+use super::wsola::PITCH_BANDWIDTH_EXPANSION;
 use super::{Excitation, SynthConfig, Synthesizer};
 use crate::analysis::filter::pre_emphasis_coefficient;
 use crate::analysis::{AnalysisConfig, FrameGrid, FrameHop};
@@ -83,10 +84,25 @@ impl SynthConfig {
         self.excitation == Excitation::Vocoder && self.mix == super::Mix::Bands
     }
 
-    /// Whether the residual is re-timed pitch-synchronously (a tempo or pitch change of the
-    /// residual excitation).
+    /// Whether the residual is re-timed (a tempo or pitch change of the residual excitation).
     fn retimes_residual(&self) -> bool {
         self.excitation == Excitation::Residual && !(self.tempo == 1.0 && self.keeps_pitch())
+    }
+
+    /// How the residual is re-timed: by WSOLA with the pitch kept; by WSOLA and resampling for
+    /// a constant pitch factor (`pitch_scale` alone); by LP-PSOLA for the pitch controls whose
+    /// factor varies or depends on the whole file (a fixed pitch, a median, the intonation).
+    pub(crate) fn retiming(&self) -> Retiming {
+        if self.keeps_pitch() {
+            Retiming::Wsola
+        } else if self.pitch_hz.is_none()
+            && self.pitch_median_hz.is_none()
+            && self.intonation == 1.0
+        {
+            Retiming::WsolaResampled(self.pitch_scale)
+        } else {
+            Retiming::Psola
+        }
     }
 }
 
@@ -110,9 +126,10 @@ impl Synthesizer {
         let order = analysis.order;
         let grid = FrameGrid::new(analysis);
         let mu = pre_emphasis_coefficient(analysis.pre_emphasis_hz, rate);
-        let psola = cfg
-            .retimes_residual()
-            .then(|| PsolaStream::new(rate, grid, cfg.tempo, cfg.keeps_pitch()));
+        let psola = match cfg.retimes_residual() {
+            true => Some(PsolaStream::new(rate, grid, cfg.tempo, cfg.retiming())?),
+            false => None,
+        };
         // The band voicing reads the carried F0 even under a fixed pitch; PSOLA's period scale
         // reads the gap-filled F0.
         let fills_gaps = (matches!(cfg.excitation, Excitation::Vocoder | Excitation::Pulse)
@@ -122,9 +139,21 @@ impl Synthesizer {
             (cfg.excitation == Excitation::Residual).then(|| ResidualStage::new(order, mu));
         let vocoder = (cfg.excitation != Excitation::Residual)
             .then(|| VocoderStage::new(&cfg, analysis, loud_level));
+        let output = match (&psola, cfg.retiming()) {
+            (Some(_), Retiming::WsolaResampled(_)) => {
+                OutputStage::new(&cfg, order, mu, rate).with_level_match(rate)
+            }
+            _ => OutputStage::new(&cfg, order, mu, rate),
+        };
         Ok(SynthStream {
             median: median_f0_hz,
-            frames: FrameQueue::new(grid, order, fills_gaps, cfg.formant_shift),
+            frames: match cfg.retiming() {
+                Retiming::WsolaResampled(_) if psola.is_some() => {
+                    FrameQueue::new(grid, order, fills_gaps, cfg.formant_shift)
+                        .with_expansion(PITCH_BANDWIDTH_EXPANSION)
+                }
+                _ => FrameQueue::new(grid, order, fills_gaps, cfg.formant_shift),
+            },
             received: 0,
             residual,
             psola,
@@ -132,7 +161,7 @@ impl Synthesizer {
             excitation: Tail::default(),
             positions: Tail::default(),
             final_end: 0,
-            output: OutputStage::new(&cfg, order, mu, rate),
+            output,
             cfg,
         })
     }
@@ -585,6 +614,17 @@ mod tests {
             tempo(0.25),
             tempo(4.0),
             pitch(0.7),
+            pitch(2.0),
+            pitch(0.5),
+            SynthConfig {
+                tempo: 0.5,
+                pitch_scale: 1.2,
+                ..SynthConfig::default()
+            },
+            SynthConfig {
+                pitch_median_hz: Some(180.0),
+                ..SynthConfig::default()
+            },
             SynthConfig {
                 tempo: 1.25,
                 pitch_scale: 1.4,

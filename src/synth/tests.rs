@@ -378,6 +378,203 @@ fn pitch_scaling_moves_every_voiced_frame_by_the_factor() {
     }
 }
 
+#[test]
+fn a_pitch_change_adds_no_clicks_and_keeps_length_and_range_at_every_factor() {
+    // The residual re-timed by WSOLA and resampled (a constant factor): the length exact, every
+    // voiced frame moved by the factor, no step larger than the input's largest (a splice or
+    // resampling glitch would be one), no clipping or NaN from x0.5 to x2, with a tempo too.
+    for name in ["slt-fox-16k-s16.wav", "ked-hello-16k-s16.wav"] {
+        let audio = sample(name);
+        let analysis = analyze(&audio, AnalysisConfig::default());
+        let x = &analysis.signal;
+        let step_in = max_step(&audio.samples);
+        let peak_in = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let at_input_rate = |y: &[f64]| {
+            crate::audio::resample(
+                &crate::Audio::mono(y.to_vec(), 20_000),
+                audio.sample_rate_hz,
+            )
+            .unwrap()
+            .samples
+        };
+        let mut worst_step = 0.0f64;
+        for (tempo, pitch_scale) in [
+            (1.0, 0.5),
+            (1.0, 0.7),
+            (1.0, 1.0 / 1.2),
+            (1.0, 1.2),
+            (1.0, 1.5),
+            (1.0, 2.0),
+            (0.8, 1.2),
+            (2.0, 0.7),
+        ] {
+            let cfg = SynthConfig {
+                tempo,
+                pitch_scale,
+                ..SynthConfig::default()
+            };
+            assert_eq!(
+                cfg.retiming(),
+                super::psola_stream::Retiming::WsolaResampled(pitch_scale)
+            );
+            let out = Synthesizer::new(cfg).unwrap().synthesize(&analysis);
+            let what = format!("{name} tempo {tempo} pitch {pitch_scale}");
+            assert_eq!(
+                out.len(),
+                (x.len() as f64 / tempo).round() as usize,
+                "{what}: length"
+            );
+            assert!(out.iter().all(|v| v.is_finite()), "{what}: not finite");
+            let peak = out.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            // A period p times longer at the same power has higher peaks: at x0.5 ked measured
+            // 1.11 (it would clip in a 16-bit file; not met), slt 0.93 for an input peak of 0.71.
+            assert!(
+                peak <= 1.6 * peak_in,
+                "{what}: peak {peak} (input {peak_in})"
+            );
+            if pitch_scale >= 0.7 {
+                assert!(peak <= 1.0, "{what}: peak {peak}");
+            }
+            // The level match keeps the level: measured within 0.25 dB at every factor.
+            let power = |v: &[f64]| v.iter().map(|s| s * s).sum::<f64>() / v.len() as f64;
+            let db = 10.0 * (power(&out) / power(x)).log10();
+            assert!(db.abs() < 0.5, "{what}: level {db:.2} dB");
+            // Steps as written at the input's rate (what `--output-rate input` writes): moved up
+            // by p, the residual puts energy above the input's band, where the filter's
+            // envelope is a guess. Not met: the 1.05 times the input's largest step.
+            // slt measured 1.31 at x1.2 and 1.44 at tempo 0.8 x1.2 (one transient at 1.33 s of
+            // the input, sharpened by the resampling; 1.08 and 1.14 without the level match),
+            // at most 1.09 elsewhere; a click, a step of the waveform's own size, would be
+            // twice the input's or more.
+            let step = max_step(&at_input_rate(&out));
+            worst_step = worst_step.max(step / step_in);
+            assert!(
+                step <= 1.5 * step_in,
+                "{what}: largest step {step} (input {step_in})"
+            );
+            // F0 within 2 % of the target (ked x0.5 falls below the analysis's F0 range).
+            if pitch_scale >= 0.7 {
+                let (ratio, within, _) = aligned_f0(x, &out, tempo, pitch_scale);
+                assert!(
+                    (ratio / pitch_scale - 1.0).abs() < 0.02,
+                    "{what}: aligned F0 ratio {ratio}"
+                );
+                // Measured on slt at tempo 1: 0.72-0.91 of the frames within 2 % (0.72 at x2);
+                // with a tempo the output frames see the pitch movement scaled (0.80 at tempo
+                // 0.8 x1.2, 0.40 at tempo 2 x0.7).
+                let floor = if tempo == 1.0 { 0.6 } else { 0.3 };
+                assert!(within > floor, "{what}: {within:.2} of frames within 2 %");
+            }
+        }
+        assert!(worst_step > 0.3, "{name}: largest step ratio {worst_step}");
+    }
+}
+
+#[test]
+fn a_pitch_change_lands_on_the_target_f0_and_keeps_the_formants() {
+    // A 120 Hz vowel: the output F0 is the factor times 120 Hz, and the spectral envelope stays
+    // where it was (the synthesis filters are the source's): the warp that maps the input's
+    // harmonic envelope onto the output's harmonics is 1 within 5 %, where moving the formants
+    // with the pitch would make it p (the measure gives 1.2 for the formant shift x1.2).
+    let vowel = synthetic_vowel(&[
+        (730.0, 80.0),
+        (1090.0, 90.0),
+        (2440.0, 120.0),
+        (3400.0, 200.0),
+        (4500.0, 250.0),
+    ]);
+    let analysis = Analyzer::new(synth_config_fps(100.0))
+        .unwrap()
+        .analyze(&vowel);
+    for pitch_scale in [0.7, 0.8, 1.0 / 1.2, 1.2, 1.4, 2.0] {
+        let cfg = SynthConfig {
+            pitch_scale,
+            ..SynthConfig::default()
+        };
+        let out = Synthesizer::new(cfg).unwrap().synthesize(&analysis);
+        assert_eq!(out.len(), vowel.len());
+        let what = format!("pitch {pitch_scale}");
+        let f0 = median(voiced_f0(&out));
+        assert!(
+            (f0 / (120.0 * pitch_scale) - 1.0).abs() < 0.02,
+            "{what}: F0 {f0}"
+        );
+        // Measured 0.95 at x0.7, 0.99-1.015 from x0.8 to x2. (The LPC roots of the output,
+        // as `first_two_formants` reads them, are pulled to the harmonics at a higher F0: F1
+        // 730 -> 812 Hz at x1.2 while the harmonics follow the input's envelope.)
+        let warp = harmonic_envelope_warp(&vowel, 120.0, &out, 120.0 * pitch_scale);
+        assert!((warp - 1.0).abs() <= 0.05, "{what}: envelope warp {warp}");
+    }
+    // The measure itself: 1 on the input, about 1.2 on the formant-shift x1.2.
+    assert_eq!(harmonic_envelope_warp(&vowel, 120.0, &vowel, 120.0), 1.0);
+    let shifted = Synthesizer::new(SynthConfig {
+        formant_shift: 1.2,
+        ..SynthConfig::default()
+    })
+    .unwrap()
+    .synthesize(&analysis);
+    let warp = harmonic_envelope_warp(&vowel, 120.0, &shifted, 120.0);
+    assert!(
+        (warp / 1.2 - 1.0).abs() < 0.03,
+        "formant shift x1.2: warp {warp}"
+    );
+}
+
+/// dB power of `x` at `hz` (20 kHz): the mean over the middle second of 60 ms Hann frames
+/// (short enough that a WSOLA splice every 10 ms of output does not smear the harmonics, long
+/// enough to resolve 80 Hz apart).
+fn amplitude_db(x: &[f64], hz: f64) -> f64 {
+    let n = 1200;
+    let mut total = 0.0;
+    for frame in 0..16 {
+        let start = x.len() / 2 - 10_000 + frame * n;
+        let (mut re, mut im) = (0.0, 0.0);
+        for i in 0..n {
+            let w = 0.5 - 0.5 * (std::f64::consts::TAU * i as f64 / n as f64).cos();
+            let phase = std::f64::consts::TAU * hz * (start + i) as f64 / 20_000.0;
+            re += w * x[start + i] * phase.cos();
+            im -= w * x[start + i] * phase.sin();
+        }
+        total += re * re + im * im;
+    }
+    10.0 * total.max(1e-30).log10()
+}
+
+/// The warp α (0.8–1.25) that best maps the input's spectral envelope onto the output's: the
+/// output's harmonics (of `f0_out`) from 300 Hz to 4.5 kHz against the input's harmonic
+/// envelope (of `f0_in`, dB, interpolated) read at f / α, the mean level difference removed.
+/// 1: the formants kept; the pitch factor: the formants moved with the pitch.
+fn harmonic_envelope_warp(input: &[f64], f0_in: f64, output: &[f64], f0_out: f64) -> f64 {
+    let envelope: Vec<(f64, f64)> = (1..=45)
+        .map(|j| (j as f64 * f0_in, amplitude_db(input, j as f64 * f0_in)))
+        .collect();
+    let env_at = |f: f64| {
+        let i = envelope
+            .partition_point(|&(h, _)| h < f)
+            .clamp(1, envelope.len() - 1);
+        let ((fa, a), (fb, b)) = (envelope[i - 1], envelope[i]);
+        a + (f - fa) / (fb - fa) * (b - a)
+    };
+    let harmonics: Vec<(f64, f64)> = (1..)
+        .map(|k| k as f64 * f0_out)
+        .skip_while(|&f| f < 300.0)
+        .take_while(|&f| f <= 4500.0)
+        .map(|f| (f, amplitude_db(output, f)))
+        .collect();
+    let error = |alpha: f64| {
+        let d: Vec<f64> = harmonics
+            .iter()
+            .map(|&(f, a)| a - env_at(f / alpha))
+            .collect();
+        let mean = d.iter().sum::<f64>() / d.len() as f64;
+        d.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>()
+    };
+    (0..=90)
+        .map(|i| 0.8 * (1.25f64 / 0.8).powf(i as f64 / 90.0))
+        .min_by(|&a, &b| error(a).total_cmp(&error(b)))
+        .unwrap()
+}
+
 /// Two seconds of a vowel: a 120 Hz pulse train through /a/-like formants at 20 kHz.
 fn synthetic_vowel(formants: &[(f64, f64)]) -> Vec<f64> {
     use crate::analysis::filter::synthesis_filter;

@@ -24,6 +24,25 @@ pub const WSOLA_FRAME_S: f64 = 0.020;
 /// 3.78 / 3.34 at 5 ms, 3.76 / 3.59 / 3.37 at 6 ms; 30 ms frames with 10 ms: 2.99 / 3.15 / 2.86.
 pub const WSOLA_TOLERANCE_S: f64 = 0.005;
 
+/// Bandwidth expansion γ of the filters of a pitch change by resampling (a_k → γ^k a_k, both the
+/// inverse filter that makes the residual and the synthesis filter, so the two stay each other's
+/// inverse): every pole moves to γ times its radius, widening each resonance by
+/// −ln γ · fs / π (129 Hz at 20 kHz). The analysis filter follows the harmonics of the voice as
+/// well as its formants; resampled, the residual moves its harmonics off the sharp peaks the
+/// filter put under them, and the round trip pays for it. Measured (pitch ×1.2 then ×1/1.2,
+/// PESQ-WB mean over the first file of each of the 7 shared speakers; warp = median envelope
+/// warp of one change, 1 = formants kept): γ 1: about 2.4 (warp 1.005); 0.985: 2.98 (1.010);
+/// 0.98: 3.06 (1.015); 0.975: 3.07 (1.025); 0.97: 3.03 (1.030); 0.96: 3.11 (1.080); 0.92: 3.36
+/// (1.171): narrower filters leave more of the envelope in the residual, which then moves with
+/// the pitch. A Gaussian smoothing of the envelope instead (a lag window on its
+/// autocorrelation) measured 2.73 / 3.01 / 3.05 at σ = 60 / 120 / 200 Hz (warp 1.005 / 1.010 /
+/// 1.056).
+pub const PITCH_BANDWIDTH_EXPANSION: f64 = 0.98;
+
+use crate::audio::RateConverter;
+use crate::error::Result;
+use crate::tail::Tail;
+
 /// One laid frame: the residual from source sample `source` (may be negative: zeros) under the
 /// window, added at output sample `at` (may be negative: cut).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -194,6 +213,188 @@ impl Wsola {
     }
 }
 
+/// Largest numerator and denominator of the pitch factor as a ratio of whole numbers (the rate
+/// converter's two "rates", within its FFT block limit): within 1 / (2 · 4096 · min(p, 1)) of
+/// any factor p, at most 0.05 % (under a cent) from x0.25 to x4, far below an audible pitch
+/// error.
+const MAX_RATIO_TERM: usize = 4096;
+
+/// The pitch factor `p` as `from / to`, both at most [`MAX_RATIO_TERM`]: the first (smallest)
+/// denominator within 1e-9 of `p` relative, else the closest (1.2 is 6/5, 1/1.2 is 5/6).
+pub(crate) fn pitch_ratio(p: f64) -> (usize, usize) {
+    let mut best = (1, 1, f64::INFINITY);
+    for to in 1..=MAX_RATIO_TERM {
+        let from = (p * to as f64).round();
+        if from < 1.0 || from > MAX_RATIO_TERM as f64 {
+            continue;
+        }
+        let error = (from / to as f64 / p - 1.0).abs();
+        if error < best.2 {
+            best = (from as usize, to, error);
+        }
+        if error <= 1e-9 {
+            break;
+        }
+    }
+    (best.0, best.1)
+}
+
+/// The LPC pitch change with the formants kept: the residual re-timed by WSOLA to `p` times the
+/// output's length (every period kept), then resampled by 1/p with the crate's rate converter
+/// ([`RateConverter`]: from `from` to `to`, p = from / to), so the output has its length and
+/// every period is p times shorter, while the synthesis filters stay those of the source
+/// positions (the envelope, hence the formants, unmoved). Output sample m is the re-timed
+/// residual at m · from / to, and takes its source position by linear interpolation there.
+#[derive(Debug)]
+pub(crate) struct PitchResample {
+    converter: RateConverter,
+    from: usize,
+    to: usize,
+    /// Source positions of the re-timed residual (the converter's input), from the one the
+    /// next output sample reads on.
+    pub(crate) positions: Tail,
+    /// Re-timed samples fed to the converter.
+    fed: usize,
+    /// Output samples produced.
+    produced: usize,
+    flushed: bool,
+    scratch: Vec<f64>,
+}
+
+impl PitchResample {
+    /// The stage for pitch factor `pitch_scale`.
+    pub(crate) fn new(pitch_scale: f64) -> Result<Self> {
+        let (from, to) = pitch_ratio(pitch_scale);
+        let rate = |n: usize| u32::try_from(n).unwrap_or(u32::MAX);
+        Ok(PitchResample {
+            converter: RateConverter::new(rate(from), rate(to))?,
+            from,
+            to,
+            positions: Tail::default(),
+            fed: 0,
+            produced: 0,
+            flushed: false,
+            scratch: Vec::new(),
+        })
+    }
+
+    /// p as the converter takes it: from / to.
+    pub(crate) fn ratio(&self) -> f64 {
+        self.from as f64 / self.to as f64
+    }
+
+    /// Length of the re-timed residual for an output of `len` samples: enough that the
+    /// converter gives `len` (⌈retimed × to / from⌉ ≥ len).
+    pub(crate) fn retimed_len(&self, len: usize) -> usize {
+        (len * self.from).div_ceil(self.to) + 1
+    }
+
+    /// Output samples produced so far.
+    pub(crate) fn produced(&self) -> usize {
+        self.produced
+    }
+
+    /// The first re-timed sample whose source position a later output sample reads.
+    fn keep_from(&self) -> usize {
+        self.produced * self.from / self.to
+    }
+
+    /// The lowest source position a later output sample may take.
+    pub(crate) fn earliest_position(&self) -> f64 {
+        let from = self.keep_from().max(self.positions.base);
+        let end = self.positions.end();
+        if from >= end {
+            return f64::INFINITY;
+        }
+        self.positions
+            .slice(from, end)
+            .iter()
+            .fold(f64::INFINITY, |m, &p| m.min(p))
+    }
+
+    /// Feeds the next re-timed samples (their source positions already appended to
+    /// [`Self::positions`]) and, when `finished`, the end; appends the converted samples to
+    /// `excitation` and their source positions to `positions_out`.
+    pub(crate) fn push(
+        &mut self,
+        retimed: &[f64],
+        finished: bool,
+        excitation: &mut Tail,
+        positions_out: &mut Tail,
+    ) {
+        if self.flushed {
+            return;
+        }
+        self.scratch.clear();
+        self.fed += retimed.len();
+        // The converter's buffers are sized by itself: it fails only on a misuse of them.
+        self.converter
+            .push(retimed, &mut self.scratch)
+            .expect("the rate converter takes any block");
+        if finished {
+            self.converter
+                .finish(&mut self.scratch)
+                .expect("the rate converter takes any block");
+            self.flushed = true;
+        }
+        let start = self.produced;
+        let end = start + self.scratch.len();
+        excitation.cover(end);
+        excitation.data[start - excitation.base..end - excitation.base]
+            .copy_from_slice(&self.scratch);
+        positions_out.cover(end);
+        let last = self.positions.end().saturating_sub(1);
+        for m in start..end {
+            let i = m * self.from / self.to;
+            let f = (m * self.from % self.to) as f64 / self.to as f64;
+            let at = |i: usize| self.positions.data[i.min(last) - self.positions.base];
+            let (a, b) = (at(i), at(i + 1));
+            positions_out.data[m - positions_out.base] = a + f * (b - a);
+        }
+        self.produced = end;
+        let keep = self.keep_from();
+        self.positions.forget_below(keep);
+    }
+}
+
+/// The whole residual re-timed by WSOLA and resampled for pitch factor `pitch_scale` (the
+/// reference [`PitchResample`] in the stream is checked against): the residual and the source
+/// position of each of the `len` output samples.
+#[cfg(test)]
+pub(crate) fn wsola_pitch_whole(
+    signal: &[f64],
+    residual: &[f64],
+    rate_hz: f64,
+    tempo: f64,
+    pitch_scale: f64,
+    len: usize,
+) -> (Vec<f64>, Vec<f64>) {
+    let (from, to) = pitch_ratio(pitch_scale);
+    let retimed_len = (len * from).div_ceil(to) + 1;
+    let tempo_retimed = tempo / (from as f64 / to as f64);
+    let (u, positions) = wsola_whole(signal, residual, rate_hz, tempo_retimed, retimed_len);
+    let mut out = crate::audio::resample(
+        &crate::Audio::mono(u, from as u32),
+        u32::try_from(to).unwrap(),
+    )
+    .unwrap()
+    .samples;
+    assert!(out.len() >= len, "{} resampled for {len}", out.len());
+    out.truncate(len);
+    // Output sample m reads the re-timed residual at m · from / to = i + f.
+    let source = (0..len)
+        .map(|m| {
+            let (i, f) = (m * from / to, (m * from % to) as f64 / to as f64);
+            let (a, b) = (
+                positions[i.min(retimed_len - 1)],
+                positions[(i + 1).min(retimed_len - 1)],
+            );
+            a + f * (b - a)
+        })
+        .collect();
+    (out, source)
+}
+
 /// Adds `frame` of `residual` (samples `residual_base..`, zero outside `0..residual_len`) under
 /// `window` to `out` (output samples `out_base..`, cut past its end and before 0), and its source
 /// positions to `source`.
@@ -285,6 +486,99 @@ mod tests {
         ))
         .unwrap();
         crate::audio::resample(&audio, 20_000).unwrap().samples
+    }
+
+    #[test]
+    fn pitch_factors_become_small_exact_ratios() {
+        assert_eq!(pitch_ratio(1.2), (6, 5));
+        assert_eq!(pitch_ratio(1.0 / 1.2), (5, 6));
+        assert_eq!(pitch_ratio(0.833333333), (5, 6));
+        assert_eq!(pitch_ratio(2.0), (2, 1));
+        assert_eq!(pitch_ratio(0.25), (1, 4));
+        for p in [
+            0.2501,
+            0.3,
+            0.731,
+            1.0001,
+            1.2345678,
+            std::f64::consts::E,
+            3.999,
+        ] {
+            let (from, to) = pitch_ratio(p);
+            assert!(from <= MAX_RATIO_TERM && to <= MAX_RATIO_TERM);
+            let error = (from as f64 / to as f64 / p - 1.0).abs();
+            // At most 0.05 % (under a cent): far below an audible pitch error.
+            let bound = 0.5 / (MAX_RATIO_TERM as f64 * p.min(1.0));
+            assert!(
+                error <= bound && error < 5e-4,
+                "{p}: {from}/{to}, error {error}"
+            );
+        }
+    }
+
+    /// The lag (in `lo..hi`) of the largest autocorrelation of `x`.
+    fn period_of(x: &[f64], lo: usize, hi: usize) -> usize {
+        (lo..hi)
+            .max_by(|&a, &b| {
+                let r = |l: usize| x.iter().zip(&x[l..]).map(|(u, v)| u * v).sum::<f64>();
+                r(a).total_cmp(&r(b))
+            })
+            .unwrap()
+    }
+
+    #[test]
+    fn a_resampled_pitch_change_shortens_every_period_and_keeps_the_length() {
+        // A residual of glottal pulses every 160 samples (125 Hz at 20 kHz) over a little noise;
+        // the signal (for the similarity) is the same.
+        let rate = 20_000.0;
+        let n = 30_000;
+        let mut x = vec![0.0; n];
+        crate::synth::excitation::white_noise(7, &mut x);
+        x.iter_mut().for_each(|v| *v *= 0.02);
+        for i in (40..n).step_by(160) {
+            x[i] += 1.0;
+        }
+        for (tempo, p) in [
+            (1.0, 1.25),
+            (1.0, 0.8),
+            (1.0, 2.0),
+            (1.0, 0.5),
+            (0.8, 1.2),
+            (2.0, 0.7),
+        ] {
+            let len = (n as f64 / tempo).round() as usize;
+            let (out, positions) = wsola_pitch_whole(&x, &x, rate, tempo, p, len);
+            assert_eq!(out.len(), len);
+            assert_eq!(positions.len(), len);
+            assert!(out.iter().all(|v| v.is_finite()));
+            let middle = &out[len / 4..3 * len / 4];
+            let want = 160.0 / p;
+            let got = period_of(middle, (want * 0.7) as usize, (want * 1.3) as usize + 1);
+            assert!(
+                (got as f64 / want - 1.0).abs() <= 0.02,
+                "tempo {tempo}, pitch {p}: period {got} for {want}"
+            );
+            // Each sample's source position stays within a WSOLA tolerance (and the interpolation
+            // of a frame) of where the tempo puts it.
+            let slack = (WSOLA_TOLERANCE_S + WSOLA_FRAME_S) * rate;
+            for (m, pos) in positions.iter().enumerate().take(len - 200) {
+                let nominal = m as f64 * tempo;
+                assert!(
+                    (pos - nominal).abs() <= slack,
+                    "tempo {tempo}, pitch {p}: output {m} from {pos}"
+                );
+            }
+            // Resampling keeps the power of a residual band-limited below 1/p of the band, and
+            // loses the part above it otherwise (white here: 10 log10(1/p) dB; the output
+            // stage's level match restores the synthesized level). Measured: -3.7 dB at x2.
+            let power = |v: &[f64]| v.iter().map(|s| s * s).sum::<f64>() / v.len() as f64;
+            let db = 10.0 * (power(middle) / power(&x[n / 4..3 * n / 4])).log10();
+            let expected = 10.0 * (1.0 / p).min(1.0).log10();
+            assert!(
+                (db - expected).abs() < 1.0,
+                "tempo {tempo}, pitch {p}: level {db:.2} dB for {expected:.2}"
+            );
+        }
     }
 
     #[test]
