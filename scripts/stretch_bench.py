@@ -32,6 +32,7 @@ result by 1/T; `pitchS` a pitch round trip, F0 x S then x 1/S. Methods and their
     soundstretch  soundstretch IN OUT -tempo=P -speech       (pitch: -pitch=SEMITONES -speech)
     rb_r2         rubberband -q -T T IN OUT                 (pitch: -p SEMITONES; R2, the default)
     rb_r3         rubberband -q -3 -T T IN OUT              (R3, "finer")
+    rb_r3f        rubberband -q -3 -F ...                   (R3 with its formants kept: -F)
     --variant NAME='ARGS': lpvox with extra flags (e.g. --variant hop5='--analysis-fps 200')
 
 Scores, every one measured against the input:
@@ -78,7 +79,8 @@ PEER_METHODS = ["sox", "soundstretch", "rb_r2", "rb_r3"]
 DEFAULT_METHODS = ["lpvox"] + PEER_METHODS
 DEFAULT_ROWS = ["0.95", "0.8", "0.5", "pitch1.2"]
 PEER_LABELS = {"sox": "sox tempo -s / pitch", "soundstretch": "soundstretch -speech",
-               "rb_r2": "Rubber Band R2", "rb_r3": "Rubber Band R3"}
+               "rb_r2": "Rubber Band R2", "rb_r3": "Rubber Band R3",
+               "rb_r3f": "Rubber Band R3 -F"}
 
 
 # ------------------------------------------------------------------------------- commands
@@ -101,8 +103,8 @@ def peer_argv(method, src, dst, tempo=None, pitch=None):
         if pitch is not None:
             return ["soundstretch", src, dst, "-pitch=%.6f" % semitones, "-speech"]
         return ["soundstretch", src, dst, "-tempo=%.6f" % (100.0 * tempo - 100.0), "-speech"]
-    if method in ("rb_r2", "rb_r3"):
-        engine = ["-3"] if method == "rb_r3" else []
+    if method in ("rb_r2", "rb_r3", "rb_r3f"):
+        engine = {"rb_r2": [], "rb_r3": ["-3"], "rb_r3f": ["-3", "-F"]}[method]
         if pitch is not None:
             return ["rubberband", "-q"] + engine + ["-p", "%.6f" % semitones, src, dst]
         return ["rubberband", "-q"] + engine + ["-T", "%.9f" % tempo, src, dst]

@@ -7,8 +7,10 @@
 //! and the filter stays stable (every |k| < 1).
 //!
 //! * **Residual** excitation: the prediction residual of the same time-varying lattice. With no
-//!   other change the output is the input again (to rounding error); for a new tempo or pitch
-//!   the residual is re-timed pitch-synchronously (LP-PSOLA).
+//!   other change the output is the input again (to rounding error). A new tempo re-times the
+//!   residual by WSOLA (`wsola.rs`); a constant pitch factor p re-times it by WSOLA to p times
+//!   the length and resamples it by 1/p (formants kept by the source's filters); a fixed pitch,
+//!   median or intonation re-times it pitch-synchronously (LP-PSOLA, `psola.rs`).
 //! * **Vocoder** (pulse/noise): a phase-continuous pulse train at the analysed F0 (carried
 //!   through unvoiced gaps) and seeded white noise, mixed per frequency band by the residual's
 //!   periodicity in that band (MELP-style, [`Mix::Bands`]) or per whole frame by the voicing

@@ -19,6 +19,11 @@
 //! is laid once the signal and residual around its search range have arrived, the output below
 //! the next frame's start is final, and each sample's source position is handed on with it, so
 //! the synthesis filter takes the coefficients of where the residual came from.
+//!
+//! A constant pitch factor p ([`Retiming::WsolaResampled`]) runs the same WSOLA to p times the
+//! output length and hands each final re-timed sample to [`wsola::PitchResample`], which
+//! resamples it by 1/p (the crate's rate converter) and hands on what the converter gives, with
+//! source positions interpolated at m · p.
 
 use std::collections::VecDeque;
 
