@@ -21,14 +21,14 @@
 //!   under the network's gate level in a run of at least the gate's length counting the frames
 //!   up to its own look-ahead only.
 //! * **Shapes**: each animation frame's costs are the offline box sum over the analysis frames
-//!   its span overlaps ([`super::cues::animation_costs`]), restricted to the frames whose
+//!   its span overlaps (`super::cues::animation_costs`), restricted to the frames whose
 //!   results are final within the latency budget; the shape is the end of the best Viterbi
 //!   path so far (switch cost and minimum hold of the network's decoder), held for at least the
 //!   minimum hold once it changes. Offline's closure anticipation and stop-closure redraw need
 //!   later frames and are not applied.
 //! * **Weights**: the shapes' per-1/60 s geometric-mean posteriors, exp(−cost / weight),
 //!   normalised to sum to 1 ([`LiveFrame::weights`]).
-//! * **Face tracks**: the shape's pose ([`shape_pose`]) with the jaw opened by the frame's level
+//! * **Face tracks**: the shape's pose (`shape_pose`) with the jaw opened by the frame's level
 //!   as offline, without offline's within-cue smoothing (it reads later frames).
 //!
 //! **Latency.** Animation frame j's time is j / fps (the start of its span, as offline cues). Its

@@ -248,31 +248,35 @@ mod tests {
         out
     }
 
+    /// `n` frames of random pitch candidates: voicing errors near the threshold in long
+    /// stretches either side, so Viterbi paths stay open for a while and then meet.
+    fn random_pitch(rng: &mut rand::rngs::ChaCha8Rng, n: usize) -> Vec<FramePitch> {
+        let mut e = rng.random_range(0.0..1.0);
+        (0..n)
+            .map(|_| {
+                if rng.random_range(0.0..1.0) < 0.2 {
+                    e = rng.random_range(0.0..1.0);
+                }
+                let k = rng.random_range(0..=MAX_CANDIDATES);
+                FramePitch {
+                    voicing_error: (e + rng.random_range(-0.1..0.1f64)).clamp(0.0, 1.0),
+                    candidates: (0..k)
+                        .map(|_| PitchCandidate {
+                            f0_hz: 80.0 * 2f64.powf(rng.random_range(0.0..2.3)),
+                            strength: rng.random_range(0.0..1.0),
+                        })
+                        .collect(),
+                }
+            })
+            .collect()
+    }
+
     #[test]
     fn streamed_voicing_and_f0_paths_equal_the_whole_signal_viterbi() {
         let mut rng = rand::rngs::ChaCha8Rng::seed_from_u64(11);
         for case in 0..300 {
             let n = rng.random_range(1..400);
-            // Errors near the threshold and long stretches either side, so paths stay open
-            // for a while and then meet.
-            let mut e = rng.random_range(0.0..1.0);
-            let pitch: Vec<FramePitch> = (0..n)
-                .map(|_| {
-                    if rng.random_range(0.0..1.0) < 0.2 {
-                        e = rng.random_range(0.0..1.0);
-                    }
-                    let k = rng.random_range(0..=MAX_CANDIDATES);
-                    FramePitch {
-                        voicing_error: (e + rng.random_range(-0.1..0.1f64)).clamp(0.0, 1.0),
-                        candidates: (0..k)
-                            .map(|_| PitchCandidate {
-                                f0_hz: 80.0 * 2f64.powf(rng.random_range(0.0..2.3)),
-                                strength: rng.random_range(0.0..1.0),
-                            })
-                            .collect(),
-                    }
-                })
-                .collect();
+            let pitch = random_pitch(&mut rng, n);
             let allowed: Vec<bool> = pitch
                 .iter()
                 .map(|p| !p.candidates.is_empty() && rng.random_range(0.0..1.0) < 0.95)
@@ -315,24 +319,7 @@ mod tests {
         let mut differed = 0;
         for case in 0..200 {
             let n = rng.random_range(1..300);
-            let mut e = rng.random_range(0.0..1.0);
-            let pitch: Vec<FramePitch> = (0..n)
-                .map(|_| {
-                    if rng.random_range(0.0..1.0) < 0.2 {
-                        e = rng.random_range(0.0..1.0);
-                    }
-                    let k = rng.random_range(0..=MAX_CANDIDATES);
-                    FramePitch {
-                        voicing_error: (e + rng.random_range(-0.1..0.1f64)).clamp(0.0, 1.0),
-                        candidates: (0..k)
-                            .map(|_| PitchCandidate {
-                                f0_hz: 80.0 * 2f64.powf(rng.random_range(0.0..2.3)),
-                                strength: rng.random_range(0.0..1.0),
-                            })
-                            .collect(),
-                    }
-                })
-                .collect();
+            let pitch = random_pitch(&mut rng, n);
             let allowed: Vec<bool> = pitch.iter().map(|p| !p.candidates.is_empty()).collect();
             let want = reference_decide_voicing(&pitch, &allowed, 0.3, 0.1);
             for lag in [0usize, 1, 4, 1000] {
