@@ -102,6 +102,82 @@ pub struct ViterbiStream {
 
 const NONE: u32 = u32::MAX;
 
+/// One forward step of the minimum-hold trellis ([`viterbi`]): state (label, held) for held =
+/// 1…`hold` frames, `score` the scores after the last frame, `next` written with those after
+/// `row`. A label is entered at held 1 by switching from the best other label held `hold`
+/// frames (cost `switch_cost`); held counts up to `hold` and stays there. Returns the best and
+/// second-best label held `hold` frames before the step (`usize::MAX`: none). With `bits`,
+/// sets a label's bit where its (label, `hold`) state came up from `hold` − 1 rather than
+/// staying (or, at `hold` 1, switched): the back-pointers of [`ViterbiStream`]; the live
+/// decoder keeps none.
+pub(crate) fn forward_step(
+    score: &[f64],
+    next: &mut [f64],
+    row: &[f64],
+    hold: usize,
+    switch_cost: f64,
+    mut bits: Option<&mut [u8]>,
+) -> (usize, usize) {
+    let (c, l) = (row.len(), hold);
+    let idx = |label: usize, held: usize| label * l + (held - 1);
+    // Best and second-best label among states held L frames, for the switches.
+    let (mut b1, mut b2) = (usize::MAX, usize::MAX);
+    for label in 0..c {
+        let v = score[idx(label, l)];
+        if b1 == usize::MAX || v < score[idx(b1, l)] {
+            b2 = b1;
+            b1 = label;
+        } else if b2 == usize::MAX || v < score[idx(b2, l)] {
+            b2 = label;
+        }
+    }
+    let mut mark = |label: usize| {
+        if let Some(bits) = bits.as_deref_mut() {
+            bits[label / 8] |= 1 << (label % 8);
+        }
+    };
+    for (label, &cost) in row.iter().enumerate() {
+        // Enter (label, 1) by switching from another label held L frames.
+        let from = if label == b1 { b2 } else { b1 };
+        let s1 = idx(label, 1);
+        if l == 1 {
+            // (label, 1) is also the "held" state: stay or switch.
+            let stay = score[s1];
+            let switch = if from == usize::MAX {
+                f64::INFINITY
+            } else {
+                score[idx(from, 1)] + switch_cost
+            };
+            if stay <= switch {
+                next[s1] = stay + cost;
+            } else {
+                next[s1] = switch + cost;
+                mark(label);
+            }
+            continue;
+        }
+        next[s1] = if from == usize::MAX {
+            f64::INFINITY
+        } else {
+            score[idx(from, l)] + switch_cost + cost
+        };
+        // Advance the hold counter.
+        for held in 2..l {
+            next[idx(label, held)] = score[idx(label, held - 1)] + cost;
+        }
+        // (label, L): from (label, L − 1) or staying in (label, L).
+        let sl = idx(label, l);
+        let (stay, up) = (score[sl], score[idx(label, l - 1)]);
+        if stay <= up {
+            next[sl] = stay + cost;
+        } else {
+            next[sl] = up + cost;
+            mark(label);
+        }
+    }
+    (b1, b2)
+}
+
 impl ViterbiStream {
     /// A decoder for `frames` frames of `labels` costs each (the frame count sets the
     /// effective minimum length, as in [`viterbi`]).
@@ -143,63 +219,18 @@ impl ViterbiStream {
             self.pushed = 1;
             return;
         }
-        let (score, next) = (&self.score, &mut self.next);
-        let idx = |label: usize, held: usize| label * l + (held - 1);
-        // Best and second-best label among states held L frames, for the switches.
-        let (mut b1, mut b2) = (usize::MAX, usize::MAX);
-        for label in 0..c {
-            let v = score[idx(label, l)];
-            if b1 == usize::MAX || v < score[idx(b1, l)] {
-                b2 = b1;
-                b1 = label;
-            } else if b2 == usize::MAX || v < score[idx(b2, l)] {
-                b2 = label;
-            }
-        }
-        let as_u32 = |b: usize| if b == usize::MAX { NONE } else { b as u32 };
-        self.sources.push([as_u32(b1), as_u32(b2)]);
         let bits_at = self.bits.len();
         self.bits.resize(bits_at + c.div_ceil(8), 0);
-        let bits = &mut self.bits[bits_at..];
-        for (label, &cost) in row.iter().enumerate() {
-            // Enter (label, 1) by switching from another label held L frames.
-            let from = if label == b1 { b2 } else { b1 };
-            let s1 = idx(label, 1);
-            if l == 1 {
-                // (label, 1) is also the "held" state: stay or switch.
-                let stay = score[s1];
-                let switch = if from == usize::MAX {
-                    f64::INFINITY
-                } else {
-                    score[idx(from, 1)] + self.switch_cost
-                };
-                if stay <= switch {
-                    next[s1] = stay + cost;
-                } else {
-                    next[s1] = switch + cost;
-                    bits[label / 8] |= 1 << (label % 8);
-                }
-                continue;
-            }
-            next[s1] = if from == usize::MAX {
-                f64::INFINITY
-            } else {
-                score[idx(from, l)] + self.switch_cost + cost
-            };
-            // Advance the hold counter.
-            for held in 2..l {
-                next[idx(label, held)] = score[idx(label, held - 1)] + cost;
-            }
-            // (label, L): from (label, L − 1) or staying in (label, L).
-            let sl = idx(label, l);
-            let (stay, up) = (score[sl], score[idx(label, l - 1)]);
-            if stay <= up {
-                next[sl] = stay + cost;
-            } else {
-                next[sl] = up + cost;
-                bits[label / 8] |= 1 << (label % 8);
-            }
-        }
+        let (b1, b2) = forward_step(
+            &self.score,
+            &mut self.next,
+            row,
+            l,
+            self.switch_cost,
+            Some(&mut self.bits[bits_at..]),
+        );
+        let as_u32 = |b: usize| if b == usize::MAX { NONE } else { b as u32 };
+        self.sources.push([as_u32(b1), as_u32(b2)]);
         std::mem::swap(&mut self.score, &mut self.next);
         self.pushed += 1;
     }

@@ -248,43 +248,24 @@ impl ShapeDecoder {
         }
     }
 
-    /// The forward step of [`super::decode::ViterbiStream`] (the same trellis), then the
+    /// The forward step of [`super::decode::ViterbiStream`] (`forward_step`), then the
     /// label of the best state, kept while the one given out is younger than `emit_hold`.
     fn push(&mut self, row: &[f64; 9]) -> usize {
-        let (c, l) = (Shape::ALL.len(), self.hold);
-        let idx = |label: usize, held: usize| label * l + (held - 1);
+        let l = self.hold;
         if !self.started {
             for (label, &cost) in row.iter().enumerate() {
-                self.score[idx(label, 1)] = cost;
+                self.score[label * l] = cost;
             }
             self.started = true;
         } else {
-            let score = &self.score;
-            let next = &mut self.next;
-            let (mut b1, mut b2) = (usize::MAX, usize::MAX);
-            for label in 0..c {
-                let v = score[idx(label, l)];
-                if b1 == usize::MAX || v < score[idx(b1, l)] {
-                    b2 = b1;
-                    b1 = label;
-                } else if b2 == usize::MAX || v < score[idx(b2, l)] {
-                    b2 = label;
-                }
-            }
-            for (label, &cost) in row.iter().enumerate() {
-                let from = if label == b1 { b2 } else { b1 };
-                let switch = score[idx(from, l)] + self.switch_cost;
-                if l == 1 {
-                    next[idx(label, 1)] = score[idx(label, 1)].min(switch) + cost;
-                    continue;
-                }
-                next[idx(label, 1)] = switch + cost;
-                for held in 2..l {
-                    next[idx(label, held)] = score[idx(label, held - 1)] + cost;
-                }
-                let (stay, up) = (score[idx(label, l)], score[idx(label, l - 1)]);
-                next[idx(label, l)] = stay.min(up) + cost;
-            }
+            super::decode::forward_step(
+                &self.score,
+                &mut self.next,
+                row,
+                l,
+                self.switch_cost,
+                None,
+            );
             std::mem::swap(&mut self.score, &mut self.next);
         }
         // Keep the scores small: the same constant off every state changes no decision.
