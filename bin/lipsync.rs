@@ -770,6 +770,11 @@ pub struct EvalArgs {
     pub analysis: AnalysisArgs,
 }
 
+/// Where [`cached_set`] keeps the set `name` in `dir`.
+fn cached_set_path(dir: &Path, name: &str) -> PathBuf {
+    dir.join(format!("{name}.json"))
+}
+
 /// A trained set from `dir` if there, else trained by `make` and kept there.
 fn cached_set(
     dir: Option<&Path>,
@@ -777,7 +782,7 @@ fn cached_set(
     make: impl FnOnce() -> Result<ReferenceSet>,
 ) -> Result<ReferenceSet> {
     let Some(dir) = dir else { return make() };
-    let path = dir.join(format!("{name}.json"));
+    let path = cached_set_path(dir, name);
     if path.is_file() {
         return Ok(ReferenceSet::load(&path)?);
     }
@@ -899,17 +904,15 @@ pub fn run_eval(args: EvalArgs) -> Result<()> {
             utterances.iter().map(|u| u.speaker.clone()).collect();
         // With every set already in --models-dir nothing is trained, so the (slow) augmented
         // training pools are not made.
-        let all_cached = args.models_dir.as_ref().is_some_and(|dir| {
-            (1..=args.seeds).all(|seed| {
-                let d = dir.join(format!("seed-{seed}"));
-                if args.loso {
-                    speakers
-                        .iter()
-                        .all(|s| d.join(format!("{s}.json")).is_file())
-                } else {
-                    d.join("all.json").is_file()
-                }
-            })
+        // The sets each seed makes: one per left-out speaker, or one on all the training data.
+        let set_names: Vec<&str> = if args.loso {
+            speakers.iter().map(String::as_str).collect()
+        } else {
+            vec!["all"]
+        };
+        let all_cached = (1..=args.seeds).all(|seed| {
+            seed_dir(args.models_dir.as_ref(), seed)
+                .is_some_and(|d| set_names.iter().all(|n| cached_set_path(&d, n).is_file()))
         });
         // Training pools: the scored folders' files with their copies (for --loso) and the
         // extra folders' (never scored).
