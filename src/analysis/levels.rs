@@ -98,9 +98,15 @@ impl RunningLevels {
         centre(0)
     }
 
+    /// The loud level so far in dB: the 99th-percentile frame level
+    /// (`LOUD_PERCENTILE`, as the offline analysis takes it).
+    pub fn loud_db(&self) -> f64 {
+        self.percentile_db(super::LOUD_PERCENTILE)
+    }
+
     /// The loud level so far: the 99th-percentile frame RMS (as the offline analysis takes it).
     pub fn loud_rms(&self) -> f64 {
-        10f64.powf(self.percentile_db(0.99) / 20.0)
+        10f64.powf(self.loud_db() / 20.0)
     }
 }
 

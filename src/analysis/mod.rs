@@ -517,6 +517,9 @@ fn emphasis_into_predictor(a: &[f64], mu: f64, out: &mut [f64]) {
     out[p] = if p > 0 { -mu * a[p - 1] } else { -mu };
 }
 
+/// The percentile of the frame levels taken as a file's loud level (robust to a stray click).
+pub(crate) const LOUD_PERCENTILE: f64 = 0.99;
+
 /// The file's loud level: the 99th percentile of frame RMS (robust to a stray click). The one
 /// definition: the analysis's silence gate ([`Analysis::loud_level`]), the vocoder and the
 /// lip-sync's level features all read it.
@@ -525,7 +528,7 @@ pub(crate) fn loud_level(mut rms: Vec<f64>) -> f64 {
         return 0.0;
     }
     rms.sort_by(f64::total_cmp);
-    rms[((rms.len() - 1) as f64 * 0.99).round() as usize]
+    rms[((rms.len() - 1) as f64 * LOUD_PERCENTILE).round() as usize]
 }
 
 /// Convenience: analyse `audio` with `config` in one call.

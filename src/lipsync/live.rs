@@ -592,19 +592,14 @@ impl LiveLipSync {
     fn add_frame(&mut self, frame: &Frame) {
         let n = self.analysed;
         self.levels.push_rms(frame.rms);
-        let loud_db = self
-            .levels
-            .percentile_db(0.99)
-            .max(RunningLevels::db_of_rms(1e-9));
+        let loud_db = self.levels.loud_db().max(RunningLevels::db_of_rms(1e-9));
         let level_db = if frame.rms <= 1e-12 {
             -100.0
         } else {
             (RunningLevels::db_of_rms(frame.rms) - loud_db).max(-100.0)
         };
-        let references = [
-            self.levels.percentile_db(0.8) - loud_db,
-            self.levels.percentile_db(0.1) - loud_db,
-        ];
+        let references =
+            super::envelope::LEVEL_PERCENTILES.map(|q| self.levels.percentile_db(q) - loud_db);
         let dims = self.dims();
         let bands = self.net.features.mel_bands;
         let at = (n % self.ring) * dims;
