@@ -133,10 +133,21 @@ pub fn lipsync_file_with_text(
     )
 }
 
+/// The temperature the network's phone posteriors are divided by before the aligner reads
+/// them (temperature scaling, Guo et al. 2017; [`align::PhoneScores::temper`]): the aligner's
+/// penalties are in nats of calibrated log probabilities, and a network trained by
+/// `lpvox train` is over-confident on a voice it has not heard. 1.75 is where the mean
+/// negative log posterior of the labelled phone is lowest on unheard speakers: the seed-1
+/// leave-one-speaker-out fold networks, each on its left-out speaker's frames, pooled
+/// (`fold_networks_are_calibrated_near_the_network_temperature`, ignored: it needs the fold
+/// sets; every speaker's own best lies in 1.5-2.25). It is the acoustic scale 1/1.75 = 0.57
+/// for the aligner, which docs/lipsync-model.md sweeps.
+pub(crate) const NETWORK_TEMPERATURE: f64 = 1.75;
+
 /// The transcript mode on any frame store: the network's per-frame phone log posteriors
 /// ([`super::classify::classify_network_chunks_with_posteriors`]) as [`align::PhoneScores`]
 /// (columns put into [`transcript::Phone::ALL`] order, the network's training phone shares as
-/// priors), aligned to `transcript` ([`align::align`]); then every analysis frame's script
+/// priors, tempered by [`NETWORK_TEMPERATURE`]), aligned to `transcript` ([`align::align`]); then every analysis frame's script
 /// class is that of the aligned phone under its centre ([`align::mapping::script_class`]), and
 /// the alignment's shape costs ([`align::mapping::shape_costs_into`] at the animation rate,
 /// scaled to the 1/60 s units of the acoustic shape costs, [`super::cues::animation_costs`])
@@ -189,6 +200,7 @@ pub(crate) fn with_transcript<F: FrameView>(
     let mut scores =
         align::PhoneScores::from_columns(rate, &phones::PHONES, &lp, Some(&net.phone_prior))?;
     drop(lp);
+    scores.temper(NETWORK_TEMPERATURE)?;
     // The file's end, within the span the aligner accepts of the frames' (the last frame
     // may be partial or the grid a little short of the end).
     let span_s = scores.frames() as f64 / rate;
@@ -460,5 +472,92 @@ mod tests {
         let plain = lipsync_file(path, analysis_config, refs, &config).unwrap();
         assert!(plain.text.is_none());
         assert_eq!(plain.frames, whole.result.frames);
+    }
+
+    /// Measures [`NETWORK_TEMPERATURE`]: each seed-1 fold network of the leave-one-speaker-out
+    /// evaluation scores its left-out speaker's frames, and the mean negative log posterior of
+    /// the labelled phone (at each frame's centre) is lowest near the constant, pooled, and
+    /// for every speaker within 1.25-2.5. Ignored: it needs the fold sets, e.g.
+    /// `LPVOX_FOLD_SETS=/tmp/lm2/models/syn/seed-1 cargo test --release --lib
+    /// fold_networks_are_calibrated -- --ignored --nocapture` (docs/lipsync-model.md).
+    #[test]
+    #[ignore = "needs the fold sets of lpvox eval --loso (LPVOX_FOLD_SETS) and the shared speech"]
+    fn fold_networks_are_calibrated_near_the_network_temperature() {
+        use crate::lipsync::data::{find_sets, read_labelled};
+        use crate::lipsync::phones::phone_index;
+        let Some(sets) = std::env::var_os("LPVOX_FOLD_SETS").map(std::path::PathBuf::from) else {
+            eprintln!("skipped: set LPVOX_FOLD_SETS to a folder of <speaker>.json fold sets");
+            return;
+        };
+        let speech = std::env::var_os("LPVOX_SPEECH_DIR")
+            .map(std::path::PathBuf::from)
+            .unwrap_or_else(|| {
+                std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/speech")
+            });
+        let utterances = read_labelled(&find_sets(&speech).unwrap()).unwrap();
+        let temperatures = [1.0, 1.25, 1.5, 1.75, 2.0, 2.25, 2.5, 3.0, 4.0];
+        let config = LipSyncConfig {
+            classifier: ClassifierKind::Network,
+            ..LipSyncConfig::default()
+        };
+        let mut pooled = vec![0.0; temperatures.len()];
+        let mut pooled_frames = 0usize;
+        let mut speakers: Vec<&str> = utterances.iter().map(|u| u.speaker.as_str()).collect();
+        speakers.sort();
+        speakers.dedup();
+        let best_of = |nll: &[f64]| {
+            temperatures[(0..nll.len())
+                .min_by(|&i, &j| nll[i].total_cmp(&nll[j]))
+                .unwrap()]
+        };
+        for speaker in speakers {
+            let refs = ReferenceSet::load(&sets.join(format!("{speaker}.json"))).unwrap();
+            let analysis = config.analysis_for(&refs);
+            let mut nll = vec![0.0; temperatures.len()];
+            let mut n = 0usize;
+            for u in utterances.iter().filter(|u| u.speaker == speaker) {
+                let (mut frames, duration_s) =
+                    crate::lipsync::stream_frames(&u.wav, &analysis, &refs, &config).unwrap();
+                let mut lp = Vec::new();
+                classify_frames(
+                    &mut frames,
+                    &analysis,
+                    duration_s,
+                    &refs,
+                    &config,
+                    Some(&mut lp),
+                )
+                .unwrap();
+                for (t, row) in lp.chunks_exact(phones::PHONE_COUNT).enumerate() {
+                    let centre_s = (t as f64 + 0.5) / analysis.frame_rate_hz;
+                    let Some(label) = phone_index(u.phone_at(centre_s)) else {
+                        continue;
+                    };
+                    for (k, &temperature) in temperatures.iter().enumerate() {
+                        let z: Vec<f64> = row.iter().map(|&v| f64::from(v) / temperature).collect();
+                        let top = z.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+                        let norm = top + z.iter().map(|v| (v - top).exp()).sum::<f64>().ln();
+                        nll[k] += norm - z[label];
+                    }
+                    n += 1;
+                }
+            }
+            for (p, v) in pooled.iter_mut().zip(&nll) {
+                *p += v;
+            }
+            pooled_frames += n;
+            let mean: Vec<f64> = nll.iter().map(|v| v / n as f64).collect();
+            eprintln!(
+                "{speaker}: {n} frames, best temperature {}, mean NLL {mean:.3?}",
+                best_of(&mean)
+            );
+            assert!((1.25..=2.5).contains(&best_of(&mean)), "{speaker}");
+        }
+        let mean: Vec<f64> = pooled.iter().map(|v| v / pooled_frames as f64).collect();
+        eprintln!(
+            "pooled: {pooled_frames} frames, best temperature {}, mean NLL {mean:.3?}",
+            best_of(&mean)
+        );
+        assert!((best_of(&mean) - NETWORK_TEMPERATURE).abs() <= 0.25);
     }
 }

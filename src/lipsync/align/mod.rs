@@ -129,6 +129,33 @@ impl PhoneScores {
         self.log_posteriors.len() / PHONES
     }
 
+    /// Temperature scaling (Guo et al. 2017, "On calibration of modern neural networks"):
+    /// every row becomes `ln softmax(ln P / temperature)`, the posteriors of a model whose
+    /// confidence is divided by `temperature` (> 1: flatter). The winner of each frame is
+    /// unchanged; rows stay normalised; `−∞` stays `−∞`. A row with no finite value is left
+    /// as it is.
+    pub(crate) fn temper(&mut self, temperature: f64) -> Result<()> {
+        if !(temperature.is_finite() && (0.05..=20.0).contains(&temperature)) {
+            return Err(Error::invalid(
+                "posterior temperature",
+                temperature,
+                "expected 0.05-20",
+            ));
+        }
+        for row in self.log_posteriors.chunks_exact_mut(PHONES) {
+            let top = row.iter().copied().fold(f64::NEG_INFINITY, f64::max) / temperature;
+            if !top.is_finite() {
+                continue;
+            }
+            let sum: f64 = row.iter().map(|v| (v / temperature - top).exp()).sum();
+            let log_norm = top + sum.ln();
+            for v in row.iter_mut() {
+                *v = *v / temperature - log_norm;
+            }
+        }
+        Ok(())
+    }
+
     /// Scores from a model whose output columns are in its own order — the network of issue 10
     /// writes silence first, then ARPAbet alphabetically, where [`Phone::ALL`] puts silence
     /// last. `columns[j]` names column `j` of `rows` (ARPAbet, stress digits ignored; `sil`,

@@ -1144,3 +1144,70 @@ fn speed_run(text: &str, labels: &[Phone], seconds: f64, noise: &Noise) {
         a.words.iter().filter(|w| w.skipped).count()
     );
 }
+
+/// Temperature scaling keeps each frame's winner and its rows normalised, flattens them for a
+/// temperature above 1, and aligns exactly as the acoustic scale 1/T does on the raw scores
+/// (every path emits one state per frame, so the per-frame normaliser cancels): the same
+/// phones and words. A confidence, exp of the mean log margin of the posteriors, is the raw
+/// one to the power 1/T: calibrated posteriors are less sure of every word.
+#[test]
+fn tempered_scores_align_as_the_inverse_acoustic_scale() {
+    let (text, labels, _) = testdata::synthetic(12, 5);
+    let raw = testdata::noisy_scores(&labels, &BRIEF_NOISE, RATE, 6);
+    let log_sum = |row: &[f64]| row.iter().map(|v| v.exp()).sum::<f64>().ln();
+    let mut same = raw.clone();
+    same.temper(1.0).unwrap();
+    for (a, b) in same.log_posteriors.iter().zip(&raw.log_posteriors) {
+        assert!((a - b).abs() < 1e-9, "{a} {b}");
+    }
+    let temperature = 1.75;
+    let mut hot = raw.clone();
+    hot.temper(temperature).unwrap();
+    let argmax = |row: &[f64]| {
+        (0..PHONES)
+            .max_by(|&i, &j| row[i].total_cmp(&row[j]))
+            .unwrap()
+    };
+    for (h, r) in hot
+        .log_posteriors
+        .chunks_exact(PHONES)
+        .zip(raw.log_posteriors.chunks_exact(PHONES))
+    {
+        assert!(log_sum(h).abs() < 1e-9);
+        assert_eq!(argmax(h), argmax(r));
+        // Flatter: the winner's probability falls, the loser's rises.
+        let (top, low) = (
+            argmax(r),
+            (0..PHONES).min_by(|&i, &j| r[i].total_cmp(&r[j])).unwrap(),
+        );
+        assert!(h[top] <= r[top] + 1e-12 && h[low] >= r[low] - 1e-12);
+    }
+    let transcript = pronounce(&text);
+    let tempered = align_checked(&hot, &transcript, &AlignConfig::default());
+    let scaled = align_checked(
+        &raw,
+        &transcript,
+        &AlignConfig {
+            acoustic_scale: 1.0 / temperature,
+            ..AlignConfig::default()
+        },
+    );
+    assert_eq!(tempered.phones, scaled.phones);
+    for (a, b) in tempered.words.iter().zip(&scaled.words) {
+        assert_eq!(
+            (a.start_s, a.end_s, a.variant),
+            (b.start_s, b.end_s, b.variant)
+        );
+        assert!((a.confidence - b.confidence.powf(1.0 / temperature)).abs() < 1e-9);
+    }
+    // −∞ stays −∞; a bad temperature is an error naming it.
+    let mut inf = raw.clone();
+    inf.log_posteriors[3] = f64::NEG_INFINITY;
+    inf.temper(2.0).unwrap();
+    assert_eq!(inf.log_posteriors[3], f64::NEG_INFINITY);
+    assert!(log_sum(&inf.log_posteriors[..PHONES]).abs() < 1e-9);
+    for bad in [0.0, -1.0, f64::NAN, 100.0] {
+        let m = raw.clone().temper(bad).unwrap_err().to_string();
+        assert!(m.contains("posterior temperature"), "{m}");
+    }
+}
