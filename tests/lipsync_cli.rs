@@ -576,4 +576,4 @@ fn lpvox_train_reproduces_the_builtin_reference_set_byte_for_byte() {
 
 /// The command the built-in set is trained with (SPEECH = the shared speech, CORPUS = the
 /// synthetic training corpus, OUT = the output); the README gives the same.
-const BUILTIN_TRAINING: &str = "train --data SPEECH --extra-data CORPUS --extra-augment 0 -o OUT";
+const BUILTIN_TRAINING: &str = "train --data SPEECH --extra-data CORPUS --extra-augment 1 -o OUT";
