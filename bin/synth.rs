@@ -56,6 +56,12 @@ pub struct SynthArgs {
     /// Output duration / input duration, 0.25-4 (the inverse of --tempo)
     #[arg(long = "duration-scale", value_name = "D")]
     pub duration_scale: Option<f64>,
+    /// Put the length change of --tempo/--duration-scale into the pauses (quiet runs of 150 ms
+    /// or more, kept at 50 ms or more, lengthened at most 4x) and keep the speech at 1x; the
+    /// output still lasts input / tempo. When the pauses cannot absorb it, the speech takes the
+    /// rest at one tempo and a note says so. Residual excitation, pitch kept
+    #[arg(long = "pause-only")]
+    pub pause_only: bool,
     /// Multiply the F0 by S, 0.25-4 [default: 1, intonation untouched]
     #[arg(long = "pitch-scale", value_name = "S")]
     pub pitch_scale: Option<f64>,
@@ -135,6 +141,7 @@ impl SynthArgs {
             pulse: self.pulse,
             mix: self.mix,
             tempo,
+            pause_only: self.pause_only.then_some(true),
             pitch_scale: self.pitch_scale,
             pitch_hz: self.pitch_hz,
             pitch_median_hz: self.pitch_median_hz,
@@ -151,6 +158,9 @@ impl SynthArgs {
     fn config(&self, mode: Mode) -> Result<SynthConfig> {
         if mode == Mode::Stretch && self.tempo.is_none() && self.duration_scale.is_none() {
             bail!("stretch needs --tempo T or --duration-scale D");
+        }
+        if self.pause_only && self.tempo.is_none() && self.duration_scale.is_none() {
+            bail!("--pause-only needs --tempo T or --duration-scale D");
         }
         let mut config = SynthConfig::default();
         let preset = match (&self.preset, &self.preset_file) {
@@ -199,7 +209,13 @@ pub fn run(args: SynthArgs, mode: Mode) -> Result<ExitCode> {
     Ok(crate::batch::run(&plan, &args.batch, |input, output| {
         let output = output.context("internal error: a synthesis job without an output file")?;
         let report = synthesize_file(input, output, analysis_config, &synth, written)?;
-        Ok(scaled_note(output, report))
+        let pauses = report.pauses.as_ref().and_then(|p| p.note());
+        let scaled = scaled_note(output, report.written);
+        Ok(match (pauses, scaled) {
+            (Some(p), Some(s)) => Some(format!("{}: {p}; {s}", input.display())),
+            (Some(p), None) => Some(format!("{}: {p}", input.display())),
+            (None, s) => s,
+        })
     }))
 }
 

@@ -24,6 +24,7 @@ use serde::{Deserialize, Serialize};
 pub use formants::{Formant, formants};
 pub use grid::{FrameGrid, GridPoint};
 pub use spectrum::LpcSpectrum;
+pub(crate) use stream::measure_file_levels;
 pub use stream::{
     AnalysisStream, LiveAnalysis, LoudnessMeter, StreamInfo, analyze_file, measure_file,
     stream_file,

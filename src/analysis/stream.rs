@@ -79,12 +79,18 @@ impl<'a> LoudnessMeter<'a> {
     }
 
     /// The loud level: the 99th percentile of the frames' RMS (0 for an empty signal).
-    pub fn finish(mut self) -> f64 {
+    pub fn finish(self) -> f64 {
+        self.finish_with_levels().0
+    }
+
+    /// The loud level and every frame's RMS (the analysis's [`super::Frame::rms`]), in order.
+    pub(crate) fn finish_with_levels(mut self) -> (f64, Vec<f64>) {
         let len = self.signal.end();
         while self.next < self.grid.count(len) {
             self.measure(len);
         }
-        loud_level(std::mem::take(&mut self.rms))
+        let rms = std::mem::take(&mut self.rms);
+        (loud_level(rms.clone()), rms)
     }
 }
 
@@ -581,6 +587,15 @@ fn each_block(
 /// The first pass of a streamed analysis: reads `input` from its start, converted to the
 /// analysis rate, and measures the loud level the silence gate is set from.
 pub fn measure_file(input: &mut AudioStream, analyzer: &Analyzer) -> Result<StreamInfo> {
+    Ok(measure_file_levels(input, analyzer)?.0)
+}
+
+/// [`measure_file`] and the RMS of every frame, in order (the loudness pass keeps them for the
+/// percentile anyway).
+pub(crate) fn measure_file_levels(
+    input: &mut AudioStream,
+    analyzer: &Analyzer,
+) -> Result<(StreamInfo, Vec<f64>)> {
     let mut meter = analyzer.loudness_meter();
     let mut samples = 0usize;
     each_block(input, analyzer.config.sample_rate_hz, |block| {
@@ -588,14 +603,16 @@ pub fn measure_file(input: &mut AudioStream, analyzer: &Analyzer) -> Result<Stre
         samples += block.len();
         true
     })?;
-    Ok(StreamInfo {
+    let (loud_level, rms) = meter.finish_with_levels();
+    let info = StreamInfo {
         input_sample_rate_hz: input.sample_rate_hz(),
         source_channels: input.source_channels(),
         input_samples: input.samples_read(),
         samples,
         frames: analyzer.grid.count(samples),
-        loud_level: meter.finish(),
-    })
+        loud_level,
+    };
+    Ok((info, rms))
 }
 
 /// A frame pass of a streamed analysis: reads `input` from its start, converted to the analysis

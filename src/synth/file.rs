@@ -2,7 +2,8 @@
 //! resynthesized WAV (what `lpvox resynth`, `stretch` and `robot` run).
 //!
 //! 1. A loudness pass sets the silence gate of the voicing decision
-//!    ([`crate::analysis::measure_file`]).
+//!    ([`crate::analysis::measure_file`]); with [`super::SynthConfig::pause_only`] its frame
+//!    levels also give the pauses and the time map ([`super::pauses`]).
 //! 2. When the pitch controls read the median F0 ([`super::SynthConfig::needs_median_f0`]), a pitch
 //!    pass finds it.
 //! 3. The frames go straight into the [`SynthStream`](super::SynthStream), and its output to the
@@ -13,8 +14,9 @@
 
 use std::path::Path;
 
+use super::pauses::PauseReport;
 use super::{Synthesizer, median_of};
-use crate::analysis::{AnalysisConfig, Analyzer, measure_file, stream_file};
+use crate::analysis::{AnalysisConfig, Analyzer, measure_file_levels, stream_file};
 use crate::audio::{
     AudioStream, RateConverter, WavFormat, WavStreamWriter, WavWriteReport, ensure_not_input,
 };
@@ -60,6 +62,15 @@ pub struct FileOutput {
     pub format: WavFormat,
 }
 
+/// What [`synthesize_file`] did.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SynthReport {
+    /// What writing the WAV file took (a scaling to fit 16-bit PCM).
+    pub written: WavWriteReport,
+    /// What the pause-only re-timing did ([`super::SynthConfig::pause_only`] only).
+    pub pauses: Option<PauseReport>,
+}
+
 /// Synthesizes the recording at `input` with `synth` into the WAV file `output`, analysed with
 /// `analysis`, in bounded memory (see the module documentation). The output is written
 /// atomically: a failure leaves no file under its name. Refuses to write over the input.
@@ -69,7 +80,7 @@ pub fn synthesize_file(
     analysis: AnalysisConfig,
     synth: &Synthesizer,
     written: FileOutput,
-) -> Result<WavWriteReport> {
+) -> Result<SynthReport> {
     ensure_not_input(output, &[input])?;
     let mut audio = AudioStream::open(input)?;
     let out_rate = match written.rate {
@@ -88,7 +99,7 @@ pub fn synthesize_file(
         }
         writer.write(resampled)
     };
-    synthesize_stream(&mut audio, analysis, synth, |samples| {
+    let pauses = synthesize_stream(&mut audio, analysis, synth, |samples| {
         resampled.clear();
         resampler.push(samples, &mut resampled)?;
         write(&resampled)
@@ -96,20 +107,26 @@ pub fn synthesize_file(
     resampled.clear();
     resampler.finish(&mut resampled)?;
     write(&resampled)?;
-    writer.finish()
+    Ok(SynthReport {
+        written: writer.finish()?,
+        pauses,
+    })
 }
 
 /// The passes of [`synthesize_file`] over an opened recording, handing `sink` the synthesized
-/// samples (at the analysis rate) as they become final. The first error from `sink` stops the
-/// synthesis and is returned.
+/// samples (at the analysis rate) as they become final, and returning what the pause-only
+/// re-timing did (when on). The first error from `sink` stops the synthesis and is returned.
 pub fn synthesize_stream(
     audio: &mut AudioStream,
     analysis: AnalysisConfig,
     synth: &Synthesizer,
     mut sink: impl FnMut(&[f64]) -> Result<()>,
-) -> Result<()> {
+) -> Result<Option<PauseReport>> {
     let mut analyzer = Analyzer::new(analysis)?;
-    let loud = measure_file(audio, &analyzer)?.loud_level;
+    let (info, rms) = measure_file_levels(audio, &analyzer)?;
+    let loud = info.loud_level;
+    let (map, pauses) = synth.time_map_of_levels(&analysis, &rms, loud, info.samples);
+    drop(rms);
     let median = if synth.config().needs_median_f0() {
         let mut f0s = Vec::new();
         stream_file(audio, &mut analyzer, loud, |hop| {
@@ -120,7 +137,7 @@ pub fn synthesize_stream(
     } else {
         None
     };
-    let mut stream = synth.stream(&analysis, median, loud)?;
+    let mut stream = synth.stream_with_map(&analysis, median, loud, map)?;
     let mut out = Vec::new();
     stream_file(audio, &mut analyzer, loud, |hop| {
         stream.push(hop, &mut out);
@@ -129,7 +146,8 @@ pub fn synthesize_stream(
         Ok::<(), Error>(())
     })?;
     stream.finish(&mut out);
-    sink(&out)
+    sink(&out)?;
+    Ok(pauses)
 }
 
 #[cfg(test)]
@@ -166,7 +184,7 @@ mod tests {
                 format: WavFormat::Float32,
             };
             let report = synthesize_file(input, &output, analysis, &synth, written).unwrap();
-            assert_eq!(report.scaled_by, 1.0);
+            assert_eq!(report.written.scaled_by, 1.0);
             let got = crate::read_audio(&output).unwrap();
             assert_eq!(got.sample_rate_hz, 20_000);
             let whole = Analyzer::new(analysis)

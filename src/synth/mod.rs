@@ -23,6 +23,7 @@ mod file;
 mod formant;
 mod lattice;
 mod output;
+pub mod pauses;
 mod preset;
 mod psola;
 mod psola_stream;
@@ -40,7 +41,8 @@ use serde::{Deserialize, Serialize};
 use crate::analysis::{Analysis, FrameHop};
 use crate::error::{Error, Result};
 pub use excitation::PulseShape;
-pub use file::{FileOutput, OutputRate, synthesize_file, synthesize_stream};
+pub use file::{FileOutput, OutputRate, SynthReport, synthesize_file, synthesize_stream};
+pub use pauses::{PauseReport, TimeMap};
 pub use preset::{Preset, SynthPatch};
 pub use reverb::ReverbKind;
 pub use stream::SynthStream;
@@ -97,6 +99,11 @@ pub struct SynthConfig {
     pub mix: Mix,
     /// Speed: output duration = input duration / tempo (0.25–4; above 1 is faster).
     pub tempo: f64,
+    /// Put the tempo's length change into the pauses and keep the speech at 1× where they can
+    /// absorb it ([`pauses`]); the output still lasts input / tempo. Residual excitation with
+    /// the pitch kept only.
+    #[serde(skip_serializing_if = "is_false")]
+    pub pause_only: bool,
     /// Multiplies the F0 of the pulse train (0.25–4).
     pub pitch_scale: f64,
     /// A fixed F0 in Hz for the pulse train (a monotone: the classic robot), times `pitch_scale`.
@@ -129,6 +136,7 @@ impl Default for SynthConfig {
             pulse: PulseShape::Impulse,
             mix: Mix::Bands,
             tempo: 1.0,
+            pause_only: false,
             pitch_scale: 1.0,
             pitch_hz: None,
             pitch_median_hz: None,
@@ -143,6 +151,10 @@ impl Default for SynthConfig {
     }
 }
 
+fn is_false(v: &bool) -> bool {
+    !*v
+}
+
 fn check(name: &'static str, value: f64, lo: f64, hi: f64) -> Result<()> {
     if value.is_finite() && (lo..=hi).contains(&value) {
         Ok(())
@@ -155,6 +167,13 @@ impl SynthConfig {
     /// Checks every field; the error names the first bad one and its accepted range.
     pub fn validate(&self) -> Result<()> {
         check("tempo", self.tempo, 0.25, 4.0)?;
+        if self.pause_only && !(self.excitation == Excitation::Residual && self.keeps_pitch()) {
+            return Err(Error::invalid(
+                "pause-only",
+                "with a pitch control or a synthetic excitation",
+                "the residual excitation with the pitch kept (re-timed by WSOLA)",
+            ));
+        }
         check("pitch scale", self.pitch_scale, 0.25, 4.0)?;
         if let Some(hz) = self.pitch_hz {
             check("pitch", hz, 20.0, 1000.0)?;
@@ -203,7 +222,8 @@ impl SynthConfig {
         centre * (f0_hz / median_hz).powf(self.intonation)
     }
 
-    /// Number of output samples for `input_len` input samples: round(len / tempo).
+    /// Number of output samples for `input_len` input samples: round(len / tempo) (with
+    /// [`Self::pause_only`] too).
     pub fn output_len(&self, input_len: usize) -> usize {
         (input_len as f64 / self.tempo).round() as usize
     }
@@ -227,6 +247,45 @@ impl Synthesizer {
         &self.config
     }
 
+    /// Where each output sample's source lies for `analysis`: the constant tempo, or with
+    /// [`SynthConfig::pause_only`] the pause-only map of its frame levels and what it did.
+    pub fn time_map(&self, analysis: &Analysis) -> (pauses::TimeMap, Option<pauses::PauseReport>) {
+        if !self.config.pause_only {
+            return (pauses::TimeMap::Constant(self.config.tempo), None);
+        }
+        let rms: Vec<f64> = analysis.frames.iter().map(|f| f.rms).collect();
+        self.time_map_of_levels(
+            &analysis.config,
+            &rms,
+            analysis.loud_level,
+            analysis.signal.len(),
+        )
+    }
+
+    /// [`Self::time_map`] from the frame levels `rms` of a signal of `input_len` samples
+    /// analysed with `analysis` (loud level `loud_level`).
+    pub fn time_map_of_levels(
+        &self,
+        analysis: &crate::analysis::AnalysisConfig,
+        rms: &[f64],
+        loud_level: f64,
+        input_len: usize,
+    ) -> (pauses::TimeMap, Option<pauses::PauseReport>) {
+        if !self.config.pause_only {
+            return (pauses::TimeMap::Constant(self.config.tempo), None);
+        }
+        let gate = vocoder::silence_gate_of(loud_level, analysis.silence_db);
+        let (map, report) = pauses::pause_only_map(
+            rms,
+            &crate::analysis::FrameGrid::new(analysis),
+            f64::from(analysis.sample_rate_hz),
+            gate,
+            input_len,
+            self.config.tempo,
+        );
+        (map, Some(report))
+    }
+
     /// Synthesizes audio at the analysis rate from `analysis`: `config.output_len` samples, plus
     /// the reverb's tail when there is one. This is [`stream`](Self::stream) run over the whole
     /// analysis as one block (with its median F0 and its loud level).
@@ -236,8 +295,9 @@ impl Synthesizer {
         } else {
             None
         };
+        let map = self.time_map(analysis).0;
         let mut stream = self
-            .stream(&analysis.config, median, analysis.loud_level)
+            .stream_with_map(&analysis.config, median, analysis.loud_level, map)
             .expect("an analysis's configuration is valid");
         let mut out = Vec::with_capacity(self.config.output_len(analysis.signal.len()));
         for frame in &analysis.frames {

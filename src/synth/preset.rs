@@ -31,6 +31,8 @@ pub struct SynthPatch {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub tempo: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
+    pub pause_only: Option<bool>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub pitch_scale: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub pitch_hz: Option<f64>,
@@ -67,6 +69,7 @@ impl SynthPatch {
             pulse,
             mix,
             tempo,
+            pause_only,
             pitch_scale,
             intonation,
             formant_shift,

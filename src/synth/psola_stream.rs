@@ -27,6 +27,7 @@
 
 use std::collections::VecDeque;
 
+use super::pauses::TimeMap;
 use super::psola::{self, Mark, MarkTrack, Next, OverlapAdd, SourceSums};
 use super::wsola::{self, PitchResample, Wsola};
 use crate::analysis::FrameGrid;
@@ -84,19 +85,36 @@ pub(crate) struct PsolaStream {
 impl PsolaStream {
     /// A stream at `rate_hz` on the frame grid `grid`, output sample n reading the source around
     /// n · `tempo`, re-timed by `retiming`.
+    #[cfg(test)]
     pub(crate) fn new(
         rate_hz: f64,
         grid: FrameGrid,
         tempo: f64,
         retiming: Retiming,
     ) -> Result<Self> {
+        Self::with_map(rate_hz, grid, TimeMap::Constant(tempo), retiming)
+    }
+
+    /// A stream at `rate_hz` on the frame grid `grid`, output sample n reading the source around
+    /// `map.source_at(n)`, re-timed by `retiming`. Only WSOLA with the pitch kept follows a map
+    /// that is not a constant tempo ([`super::pauses`]); the others read its first slope.
+    pub(crate) fn with_map(
+        rate_hz: f64,
+        grid: FrameGrid,
+        map: TimeMap,
+        retiming: Retiming,
+    ) -> Result<Self> {
         let pitch = match retiming {
             Retiming::WsolaResampled(p) => Some(PitchResample::new(p)?),
             _ => None,
         };
+        let tempo = map.source_at(1.0);
         // WSOLA re-times to p times the output length: source n · tempo / p per re-timed sample.
-        let tempo = pitch.as_ref().map_or(tempo, |p| tempo / p.ratio());
-        let wsola = (retiming != Retiming::Psola).then(|| Wsola::new(rate_hz, tempo));
+        let (tempo, map) = match &pitch {
+            Some(p) => (tempo / p.ratio(), TimeMap::Constant(tempo / p.ratio())),
+            None => (tempo, map),
+        };
+        let wsola = (retiming != Retiming::Psola).then(|| Wsola::with_map(rate_hz, map));
         Ok(PsolaStream {
             rate_hz,
             tempo,
@@ -390,14 +408,15 @@ impl PsolaStream {
             excitation.data[from - excitation.base..bound - excitation.base]
                 .copy_from_slice(self.out.slice(from, bound));
             positions.cover(bound);
+            let map = self.wsola.as_ref().map(|w| &w.map);
             for n in from..bound {
                 let i = n - self.out.base;
-                positions.data[n - positions.base] = SourceSums::position_of(
-                    self.source_position.data[i],
-                    self.source_weight.data[i],
-                    n,
-                    self.tempo,
-                );
+                let (position, weight) = (self.source_position.data[i], self.source_weight.data[i]);
+                positions.data[n - positions.base] = match map {
+                    // Where no window reaches: the map's source (n · tempo at a constant tempo).
+                    Some(map) if weight <= 1e-6 => map.source_at(n as f64),
+                    _ => SourceSums::position_of(position, weight, n, self.tempo),
+                };
             }
             self.emitted = bound;
         }

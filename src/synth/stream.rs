@@ -27,6 +27,7 @@
 //! Every configuration streams.
 
 use super::output::OutputStage;
+use super::pauses::TimeMap;
 use super::psola_stream::{PsolaStream, Retiming};
 use super::queue::FrameQueue;
 use super::residual::ResidualStage;
@@ -35,12 +36,14 @@ use super::wsola::PITCH_BANDWIDTH_EXPANSION;
 use super::{Excitation, SynthConfig, Synthesizer};
 use crate::analysis::filter::pre_emphasis_coefficient;
 use crate::analysis::{AnalysisConfig, FrameGrid, FrameHop};
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::tail::Tail;
 
 /// The synthesizer fed frame by frame; see the module documentation.
 pub struct SynthStream {
     cfg: SynthConfig,
+    /// Where each output sample's source lies (the tempo, or the pause-only map).
+    map: TimeMap,
     median: Option<f64>,
     frames: FrameQueue,
     /// Signal samples received (the analysis rate).
@@ -114,11 +117,39 @@ impl Synthesizer {
     /// input's loud level (the 99th-percentile frame RMS: [`crate::analysis::StreamInfo`]'s, or
     /// the [`crate::analysis::LoudnessMeter`]'s); it is read only when
     /// [`SynthConfig::mixes_bands`] (the silence gate of the band voicing).
+    ///
+    /// A [`SynthConfig::pause_only`] synthesizer needs the file's time map: see
+    /// [`Self::stream_with_map`].
     pub fn stream(
         &self,
         analysis: &AnalysisConfig,
         median_f0_hz: Option<f64>,
         loud_level: f64,
+    ) -> Result<SynthStream> {
+        if self.config.pause_only {
+            return Err(Error::invalid(
+                "pause-only",
+                "a stream without the file's pause map",
+                "Synthesizer::stream_with_map with Synthesizer::time_map_of_levels",
+            ));
+        }
+        self.stream_with_map(
+            analysis,
+            median_f0_hz,
+            loud_level,
+            TimeMap::Constant(self.config.tempo),
+        )
+    }
+
+    /// [`Self::stream`] with output sample n reading the source around `map.source_at(n)`: the
+    /// time map of [`Self::time_map_of_levels`] (a constant tempo without
+    /// [`SynthConfig::pause_only`]), whose output length the stream ends at.
+    pub fn stream_with_map(
+        &self,
+        analysis: &AnalysisConfig,
+        median_f0_hz: Option<f64>,
+        loud_level: f64,
+        map: TimeMap,
     ) -> Result<SynthStream> {
         analysis.validate()?;
         let cfg = self.config.clone();
@@ -127,7 +158,12 @@ impl Synthesizer {
         let grid = FrameGrid::new(analysis);
         let mu = pre_emphasis_coefficient(analysis.pre_emphasis_hz, rate);
         let psola = match cfg.retimes_residual() {
-            true => Some(PsolaStream::new(rate, grid, cfg.tempo, cfg.retiming())?),
+            true => Some(PsolaStream::with_map(
+                rate,
+                grid,
+                map.clone(),
+                cfg.retiming(),
+            )?),
             false => None,
         };
         // The band voicing reads the carried F0 even under a fixed pitch; PSOLA's period scale
@@ -163,6 +199,7 @@ impl Synthesizer {
             final_end: 0,
             output,
             cfg,
+            map,
         })
     }
 }
@@ -192,6 +229,12 @@ impl SynthStream {
         self.advance(out);
     }
 
+    /// Frames held (the tests bound it).
+    #[cfg(test)]
+    pub(crate) fn held_frames(&self) -> usize {
+        self.frames.held()
+    }
+
     /// Ends the input: appends the rest of the output, the reverb's tail included.
     pub fn finish(mut self, out: &mut Vec<f64>) {
         self.end(out);
@@ -210,7 +253,7 @@ impl SynthStream {
 
     /// The output length for the signal received so far (the final one once finished).
     fn output_len(&self) -> usize {
-        self.cfg.output_len(self.received)
+        self.map.output_len(self.received)
     }
 
     /// Sets the controls of the filled frames that can be set, in order: the band mix (which
@@ -290,7 +333,7 @@ impl SynthStream {
             out,
         );
         // Forget what no later sample reads.
-        let mut pos = self.output.position() as f64 * self.cfg.tempo;
+        let mut pos = self.map.source_at(self.output.position() as f64);
         if let Some(psola) = &self.psola {
             pos = pos.min(psola.earliest_source()).min(psola.earliest_read());
             let held = self.output.position().max(self.positions.base)..self.final_end;

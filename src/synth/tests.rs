@@ -790,6 +790,7 @@ mod properties {
                         pulse: PulseShape::ALL[p],
                         mix: [Mix::Bands, Mix::None][m],
                         tempo,
+                        pause_only: false,
                         pitch_scale: scale,
                         pitch_hz: hz,
                         pitch_median_hz: None,

@@ -39,6 +39,7 @@ pub const WSOLA_TOLERANCE_S: f64 = 0.005;
 /// 1.056).
 pub const PITCH_BANDWIDTH_EXPANSION: f64 = 0.98;
 
+use super::pauses::TimeMap;
 use crate::audio::RateConverter;
 use crate::error::Result;
 use crate::tail::Tail;
@@ -59,7 +60,9 @@ pub(crate) struct Wsola {
     tolerance: usize,
     /// Periodic Hann window of `frame` samples: shifted by `hop` the windows add up to 1.
     pub(crate) window: Vec<f64>,
-    tempo: f64,
+    /// Where each output sample's source lies nominally (a constant tempo, or the pause-only
+    /// map: [`super::pauses`]).
+    pub(crate) map: TimeMap,
     /// The next frame.
     k: usize,
     /// The source start of the previous frame.
@@ -69,7 +72,13 @@ pub(crate) struct Wsola {
 }
 
 impl Wsola {
+    #[cfg(test)]
     pub(crate) fn new(rate_hz: f64, tempo: f64) -> Self {
+        Self::with_map(rate_hz, TimeMap::Constant(tempo))
+    }
+
+    /// The schedule whose frames are laid nominally where `map` puts their output start.
+    pub(crate) fn with_map(rate_hz: f64, map: TimeMap) -> Self {
         let hop = ((WSOLA_FRAME_S * rate_hz / 2.0).round() as usize).max(1);
         let frame = 2 * hop;
         let window = (0..frame)
@@ -80,7 +89,7 @@ impl Wsola {
             hop,
             tolerance: (WSOLA_TOLERANCE_S * rate_hz).round() as usize,
             window,
-            tempo,
+            map,
             k: 0,
             previous: None,
             scratch: Vec::new(),
@@ -94,7 +103,7 @@ impl Wsola {
     }
 
     fn nominal(&self, k: usize) -> isize {
-        (self.at(k) as f64 * self.tempo).round() as isize
+        self.map.source_at(self.at(k) as f64).round() as isize
     }
 
     /// The source samples the next frame reads (signal and residual): `lo..hi`.
