@@ -330,3 +330,168 @@ fn a_hot_output_is_scaled_with_a_note_or_kept_in_float() {
     let float_peak = z.iter().fold(0.0f64, |m, v| m.max(v.abs()));
     assert!((float_peak - 1.5).abs() < 1e-3, "{float_peak}");
 }
+
+/// The quiet runs of `x` (at `rate`) by lpvox's own level detector: frames under the analysis's
+/// silence gate (the loud level, 30 dB down) in runs of at least `min_s`, as (is quiet,
+/// seconds) in order.
+fn level_runs(x: &[f64], rate: u32, min_s: f64) -> Vec<(bool, f64)> {
+    let config = lpvox::AnalysisConfig {
+        frame_rate_hz: 100.0,
+        ..lpvox::AnalysisConfig::default()
+    };
+    let analysis = lpvox::Analyzer::new(config)
+        .unwrap()
+        .analyze_audio(&lpvox::Audio::mono(x.to_vec(), rate))
+        .unwrap();
+    let gate = analysis.loud_level * 10f64.powf(-config.silence_db / 20.0);
+    let hop_s = 0.01;
+    let quiet: Vec<bool> = analysis.frames.iter().map(|f| f.rms < gate).collect();
+    let mut runs: Vec<(bool, f64)> = Vec::new();
+    let mut m = 0;
+    while m < quiet.len() {
+        let start = m;
+        while m < quiet.len() && quiet[m] == quiet[start] {
+            m += 1;
+        }
+        let (q, s) = (quiet[start], (m - start) as f64 * hop_s);
+        // A quiet run too short to be a pause is part of the speech around it.
+        let q = q && s >= min_s;
+        match runs.last_mut() {
+            Some(last) if last.0 == q => last.1 += s,
+            _ => runs.push((q, s)),
+        }
+    }
+    runs
+}
+
+#[test]
+fn stretch_pause_only_keeps_the_speech_and_the_length() {
+    let dir = tempfile::tempdir().unwrap();
+    // Two takes of the sample with half a second of room tone (-60 dBFS) between them.
+    let (hello, rate) = read_wav(&sample("ked-hello-16k-s16.wav"));
+    let mut x = hello.clone();
+    let mut state = 1u32;
+    x.extend((0..rate / 2).map(|_| {
+        state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+        (f64::from(state >> 8) / f64::from(1u32 << 24) - 0.5) * 2e-3
+    }));
+    x.extend_from_slice(&hello);
+    let input = dir.path().join("in.wav");
+    lpvox::audio::write_wav(&input, &x, rate, lpvox::audio::WavFormat::Float32).unwrap();
+    let i = input.to_str().unwrap();
+    let pauses_in: f64 = level_runs(&x, rate, 0.15)
+        .iter()
+        .filter(|r| r.0)
+        .map(|r| r.1)
+        .sum();
+    assert!(pauses_in > 0.6, "{pauses_in}");
+    // Speech is what is not quiet for 30 ms or more (a shortened pause lasts 50 ms or more).
+    let runs_in = level_runs(&x, rate, 0.03);
+    for (tempo, absorbed) in [("0.8", true), ("1.25", true), ("2", false)] {
+        let out = dir.path().join(format!("t{tempo}.wav"));
+        let o = lpvox(&[
+            "stretch",
+            i,
+            "-o",
+            out.to_str().unwrap(),
+            "--tempo",
+            tempo,
+            "--pause-only",
+            "--output-rate",
+            "input",
+            "--float",
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let t: f64 = tempo.parse().unwrap();
+        let (y, out_rate) = read_wav(&out);
+        assert_eq!(out_rate, rate);
+        // The length of a plain stretch: input / tempo, within a frame.
+        let want = x.len() as f64 / t;
+        assert!(
+            (y.len() as f64 - want).abs() <= f64::from(rate) / 100.0,
+            "tempo {tempo}: {} samples for {want}",
+            y.len()
+        );
+        let runs_out = level_runs(&y, rate, 0.03);
+        let speech = |r: &[(bool, f64)]| r.iter().filter(|r| !r.0).map(|r| r.1).sum::<f64>();
+        let (speech_in, speech_out) = (speech(&runs_in), speech(&runs_out));
+        let err = stderr(&o);
+        if absorbed {
+            // Nothing to say, and the speech lasts as long as before (within 2 frames a run).
+            assert!(err.is_empty(), "tempo {tempo}: {err}");
+            let speech_runs = runs_in.iter().filter(|r| !r.0).count() as f64;
+            assert!(
+                (speech_out - speech_in).abs() <= 0.02 * speech_runs,
+                "tempo {tempo}: speech {speech_in:.3} s -> {speech_out:.3} s ({runs_in:?} -> {runs_out:?})"
+            );
+        } else {
+            // x2 needs more than the pauses have: one line says the speech took the rest.
+            assert!(
+                err.contains("--pause-only:") && err.contains("the speech was stretched too"),
+                "{err}"
+            );
+            assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+            assert!(speech_out < 0.9 * speech_in, "{speech_in} -> {speech_out}");
+        }
+    }
+    // Bad combinations: one line each, nothing written.
+    let out = dir.path().join("bad.wav");
+    let o_path = out.to_str().unwrap();
+    for (args, needle) in [
+        (
+            vec![
+                "stretch",
+                i,
+                "-o",
+                o_path,
+                "--pitch-scale",
+                "1.2",
+                "--pause-only",
+            ],
+            "--tempo",
+        ),
+        (
+            vec!["resynth", i, "-o", o_path, "--pause-only"],
+            "--pause-only needs",
+        ),
+        (
+            vec![
+                "stretch",
+                i,
+                "-o",
+                o_path,
+                "--tempo",
+                "0.8",
+                "--pause-only",
+                "--pitch-scale",
+                "1.2",
+            ],
+            "pause-only",
+        ),
+        (
+            vec![
+                "stretch",
+                i,
+                "-o",
+                o_path,
+                "--tempo",
+                "0.8",
+                "--pause-only",
+                "--excitation",
+                "vocoder",
+            ],
+            "pause-only",
+        ),
+        (
+            vec!["stretch", i, "-o", o_path, "--tempo", "5", "--pause-only"],
+            "tempo",
+        ),
+    ] {
+        let o = lpvox(&args);
+        assert!(!o.status.success(), "{args:?}");
+        let err = stderr(&o);
+        assert!(err.contains(needle), "{args:?}: {err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: {err}");
+        assert!(!out.exists(), "{args:?}");
+    }
+}

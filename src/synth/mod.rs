@@ -171,7 +171,7 @@ impl SynthConfig {
             return Err(Error::invalid(
                 "pause-only",
                 "with a pitch control or a synthetic excitation",
-                "the residual excitation with the pitch kept (re-timed by WSOLA)",
+                "expected the residual excitation with the pitch kept (re-timed by WSOLA)",
             ));
         }
         check("pitch scale", self.pitch_scale, 0.25, 4.0)?;
