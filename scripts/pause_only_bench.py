@@ -22,13 +22,17 @@ For each file, tempo T and mode (plain: `--tempo T`; pause: `--tempo T --pause-o
     speech    speech duration of the output over the input's, minus 1, percent: speech is what
               is not quiet, quiet being a run of 30 ms or more of 10 ms frames (20 ms Hamming
               windows, as lpvox's analysis at 100 frames/s) more than 30 dB under the file's
-              loud level (99th-percentile frame RMS): lpvox's own silence gate
+              loud level (99th-percentile frame RMS): lpvox's own silence gate; the output is
+              gated at the input's loud level (its own moves with the share of quiet frames)
     pause     the same for the quiet time (the input's pauses, all quiet runs of 30 ms or more)
     note      share of files where lpvox printed the --pause-only note (the pauses could not
               absorb the change; the speech took the rest)
+    speech_a  `speech` over the files with no note (the pauses absorbed the change)
     pesq      PESQ wide-band of the round trip (T, then 1/T in the same mode) against the
               input, after lag alignment (../shared/tools/peers/peercommon.py)
     stoi      STOI of the same round trip
+    pesq_a    `pesq` over the files with no note either way (in pause mode; the plain row
+              scores the same files). Where a note was printed the round trip is no inverse.
 
 Medians over the files of each speaker, then the median and range over the speakers.
 """
@@ -54,8 +58,9 @@ LPVOX = os.path.join(ROOT, "target", "release", "lpvox")
 HOP_S, WINDOW_S, GATE_DB, MIN_QUIET_S = 0.010, 0.020, 30.0, 0.030
 
 
-def quiet_mask(x, fs):
-    """Per 10 ms frame: whether it lies in a quiet run (see the module docstring)."""
+def quiet_mask(x, fs, loud=None):
+    """Per 10 ms frame: whether it lies in a quiet run (see the module docstring), and the loud
+    level (`loud` if given: the input's, so the output is gated as the input was)."""
     hop, win = int(round(HOP_S * fs)), int(round(WINDOW_S * fs))
     w = np.hamming(win)
     n = int(np.ceil(len(x) / hop))
@@ -65,7 +70,8 @@ def quiet_mask(x, fs):
         start = int(round((m + 0.5) * hop - win / 2)) + win
         seg = pad[start:start + win] * w
         rms[m] = np.sqrt(np.dot(seg, seg) / np.dot(w, w))
-    loud = np.sort(rms)[int(round((n - 1) * 0.99))] if n else 0.0
+    if loud is None:
+        loud = np.sort(rms)[int(round((n - 1) * 0.99))] if n else 0.0
     below = rms < loud * 10 ** (-GATE_DB / 20)
     quiet = np.zeros(n, bool)
     m = 0
@@ -78,12 +84,13 @@ def quiet_mask(x, fs):
             m += 1
         if (m - s) * HOP_S >= MIN_QUIET_S:
             quiet[s:m] = True
-    return quiet
+    return quiet, loud
 
 
-def durations(x, fs):
-    q = quiet_mask(x, fs)
-    return float((~q).sum() * HOP_S), float(q.sum() * HOP_S)
+def durations(x, fs, loud=None):
+    """(speech, quiet) seconds, and the loud level used."""
+    q, loud = quiet_mask(x, fs, loud)
+    return float((~q).sum() * HOP_S), float(q.sum() * HOP_S), loud
 
 
 def run(argv):
@@ -102,9 +109,10 @@ def one(path, speaker, tempo, mode, tmp):
                                    "--output-rate", "input", "--float"] + flags
     err = run(stretch(path, a, tempo))
     y, _ = pc.load_mono(a)
-    run(stretch(a, b, 1.0 / tempo))
+    err_back = run(stretch(a, b, 1.0 / tempo))
     z, _ = pc.load_mono(b)
-    (s_in, p_in), (s_out, p_out) = durations(x, fs), durations(y, fs)
+    s_in, p_in, loud = durations(x, fs)
+    s_out, p_out, _ = durations(y, fs, loud)
     r, d, _ = pc.align(x, z, fs)
     q = pc.pesq_scores(r, d, fs)
     st = pc.stoi_scores(r, d, fs)
@@ -117,6 +125,7 @@ def one(path, speaker, tempo, mode, tmp):
         "pause": 100.0 * (p_out / p_in - 1.0) if p_in else None,
         "speech_in_s": s_in, "pause_in_s": p_in,
         "note": "--pause-only:" in err,
+        "note_back": "--pause-only:" in err_back,
         "pesq": q.get("pesq_wb"), "stoi": st.get("stoi"),
     }
 
@@ -141,7 +150,14 @@ def main():
             for r in rows:
                 fh.write(json.dumps(r) + "\n")
     speakers = sorted({r["speaker"] for r in rows})
-    keys = ["len_ms", "speech", "pause", "note", "pesq", "stoi"]
+    for r in rows:
+        mate = [q for q in rows if q["file"] == r["file"] and q["tempo"] == r["tempo"]
+                and q["mode"] == "pause"][0]
+        absorbed = not mate["note"]
+        both = absorbed and not mate["note_back"]
+        r["speech_a"] = r["speech"] if absorbed else None
+        r["pesq_a"] = r["pesq"] if both else None
+    keys = ["len_ms", "speech", "speech_a", "pause", "note", "pesq", "pesq_a", "stoi"]
     print("%d files, %d speakers; medians per speaker, then median [min, max] over speakers"
           % (len(files), len(speakers)))
     print("| tempo | mode | " + " | ".join(keys) + " |")
@@ -159,21 +175,30 @@ def main():
                 if not per:
                     cells.append("-")
                     continue
-                fmt = "%.0f%%" if k == "note" else ("%.3f" if k in ("pesq", "stoi") else "%+.1f")
+                fmt = "%.0f%%" if k == "note" else (
+                    "%.3f" if k in ("pesq", "pesq_a", "stoi") else "%+.1f")
                 scale = 100.0 if k == "note" else 1.0
                 cells.append("%s [%s, %s]" % tuple(
                     fmt % (scale * v) for v in (statistics.median(per), min(per), max(per))))
             print("| %s | %s | %s |" % (t, m, " | ".join(cells)))
     # Per speaker, the pause mode.
-    print("\nper speaker (--pause-only): speech %, pause %, len_ms max |.|, PESQ")
+    med = lambda v: statistics.median(v) if v else float("nan")  # noqa: E731
+    print("\nper speaker (--pause-only): files, absorbed, speech % (all; absorbed), pause %,"
+          " max |len| ms, round-trip PESQ of the files absorbed both ways: pause-only / plain")
     for t in tempos:
         for s in speakers:
             rs = [r for r in rows if r["speaker"] == s and r["tempo"] == t and r["mode"] == "pause"]
-            print("  T=%s %-12s n=%2d speech %+6.1f%%  pause %+7.1f%%  |len| max %.1f ms  pesq %.3f"
-                  % (t, s, len(rs), statistics.median(r["speech"] for r in rs),
-                     statistics.median(r["pause"] for r in rs if r["pause"] is not None),
+            ps = [r for r in rows if r["speaker"] == s and r["tempo"] == t and r["mode"] == "plain"]
+            print("  T=%s %-12s n=%2d absorbed %2d speech %+6.1f%% (%+6.1f%%) pause %+7.1f%%"
+                  "  |len| %.1f  pesq %.3f / %.3f (n=%d)"
+                  % (t, s, len(rs), sum(not r["note"] for r in rs),
+                     med([r["speech"] for r in rs]),
+                     med([r["speech_a"] for r in rs if r["speech_a"] is not None]),
+                     med([r["pause"] for r in rs if r["pause"] is not None]),
                      max(abs(r["len_ms"]) for r in rs),
-                     statistics.median(r["pesq"] for r in rs if r["pesq"] is not None)))
+                     med([r["pesq_a"] for r in rs if r["pesq_a"] is not None]),
+                     med([r["pesq_a"] for r in ps if r["pesq_a"] is not None]),
+                     sum(r["pesq_a"] is not None for r in rs)))
 
 
 if __name__ == "__main__":

@@ -79,16 +79,21 @@ impl<'a> LoudnessMeter<'a> {
     }
 
     /// The loud level: the 99th percentile of the frames' RMS (0 for an empty signal).
-    pub fn finish(self) -> f64 {
-        self.finish_with_levels().0
+    pub fn finish(mut self) -> f64 {
+        self.measure_rest();
+        loud_level(std::mem::take(&mut self.rms))
     }
 
-    /// The loud level and every frame's RMS (the analysis's [`super::Frame::rms`]), in order.
-    pub(crate) fn finish_with_levels(mut self) -> (f64, Vec<f64>) {
+    fn measure_rest(&mut self) {
         let len = self.signal.end();
         while self.next < self.grid.count(len) {
             self.measure(len);
         }
+    }
+
+    /// The loud level and every frame's RMS (the analysis's [`super::Frame::rms`]), in order.
+    pub(crate) fn finish_with_levels(mut self) -> (f64, Vec<f64>) {
+        self.measure_rest();
         let rms = std::mem::take(&mut self.rms);
         (loud_level(rms.clone()), rms)
     }
@@ -587,14 +592,23 @@ fn each_block(
 /// The first pass of a streamed analysis: reads `input` from its start, converted to the
 /// analysis rate, and measures the loud level the silence gate is set from.
 pub fn measure_file(input: &mut AudioStream, analyzer: &Analyzer) -> Result<StreamInfo> {
-    Ok(measure_file_levels(input, analyzer)?.0)
+    Ok(measure(input, analyzer, false)?.0)
 }
 
 /// [`measure_file`] and the RMS of every frame, in order (the loudness pass keeps them for the
-/// percentile anyway).
+/// percentile anyway: 8 bytes a frame).
 pub(crate) fn measure_file_levels(
     input: &mut AudioStream,
     analyzer: &Analyzer,
+) -> Result<(StreamInfo, Vec<f64>)> {
+    measure(input, analyzer, true)
+}
+
+/// The loudness pass; the frame levels too if `keep_levels` (else empty).
+fn measure(
+    input: &mut AudioStream,
+    analyzer: &Analyzer,
+    keep_levels: bool,
 ) -> Result<(StreamInfo, Vec<f64>)> {
     let mut meter = analyzer.loudness_meter();
     let mut samples = 0usize;
@@ -603,7 +617,10 @@ pub(crate) fn measure_file_levels(
         samples += block.len();
         true
     })?;
-    let (loud_level, rms) = meter.finish_with_levels();
+    let (loud_level, rms) = match keep_levels {
+        true => meter.finish_with_levels(),
+        false => (meter.finish(), Vec::new()),
+    };
     let info = StreamInfo {
         input_sample_rate_hz: input.sample_rate_hz(),
         source_channels: input.source_channels(),

@@ -14,9 +14,9 @@
 
 use std::path::Path;
 
-use super::pauses::PauseReport;
+use super::pauses::{PauseReport, TimeMap};
 use super::{Synthesizer, median_of};
-use crate::analysis::{AnalysisConfig, Analyzer, measure_file_levels, stream_file};
+use crate::analysis::{AnalysisConfig, Analyzer, measure_file, measure_file_levels, stream_file};
 use crate::audio::{
     AudioStream, RateConverter, WavFormat, WavStreamWriter, WavWriteReport, ensure_not_input,
 };
@@ -123,10 +123,15 @@ pub fn synthesize_stream(
     mut sink: impl FnMut(&[f64]) -> Result<()>,
 ) -> Result<Option<PauseReport>> {
     let mut analyzer = Analyzer::new(analysis)?;
-    let (info, rms) = measure_file_levels(audio, &analyzer)?;
-    let loud = info.loud_level;
-    let (map, pauses) = synth.time_map_of_levels(&analysis, &rms, loud, info.samples);
-    drop(rms);
+    let (map, pauses, loud) = if synth.config().pause_only {
+        let (info, rms) = measure_file_levels(audio, &analyzer)?;
+        let (map, pauses) =
+            synth.time_map_of_levels(&analysis, &rms, info.loud_level, info.samples);
+        (map, pauses, info.loud_level)
+    } else {
+        let loud = measure_file(audio, &analyzer)?.loud_level;
+        (TimeMap::Constant(synth.config().tempo), None, loud)
+    };
     let median = if synth.config().needs_median_f0() {
         let mut f0s = Vec::new();
         stream_file(audio, &mut analyzer, loud, |hop| {
@@ -177,6 +182,17 @@ mod tests {
                 tempo: 0.8,
                 ..SynthConfig::default()
             },
+            // The pauses from the loudness pass's levels: those of the whole analysis.
+            SynthConfig {
+                tempo: 0.8,
+                pause_only: true,
+                ..SynthConfig::default()
+            },
+            SynthConfig {
+                tempo: 1.6,
+                pause_only: true,
+                ..SynthConfig::default()
+            },
         ] {
             let mut synth = Synthesizer::new(cfg).unwrap();
             let written = FileOutput {
@@ -185,6 +201,7 @@ mod tests {
             };
             let report = synthesize_file(input, &output, analysis, &synth, written).unwrap();
             assert_eq!(report.written.scaled_by, 1.0);
+            let pause_only = synth.config().pause_only;
             let got = crate::read_audio(&output).unwrap();
             assert_eq!(got.sample_rate_hz, 20_000);
             let whole = Analyzer::new(analysis)
@@ -192,6 +209,11 @@ mod tests {
                 .analyze_audio(&crate::read_audio(input).unwrap())
                 .unwrap();
             let want = synth.synthesize(&whole);
+            assert_eq!(report.pauses, synth.time_map(&whole).1);
+            assert_eq!(report.pauses.is_some(), pause_only);
+            if let Some(p) = &report.pauses {
+                assert_eq!(p.pauses, 4, "{p:?}");
+            }
             assert_eq!(got.samples.len(), want.len());
             // The same samples, to the float file's precision.
             for (g, w) in got.samples.iter().zip(&want) {
