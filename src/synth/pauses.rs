@@ -27,9 +27,10 @@
 //! re-run without the flag for the same result.)
 //!
 //! **Streaming**: the pauses are found from the frame levels of the loudness pass, which keeps
-//! every frame's RMS already to take the loud level's percentile (8 bytes a frame: 8.6 MB for 3
-//! hours at 100 frames/s); the map holds two knots a pause (32 bytes). No look-ahead is added to
-//! the synthesis stream.
+//! every frame's RMS already to take the loud level's percentile; they are copied out before
+//! the percentile sorts them (8 bytes a frame: 8.6 MB for 3 hours at 100 frames/s; measured
+//! 29.1 MB resident for a 3-hour `stretch --pause-only` against 20.5 MB without), and the map
+//! holds at most four knots a pause (64 bytes). No look-ahead is added to the synthesis stream.
 
 use crate::analysis::FrameGrid;
 
