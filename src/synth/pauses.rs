@@ -3,14 +3,14 @@
 //!
 //! An editor fitting dialogue to a slot changes the pauses first: a longer or shorter silence
 //! is far less audible than slower or faster words. The re-timing is the one WSOLA engine
-//! ([`super::wsola`]) driven by a [`TimeMap`] instead of a constant tempo: output sample n reads
+//! (`synth/wsola.rs`) driven by a [`TimeMap`] instead of a constant tempo: output sample n reads
 //! the source around `map.source_at(n)`, a monotone piecewise-linear map whose slope is 1 over
 //! the speech and `source / output` over each pause. Inside a pause WSOLA repeats (slower) or
 //! skips (faster) pieces of the low-level signal under its crossfading Hann windows, so a
 //! lengthened pause keeps the recording's room tone: no digital zeros are inserted.
 //!
 //! **Pauses** are runs of analysis frames whose RMS lies under the analysis's silence gate (the
-//! file's loud level, [`crate::analysis::loud_level`] at `LOUD_PERCENTILE`, `silence_db` down:
+//! file's loud level, `analysis::loud_level` at `LOUD_PERCENTILE`, `silence_db` down:
 //! the frames the analysis never calls voiced) lasting at least [`PAUSE_MIN_S`]; shorter quiet
 //! runs are stop closures and belong to the speech's rhythm. [`PAUSE_EDGE_S`] at each end of a
 //! pause is kept at 1× (decays and onsets under the gate); the interior is re-timed, and no
@@ -224,8 +224,8 @@ pub fn pause_only_map(
         input_len,
         output_len,
     };
-    if pauses.is_empty() || output_len == 0 {
-        // No pauses: the plain stretch.
+    if pauses.is_empty() || output_len == 0 || tempo == 1.0 {
+        // No pauses (or nothing to change): the plain stretch.
         report.pause_out_s = report.pause_in_s / tempo;
         return (TimeMap::Constant(tempo), report);
     }
@@ -683,5 +683,26 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(err.contains("stream_with_map"), "{err}");
+        // A map the synthesizer cannot follow is refused, not half followed.
+        let knots = TimeMap::Knots {
+            out: vec![0.0, 100.0],
+            src: vec![0.0, 80.0],
+        };
+        let vocoder = Synthesizer::new(SynthConfig {
+            excitation: Excitation::Vocoder,
+            tempo: 0.8,
+            ..SynthConfig::default()
+        })
+        .unwrap();
+        for (synth, map) in [
+            (&vocoder, knots.clone()),
+            (&pause_only(0.8), TimeMap::Constant(1.25)),
+        ] {
+            let err = synth
+                .stream_with_map(&analysis_config(), None, 0.1, map)
+                .unwrap_err()
+                .to_string();
+            assert!(err.contains("time map"), "{err}");
+        }
     }
 }

@@ -153,11 +153,32 @@ impl Synthesizer {
     ) -> Result<SynthStream> {
         analysis.validate()?;
         let cfg = self.config.clone();
+        match &map {
+            TimeMap::Constant(t) if *t != cfg.tempo => {
+                return Err(Error::invalid(
+                    "time map",
+                    format!("a constant tempo {t}"),
+                    format!("the synthesizer's tempo {}", cfg.tempo),
+                ));
+            }
+            TimeMap::Knots { .. }
+                if !(cfg.excitation == Excitation::Residual && cfg.keeps_pitch()) =>
+            {
+                return Err(Error::invalid(
+                    "time map",
+                    "a varying tempo with a pitch control or a synthetic excitation",
+                    "the residual excitation with the pitch kept (re-timed by WSOLA)",
+                ));
+            }
+            _ => {}
+        }
+        // A varying tempo is always re-timed (even where it averages 1).
+        let retimes = cfg.retimes_residual() || matches!(map, TimeMap::Knots { .. });
         let rate = f64::from(analysis.sample_rate_hz);
         let order = analysis.order;
         let grid = FrameGrid::new(analysis);
         let mu = pre_emphasis_coefficient(analysis.pre_emphasis_hz, rate);
-        let psola = match cfg.retimes_residual() {
+        let psola = match retimes {
             true => Some(PsolaStream::with_map(
                 rate,
                 grid,
