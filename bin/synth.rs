@@ -60,8 +60,12 @@ pub struct SynthArgs {
     /// or more, kept at 50 ms or more, lengthened at most 4x) and keep the speech at 1x; the
     /// output still lasts input / tempo. When the pauses cannot absorb it, the speech takes the
     /// rest at one tempo and a note says so. Residual excitation, pitch kept
-    #[arg(long = "pause-only")]
+    #[arg(long = "pause-only", conflicts_with = "pause_weight")]
     pub pause_only: bool,
+    /// Share the length change of --tempo/--duration-scale: pauses change W times as much as
+    /// the speech in log tempo, 0-20 (1: as the speech; large: towards --pause-only)
+    #[arg(long = "pause-weight", value_name = "W")]
+    pub pause_weight: Option<f64>,
     /// Multiply the F0 by S, 0.25-4 [default: 1, intonation untouched]
     #[arg(long = "pitch-scale", value_name = "S")]
     pub pitch_scale: Option<f64>,
@@ -142,6 +146,7 @@ impl SynthArgs {
             mix: self.mix,
             tempo,
             pause_only: self.pause_only.then_some(true),
+            pause_weight: self.pause_weight,
             pitch_scale: self.pitch_scale,
             pitch_hz: self.pitch_hz,
             pitch_median_hz: self.pitch_median_hz,
@@ -159,8 +164,13 @@ impl SynthArgs {
         if mode == Mode::Stretch && self.tempo.is_none() && self.duration_scale.is_none() {
             bail!("stretch needs --tempo T or --duration-scale D");
         }
-        if self.pause_only && self.tempo.is_none() && self.duration_scale.is_none() {
-            bail!("--pause-only needs --tempo T or --duration-scale D");
+        if self.tempo.is_none() && self.duration_scale.is_none() {
+            if self.pause_only {
+                bail!("--pause-only needs --tempo T or --duration-scale D");
+            }
+            if self.pause_weight.is_some() {
+                bail!("--pause-weight needs --tempo T or --duration-scale D");
+            }
         }
         let mut config = SynthConfig::default();
         let preset = match (&self.preset, &self.preset_file) {

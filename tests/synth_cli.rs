@@ -434,6 +434,33 @@ fn stretch_pause_only_keeps_the_speech_and_the_length() {
             assert!(speech_out < 0.9 * speech_in, "{speech_in} -> {speech_out}");
         }
     }
+    // A pause weight shares the change: the length exact, the speech between the plain
+    // stretch's and pause-only's, no note.
+    let out = dir.path().join("w3.wav");
+    let o = lpvox(&[
+        "stretch",
+        i,
+        "-o",
+        out.to_str().unwrap(),
+        "--tempo",
+        "0.8",
+        "--pause-weight",
+        "3",
+        "--output-rate",
+        "input",
+        "--float",
+    ]);
+    assert!(
+        o.status.success() && stderr(&o).is_empty(),
+        "{}",
+        stderr(&o)
+    );
+    let (y, _) = read_wav(&out);
+    let want = x.len() as f64 / 0.8;
+    assert!((y.len() as f64 - want).abs() <= f64::from(rate) / 100.0);
+    let speech = |r: &[(bool, f64)]| r.iter().filter(|r| !r.0).map(|r| r.1).sum::<f64>();
+    let ratio = speech(&level_runs(&y, rate, 0.03)) / speech(&runs_in);
+    assert!(ratio > 1.03 && ratio < 1.2, "speech x{ratio}");
     // Bad combinations: one line each, nothing written.
     let out = dir.path().join("bad.wav");
     let o_path = out.to_str().unwrap();
@@ -485,6 +512,37 @@ fn stretch_pause_only_keeps_the_speech_and_the_length() {
         (
             vec!["stretch", i, "-o", o_path, "--tempo", "5", "--pause-only"],
             "tempo",
+        ),
+        (
+            vec![
+                "stretch",
+                i,
+                "-o",
+                o_path,
+                "--tempo",
+                "0.8",
+                "--pause-only",
+                "--pause-weight",
+                "2",
+            ],
+            "cannot be used with",
+        ),
+        (
+            vec![
+                "stretch",
+                i,
+                "-o",
+                o_path,
+                "--tempo",
+                "0.8",
+                "--pause-weight",
+                "30",
+            ],
+            "pause weight",
+        ),
+        (
+            vec!["resynth", i, "-o", o_path, "--pause-weight", "2"],
+            "--pause-weight needs",
         ),
     ] {
         let o = lpvox(&args);

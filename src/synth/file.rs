@@ -123,7 +123,7 @@ pub fn synthesize_stream(
     mut sink: impl FnMut(&[f64]) -> Result<()>,
 ) -> Result<Option<PauseReport>> {
     let mut analyzer = Analyzer::new(analysis)?;
-    let (map, pauses, loud) = if synth.config().pause_only {
+    let (map, pauses, loud) = if synth.config().retimes_pauses() {
         let (info, rms) = measure_file_levels(audio, &analyzer)?;
         let (map, pauses) =
             synth.time_map_of_levels(&analysis, &rms, info.loud_level, info.samples);

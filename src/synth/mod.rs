@@ -104,6 +104,12 @@ pub struct SynthConfig {
     /// the pitch kept only.
     #[serde(skip_serializing_if = "is_false")]
     pub pause_only: bool,
+    /// Share the tempo's length change between speech and pauses instead: pauses change W
+    /// times as much as the speech in log tempo (0–20: 0 keeps them, 1 as the speech;
+    /// [`pauses::pause_map`]). Residual excitation with the pitch kept only; not with
+    /// [`Self::pause_only`] (its limit W → ∞).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub pause_weight: Option<f64>,
     /// Multiplies the F0 of the pulse train (0.25–4).
     pub pitch_scale: f64,
     /// A fixed F0 in Hz for the pulse train (a monotone: the classic robot), times `pitch_scale`.
@@ -137,6 +143,7 @@ impl Default for SynthConfig {
             mix: Mix::Bands,
             tempo: 1.0,
             pause_only: false,
+            pause_weight: None,
             pitch_scale: 1.0,
             pitch_hz: None,
             pitch_median_hz: None,
@@ -167,9 +174,24 @@ impl SynthConfig {
     /// Checks every field; the error names the first bad one and its accepted range.
     pub fn validate(&self) -> Result<()> {
         check("tempo", self.tempo, 0.25, 4.0)?;
-        if self.pause_only && !(self.excitation == Excitation::Residual && self.keeps_pitch()) {
+        if let Some(w) = self.pause_weight {
+            check("pause weight", w, 0.0, 20.0)?;
+            if self.pause_only {
+                return Err(Error::invalid(
+                    "pause weight",
+                    "with pause-only",
+                    "one of them (pause-only is the limit of a large weight)",
+                ));
+            }
+        }
+        if self.retimes_pauses() && !(self.excitation == Excitation::Residual && self.keeps_pitch())
+        {
             return Err(Error::invalid(
-                "pause-only",
+                if self.pause_only {
+                    "pause-only"
+                } else {
+                    "pause weight"
+                },
                 "with a pitch control or a synthetic excitation",
                 "expected the residual excitation with the pitch kept (re-timed by WSOLA)",
             ));
@@ -200,6 +222,12 @@ impl SynthConfig {
             }
         }
         Ok(())
+    }
+
+    /// Whether the pauses are re-timed apart from the speech ([`Self::pause_only`] or
+    /// [`Self::pause_weight`]): the synthesis then needs the file's time map.
+    pub fn retimes_pauses(&self) -> bool {
+        self.pause_only || self.pause_weight.is_some()
     }
 
     /// Whether the pitch contour is left exactly as analysed.
@@ -250,7 +278,7 @@ impl Synthesizer {
     /// Where each output sample's source lies for `analysis`: the constant tempo, or with
     /// [`SynthConfig::pause_only`] the pause-only map of its frame levels and what it did.
     pub fn time_map(&self, analysis: &Analysis) -> (pauses::TimeMap, Option<pauses::PauseReport>) {
-        if !self.config.pause_only {
+        if !self.config.retimes_pauses() {
             return (pauses::TimeMap::Constant(self.config.tempo), None);
         }
         let rms: Vec<f64> = analysis.frames.iter().map(|f| f.rms).collect();
@@ -271,17 +299,18 @@ impl Synthesizer {
         loud_level: f64,
         input_len: usize,
     ) -> (pauses::TimeMap, Option<pauses::PauseReport>) {
-        if !self.config.pause_only {
+        if !self.config.retimes_pauses() {
             return (pauses::TimeMap::Constant(self.config.tempo), None);
         }
         let gate = vocoder::silence_gate_of(loud_level, analysis.silence_db);
-        let (map, report) = pauses::pause_only_map(
+        let (map, report) = pauses::pause_map(
             rms,
             &crate::analysis::FrameGrid::new(analysis),
             f64::from(analysis.sample_rate_hz),
             gate,
             input_len,
             self.config.tempo,
+            self.config.pause_weight,
         );
         (map, Some(report))
     }

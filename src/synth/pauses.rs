@@ -110,6 +110,8 @@ impl TimeMap {
 pub struct PauseReport {
     /// The tempo asked for.
     pub tempo: f64,
+    /// The pause weight ([`super::SynthConfig::pause_weight`]); `None` for pause-only.
+    pub weight: Option<f64>,
     /// Pauses found.
     pub pauses: usize,
     /// Their total length in the input, seconds.
@@ -130,9 +132,10 @@ impl PauseReport {
         self.speech_tempo == 1.0
     }
 
-    /// One line saying the pauses could not absorb the change, when they could not.
+    /// One line saying the pauses could not absorb the change, when they could not (pause-only;
+    /// a pause weight shares the change by design).
     pub fn note(&self) -> Option<String> {
-        if self.absorbed() {
+        if self.absorbed() || self.weight.is_some() {
             return None;
         }
         let why = if self.pauses == 0 {
@@ -202,6 +205,22 @@ pub fn pause_only_map(
     input_len: usize,
     tempo: f64,
 ) -> (TimeMap, PauseReport) {
+    pause_map(rms, grid, rate_hz, gate, input_len, tempo, None)
+}
+
+/// [`pause_only_map`], or with `weight` W the map whose pauses change W times as much as the
+/// speech in log tempo: the speech at one tempo t and every pause interior at t^W (within the
+/// same bounds), t found by bisection so the length is exact; W = 1 re-times pauses as the
+/// speech, W = 0 keeps them, and pause-only is the limit W → ∞.
+pub fn pause_map(
+    rms: &[f64],
+    grid: &FrameGrid,
+    rate_hz: f64,
+    gate: f64,
+    input_len: usize,
+    tempo: f64,
+    weight: Option<f64>,
+) -> (TimeMap, PauseReport) {
     let output_len = TimeMap::Constant(tempo).output_len(input_len);
     let edge = (PAUSE_EDGE_S * rate_hz).round() as usize;
     let min_samples = ((PAUSE_MIN_S * rate_hz).round() as usize).max(2 * edge + 1);
@@ -217,6 +236,7 @@ pub fn pause_only_map(
     let (l, o) = (input_len as f64, output_len as f64);
     let mut report = PauseReport {
         tempo,
+        weight,
         pauses: pauses.len(),
         pause_in_s: pause_total / rate_hz,
         pause_out_s: 0.0,
@@ -247,7 +267,39 @@ pub fn pause_only_map(
         bounds.iter().map(|b| b.1).sum::<f64>(),
     );
     let wanted = o - speech_in - edges;
-    let (pause_out, speech_tempo): (Vec<f64>, f64) = if wanted >= lo_sum && wanted <= hi_sum {
+    let (pause_out, speech_tempo): (Vec<f64>, f64) = if let Some(w) = weight {
+        // One speech tempo t, the interiors at t^W: the output length falls as t rises (bisect
+        // ln t within WSOLA's 0.25-4).
+        let at = |t: f64| -> Vec<f64> {
+            let k = t.powf(-w);
+            lengths
+                .iter()
+                .zip(&bounds)
+                .map(|(&i, &(lo, hi))| (k * i).clamp(lo, hi))
+                .collect()
+        };
+        let total_at = |t: f64| speech_in / t + edges + at(t).iter().sum::<f64>();
+        let (mut a, mut b) = (0.25f64.ln(), 4.0f64.ln());
+        if total_at(4.0) > o {
+            // Even the fastest speech leaves too much: the pauses take the rest.
+            let k = ((o - edges - speech_in / 4.0) / pause_in).max(1e-3);
+            (lengths.iter().map(|&i| k * i).collect(), 4.0)
+        } else if total_at(0.25) < o {
+            let k = ((o - edges - speech_in / 0.25) / pause_in).max(1e-3);
+            (lengths.iter().map(|&i| k * i).collect(), 0.25)
+        } else {
+            for _ in 0..200 {
+                let mid = 0.5 * (a + b);
+                if total_at(mid.exp()) > o {
+                    a = mid;
+                } else {
+                    b = mid;
+                }
+            }
+            let t = (0.5 * (a + b)).exp();
+            (at(t), t)
+        }
+    } else if wanted >= lo_sum && wanted <= hi_sum {
         // The pauses absorb it: bisect the factor (f is continuous and non-decreasing).
         let (mut a, mut b) = (0.0, PAUSE_MAX_LENGTHENING);
         for _ in 0..200 {
@@ -283,7 +335,8 @@ pub fn pause_only_map(
             } else {
                 4.0
             };
-            let k = (o - edges - speech_in / speech_tempo) / pause_in;
+            // Positive but where the edges alone outlast the output (x4 of 150 ms pauses).
+            let k = ((o - edges - speech_in / speech_tempo) / pause_in).max(1e-3);
             (lengths.iter().map(|&i| k * i).collect(), speech_tempo)
         }
     };
@@ -613,6 +666,87 @@ mod tests {
             .synthesize(&analysis);
             assert!(synth.synthesize(&analysis) == plain, "tempo {tempo}");
         }
+    }
+
+    #[test]
+    fn a_pause_weight_shares_the_change_in_log_tempo() {
+        let x = dialogue();
+        let analysis = Analyzer::new(analysis_config()).unwrap().analyze(&x);
+        let frame = RATE / 100.0;
+        let (input, speech_runs) = (runs_of(&x, 0.03), 4.0);
+        let speech_in: usize = input.iter().filter(|r| !r.0).map(|r| r.1).sum();
+        let closure = (PAUSE_MIN_S * RATE) as usize;
+        let speech_in = speech_in
+            + input
+                .iter()
+                .filter(|r| r.0 && r.1 < closure)
+                .map(|r| r.1)
+                .sum::<usize>();
+        for tempo in [0.8, 1.25] {
+            for w in [0.0, 1.0, 3.0, 20.0] {
+                let mut synth = Synthesizer::new(SynthConfig {
+                    tempo,
+                    pause_weight: Some(w),
+                    ..SynthConfig::default()
+                })
+                .unwrap();
+                let (_, report) = synth.time_map(&analysis);
+                let report = report.unwrap();
+                assert_eq!(report.note(), None);
+                let t = report.speech_tempo;
+                let y = synth.synthesize(&analysis);
+                assert_eq!(y.len(), (x.len() as f64 / tempo).round() as usize, "W {w}");
+                // The speech at t, measured: what is not a re-timed pause.
+                let output = runs_of(&y, 0.03);
+                assert_eq!(
+                    output.len(),
+                    input.len(),
+                    "tempo {tempo}, W {w}: {output:?}"
+                );
+                let speech_out: usize = input
+                    .iter()
+                    .zip(&output)
+                    .filter(|(a, _)| !a.0 || a.1 < closure)
+                    .map(|(_, b)| b.1)
+                    .sum();
+                // Within a frame a run, and WSOLA's tolerance at each of the 8 ends of a pause
+                // (a stretched run may start that far from its nominal place).
+                let want = speech_in as f64 / t;
+                let slack =
+                    speech_runs * frame + 8.0 * crate::synth::wsola::WSOLA_TOLERANCE_S * RATE;
+                assert!(
+                    (speech_out as f64 - want).abs() <= slack,
+                    "tempo {tempo}, W {w}: speech {speech_out} for {want} (t {t})"
+                );
+                // t moves from the whole change (W 0) through the tempo (W 1, where the 1x
+                // edges make it a little more) towards 1 (W large). Measured at 0.8 / 1.25:
+                // 0.708 / 1.491, 0.791 / 1.268, 0.877 / 1.154, 0.974 / 1.038.
+                match w {
+                    0.0 => assert!((t / tempo).ln().abs() > 0.0 && (t.ln() / tempo.ln()) > 1.3),
+                    1.0 => assert!((t.ln() / tempo.ln() - 1.0).abs() < 0.1, "{t}"),
+                    3.0 => assert!(
+                        t.ln() / tempo.ln() > 0.2 && t.ln() / tempo.ln() < 0.7,
+                        "{t}"
+                    ),
+                    _ => assert!(t.ln().abs() < 0.2 * tempo.ln().abs(), "{t}"),
+                }
+                // The pauses, in log tempo, W times the speech (none is at a bound here).
+                let pause_tempo = (report.pause_in_s - 4.0 * 2.0 * PAUSE_EDGE_S)
+                    / (report.pause_out_s - 4.0 * 2.0 * PAUSE_EDGE_S);
+                assert!(
+                    (pause_tempo.ln() - w * t.ln()).abs() < 1e-6,
+                    "tempo {tempo}, W {w}: pauses at {pause_tempo}, speech at {t}"
+                );
+            }
+        }
+        // With pause-only: one or the other.
+        let both = SynthConfig {
+            tempo: 0.8,
+            pause_only: true,
+            pause_weight: Some(2.0),
+            ..SynthConfig::default()
+        };
+        assert!(Synthesizer::new(both).is_err());
     }
 
     #[test]

@@ -33,6 +33,8 @@ pub struct SynthPatch {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub pause_only: Option<bool>,
     #[serde(skip_serializing_if = "Option::is_none")]
+    pub pause_weight: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
     pub pitch_scale: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub pitch_hz: Option<f64>,
@@ -76,6 +78,14 @@ impl SynthPatch {
             reverb,
             seed
         );
+        // A pause weight and pause-only replace each other.
+        if let Some(w) = self.pause_weight {
+            config.pause_weight = Some(w);
+            config.pause_only = false;
+        }
+        if self.pause_only == Some(true) {
+            config.pause_weight = None;
+        }
         if let Some(hz) = self.pitch_hz {
             config.pitch_hz = Some(hz);
             config.pitch_median_hz = None;

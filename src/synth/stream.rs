@@ -126,7 +126,7 @@ impl Synthesizer {
         median_f0_hz: Option<f64>,
         loud_level: f64,
     ) -> Result<SynthStream> {
-        if self.config.pause_only {
+        if self.config.retimes_pauses() {
             return Err(Error::invalid(
                 "pause-only",
                 "a stream without the file's pause map",

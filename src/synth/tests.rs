@@ -791,6 +791,7 @@ mod properties {
                         mix: [Mix::Bands, Mix::None][m],
                         tempo,
                         pause_only: false,
+                        pause_weight: None,
                         pitch_scale: scale,
                         pitch_hz: hz,
                         pitch_median_hz: None,
