@@ -16,7 +16,8 @@ Usage (repo root):
 With no WAV or DIR it reads the shared speech set (../shared/data/speech, or $LPVOX_SPEECH_DIR;
 79 files of 7 speakers). Nothing is written to the repository.
 
-For each file, tempo T and mode (plain: `--tempo T`; pause: `--tempo T --pause-only`):
+For each file, tempo T and mode (plain: `--tempo T`; pause: `--tempo T --pause-only`; wW:
+`--tempo T --pause-weight W`, with `--modes plain,pause,w3`):
 
     len_ms    output duration - input duration / T, milliseconds (one stretch)
     speech    speech duration of the output over the input's, minus 1, percent: speech is what
@@ -100,9 +101,18 @@ def run(argv):
     return p.stderr
 
 
+def flags_of(mode):
+    """plain; pause (--pause-only); wW (--pause-weight W)."""
+    if mode == "pause":
+        return ["--pause-only"]
+    if mode.startswith("w"):
+        return ["--pause-weight", mode[1:]]
+    return []
+
+
 def one(path, speaker, tempo, mode, tmp):
     x, fs = pc.load_mono(path)
-    flags = ["--pause-only"] if mode == "pause" else []
+    flags = flags_of(mode)
     base = os.path.join(tmp, "%s_%s_%s" % (os.path.basename(path), tempo, mode))
     a, b = base + ".a.wav", base + ".b.wav"
     stretch = lambda src, dst, t: [LPVOX, "stretch", src, "-o", dst, "--tempo", "%.9f" % t,  # noqa: E731
@@ -134,15 +144,19 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("inputs", nargs="*")
     ap.add_argument("--tempos", default="0.8,1.25")
+    ap.add_argument("--modes", default="plain,pause",
+                    help="plain, pause (--pause-only), wW (--pause-weight W); the absorbed "
+                         "columns need pause")
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--json")
     args = ap.parse_args()
     files = files_of(args.inputs)
     tempos = [float(t) for t in args.tempos.split(",")]
+    modes = args.modes.split(",")
     rows = []
     with tempfile.TemporaryDirectory() as tmp, cf.ThreadPoolExecutor(args.jobs) as pool:
         jobs = [pool.submit(one, f, s, t, m, tmp)
-                for f, s in files for t in tempos for m in ("plain", "pause")]
+                for f, s in files for t in tempos for m in modes]
         for j in jobs:
             rows.append(j.result())
     if args.json:
@@ -152,9 +166,9 @@ def main():
     speakers = sorted({r["speaker"] for r in rows})
     for r in rows:
         mate = [q for q in rows if q["file"] == r["file"] and q["tempo"] == r["tempo"]
-                and q["mode"] == "pause"][0]
-        absorbed = not mate["note"]
-        both = absorbed and not mate["note_back"]
+                and q["mode"] == "pause"]
+        absorbed = bool(mate) and not mate[0]["note"]
+        both = absorbed and not mate[0]["note_back"]
         r["speech_a"] = r["speech"] if absorbed else None
         r["pesq_a"] = r["pesq"] if both else None
     keys = ["len_ms", "speech", "speech_a", "pause", "note", "pesq", "pesq_a", "stoi"]
@@ -163,7 +177,7 @@ def main():
     print("| tempo | mode | " + " | ".join(keys) + " |")
     print("|" + " --- |" * (len(keys) + 2))
     for t in tempos:
-        for m in ("plain", "pause"):
+        for m in modes:
             cells = []
             for k in keys:
                 per = []
@@ -185,7 +199,7 @@ def main():
     med = lambda v: statistics.median(v) if v else float("nan")  # noqa: E731
     print("\nper speaker (--pause-only): files, absorbed, speech % (all; absorbed), pause %,"
           " max |len| ms, round-trip PESQ of the files absorbed both ways: pause-only / plain")
-    for t in tempos:
+    for t in tempos if "pause" in modes else []:
         for s in speakers:
             rs = [r for r in rows if r["speaker"] == s and r["tempo"] == t and r["mode"] == "pause"]
             ps = [r for r in rows if r["speaker"] == s and r["tempo"] == t and r["mode"] == "plain"]
