@@ -23,6 +23,7 @@ mod file;
 mod formant;
 mod lattice;
 mod output;
+pub mod pauses;
 mod preset;
 mod psola;
 mod psola_stream;
@@ -40,7 +41,8 @@ use serde::{Deserialize, Serialize};
 use crate::analysis::{Analysis, FrameHop};
 use crate::error::{Error, Result};
 pub use excitation::PulseShape;
-pub use file::{FileOutput, OutputRate, synthesize_file, synthesize_stream};
+pub use file::{FileOutput, OutputRate, SynthReport, synthesize_file, synthesize_stream};
+pub use pauses::{PauseReport, TimeMap};
 pub use preset::{Preset, SynthPatch};
 pub use reverb::ReverbKind;
 pub use stream::SynthStream;
@@ -97,6 +99,17 @@ pub struct SynthConfig {
     pub mix: Mix,
     /// Speed: output duration = input duration / tempo (0.25–4; above 1 is faster).
     pub tempo: f64,
+    /// Put the tempo's length change into the pauses and keep the speech at 1× where they can
+    /// absorb it ([`pauses`]); the output still lasts input / tempo. Residual excitation with
+    /// the pitch kept only.
+    #[serde(skip_serializing_if = "is_false")]
+    pub pause_only: bool,
+    /// Share the tempo's length change between speech and pauses instead: pauses change W
+    /// times as much as the speech in log tempo (0–20: 0 keeps them, 1 as the speech;
+    /// [`pauses::pause_map`]). Residual excitation with the pitch kept only; not with
+    /// [`Self::pause_only`] (its limit W → ∞).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub pause_weight: Option<f64>,
     /// Multiplies the F0 of the pulse train (0.25–4).
     pub pitch_scale: f64,
     /// A fixed F0 in Hz for the pulse train (a monotone: the classic robot), times `pitch_scale`.
@@ -129,6 +142,8 @@ impl Default for SynthConfig {
             pulse: PulseShape::Impulse,
             mix: Mix::Bands,
             tempo: 1.0,
+            pause_only: false,
+            pause_weight: None,
             pitch_scale: 1.0,
             pitch_hz: None,
             pitch_median_hz: None,
@@ -143,6 +158,10 @@ impl Default for SynthConfig {
     }
 }
 
+fn is_false(v: &bool) -> bool {
+    !*v
+}
+
 fn check(name: &'static str, value: f64, lo: f64, hi: f64) -> Result<()> {
     if value.is_finite() && (lo..=hi).contains(&value) {
         Ok(())
@@ -155,6 +174,28 @@ impl SynthConfig {
     /// Checks every field; the error names the first bad one and its accepted range.
     pub fn validate(&self) -> Result<()> {
         check("tempo", self.tempo, 0.25, 4.0)?;
+        if let Some(w) = self.pause_weight {
+            check("pause weight", w, 0.0, 20.0)?;
+            if self.pause_only {
+                return Err(Error::invalid(
+                    "pause weight",
+                    "with pause-only",
+                    "one of them (pause-only is the limit of a large weight)",
+                ));
+            }
+        }
+        if self.retimes_pauses() && !(self.excitation == Excitation::Residual && self.keeps_pitch())
+        {
+            return Err(Error::invalid(
+                if self.pause_only {
+                    "pause-only"
+                } else {
+                    "pause weight"
+                },
+                "with a pitch control or a synthetic excitation",
+                "expected the residual excitation with the pitch kept (re-timed by WSOLA)",
+            ));
+        }
         check("pitch scale", self.pitch_scale, 0.25, 4.0)?;
         if let Some(hz) = self.pitch_hz {
             check("pitch", hz, 20.0, 1000.0)?;
@@ -183,6 +224,12 @@ impl SynthConfig {
         Ok(())
     }
 
+    /// Whether the pauses are re-timed apart from the speech ([`Self::pause_only`] or
+    /// [`Self::pause_weight`]): the synthesis then needs the file's time map.
+    pub fn retimes_pauses(&self) -> bool {
+        self.pause_only || self.pause_weight.is_some()
+    }
+
     /// Whether the pitch contour is left exactly as analysed.
     pub fn keeps_pitch(&self) -> bool {
         self.pitch_scale == 1.0
@@ -203,7 +250,8 @@ impl SynthConfig {
         centre * (f0_hz / median_hz).powf(self.intonation)
     }
 
-    /// Number of output samples for `input_len` input samples: round(len / tempo).
+    /// Number of output samples for `input_len` input samples: round(len / tempo) (with
+    /// [`Self::pause_only`] too).
     pub fn output_len(&self, input_len: usize) -> usize {
         (input_len as f64 / self.tempo).round() as usize
     }
@@ -227,6 +275,46 @@ impl Synthesizer {
         &self.config
     }
 
+    /// Where each output sample's source lies for `analysis`: the constant tempo, or with
+    /// [`SynthConfig::pause_only`] the pause-only map of its frame levels and what it did.
+    pub fn time_map(&self, analysis: &Analysis) -> (pauses::TimeMap, Option<pauses::PauseReport>) {
+        if !self.config.retimes_pauses() {
+            return (pauses::TimeMap::Constant(self.config.tempo), None);
+        }
+        let rms: Vec<f64> = analysis.frames.iter().map(|f| f.rms).collect();
+        self.time_map_of_levels(
+            &analysis.config,
+            &rms,
+            analysis.loud_level,
+            analysis.signal.len(),
+        )
+    }
+
+    /// [`Self::time_map`] from the frame levels `rms` of a signal of `input_len` samples
+    /// analysed with `analysis` (loud level `loud_level`).
+    pub fn time_map_of_levels(
+        &self,
+        analysis: &crate::analysis::AnalysisConfig,
+        rms: &[f64],
+        loud_level: f64,
+        input_len: usize,
+    ) -> (pauses::TimeMap, Option<pauses::PauseReport>) {
+        if !self.config.retimes_pauses() {
+            return (pauses::TimeMap::Constant(self.config.tempo), None);
+        }
+        let gate = vocoder::silence_gate_of(loud_level, analysis.silence_db);
+        let (map, report) = pauses::pause_map(
+            rms,
+            &crate::analysis::FrameGrid::new(analysis),
+            f64::from(analysis.sample_rate_hz),
+            gate,
+            input_len,
+            self.config.tempo,
+            self.config.pause_weight,
+        );
+        (map, Some(report))
+    }
+
     /// Synthesizes audio at the analysis rate from `analysis`: `config.output_len` samples, plus
     /// the reverb's tail when there is one. This is [`stream`](Self::stream) run over the whole
     /// analysis as one block (with its median F0 and its loud level).
@@ -236,8 +324,9 @@ impl Synthesizer {
         } else {
             None
         };
+        let map = self.time_map(analysis).0;
         let mut stream = self
-            .stream(&analysis.config, median, analysis.loud_level)
+            .stream_with_map(&analysis.config, median, analysis.loud_level, map)
             .expect("an analysis's configuration is valid");
         let mut out = Vec::with_capacity(self.config.output_len(analysis.signal.len()));
         for frame in &analysis.frames {

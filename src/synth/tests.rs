@@ -790,6 +790,8 @@ mod properties {
                         pulse: PulseShape::ALL[p],
                         mix: [Mix::Bands, Mix::None][m],
                         tempo,
+                        pause_only: false,
+                        pause_weight: None,
                         pitch_scale: scale,
                         pitch_hz: hz,
                         pitch_median_hz: None,
