@@ -156,9 +156,17 @@ impl PauseReport {
                 self.pauses, self.pause_in_s, PAUSE_MAX_LENGTHENING
             )
         };
+        let retimed = if self.pauses == 0 {
+            String::new()
+        } else {
+            format!(
+                " (pauses {:.2} s -> {:.2} s)",
+                self.pause_in_s, self.pause_out_s
+            )
+        };
         Some(format!(
-            "--pause-only: {why}, so the speech was stretched too, at tempo {:.3} (pauses {:.2} s -> {:.2} s)",
-            self.speech_tempo, self.pause_in_s, self.pause_out_s
+            "--pause-only: {why}, so the speech was stretched too, at tempo {:.3}{retimed}",
+            self.speech_tempo
         ))
     }
 }
@@ -658,6 +666,7 @@ mod tests {
             assert_eq!(report.speech_tempo, tempo);
             let note = report.note().unwrap();
             assert!(note.contains("no pauses of 150 ms or more"), "{note}");
+            assert!(!note.contains("pauses 0") && !note.contains("-0"), "{note}");
             let plain = Synthesizer::new(SynthConfig {
                 tempo,
                 ..SynthConfig::default()
