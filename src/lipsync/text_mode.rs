@@ -147,8 +147,9 @@ pub(crate) const NETWORK_TEMPERATURE: f64 = 1.75;
 /// The transcript mode on any frame store: the network's per-frame phone log posteriors
 /// ([`super::classify::classify_network_chunks_with_posteriors`]) as [`align::PhoneScores`]
 /// (columns put into [`transcript::Phone::ALL`] order, the network's training phone shares as
-/// priors, tempered by [`NETWORK_TEMPERATURE`]), aligned to `transcript` ([`align::align`]); then every analysis frame's script
-/// class is that of the aligned phone under its centre ([`align::mapping::script_class`]), and
+/// priors, tempered by [`NETWORK_TEMPERATURE`]), aligned to `transcript` ([`align::align`]);
+/// then every analysis frame's script class is that of the aligned phone under its centre
+/// ([`align::mapping::script_class`]), and
 /// the alignment's shape costs ([`align::mapping::shape_costs_into`] at the animation rate,
 /// scaled to the 1/60 s units of the acoustic shape costs, [`super::cues::animation_costs`])
 /// are added to the network's before the shape decoder. A reference set without a network, or
