@@ -237,7 +237,7 @@ pub(crate) fn with_transcript<F: FrameView>(
     for (v, e) in classified.anim.data.iter_mut().zip(&extra) {
         *v += e;
     }
-    // Every M, B and P of a word the aligner is sure of shows closed lips.
+    // Every aligned M, B and P of a placed word shows closed lips.
     classified.closures = closure_spans(&alignment);
     notes.extend(
         alignment.notes[transcript.notes.len().min(alignment.notes.len())..]
@@ -249,12 +249,13 @@ pub(crate) fn with_transcript<F: FrameView>(
     Ok(TextLipSync { result, notes })
 }
 
-/// The aligned M, B and P (runs of them merged) of the words not flagged low-confidence.
+/// The aligned M, B and P (runs of them merged) of every placed word, low-confidence ones too:
+/// leaving those out missed a closure in 10 of every 100 on the held-out voices and in 7 LOSO,
+/// for 1 false one in 100 fewer (docs/lipsync-model.md, "Closures of doubtful words").
 fn closure_spans(alignment: &Alignment) -> Vec<(f64, f64)> {
     let mut spans: Vec<(f64, f64)> = Vec::new();
     for p in &alignment.phones {
-        let sure = p.word.is_some_and(|w| !alignment.words[w].low_confidence);
-        if !(sure && p.phone.shape() == super::Shape::A) {
+        if !(p.word.is_some() && p.phone.shape() == super::Shape::A) {
             continue;
         }
         match spans.last_mut() {
