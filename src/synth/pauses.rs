@@ -202,24 +202,12 @@ pub(crate) fn find_pauses(
     pauses
 }
 
-/// The pause-only time map for a signal of `input_len` samples at `rate_hz` whose frames (on
-/// `grid`) have levels `rms`, pauses being under `gate`, at `tempo`; see the module
-/// documentation.
-pub fn pause_only_map(
-    rms: &[f64],
-    grid: &FrameGrid,
-    rate_hz: f64,
-    gate: f64,
-    input_len: usize,
-    tempo: f64,
-) -> (TimeMap, PauseReport) {
-    pause_map(rms, grid, rate_hz, gate, input_len, tempo, None)
-}
-
-/// [`pause_only_map`], or with `weight` W the map whose pauses change W times as much as the
-/// speech in log tempo: the speech at one tempo t and every pause interior at t^W (within the
-/// same bounds), t found by bisection so the length is exact; W = 1 re-times pauses as the
-/// speech, W = 0 keeps them, and pause-only is the limit W → ∞.
+/// The time map for a signal of `input_len` samples at `rate_hz` whose frames (on `grid`) have
+/// levels `rms`, pauses being under `gate`, at `tempo`: with `weight` `None` the pause-only map
+/// (see the module documentation); with `weight` W the map whose pauses change W times as much
+/// as the speech in log tempo: the speech at one tempo t and every pause interior at t^W
+/// (within the same bounds), t found by bisection so the length is exact; W = 1 re-times
+/// pauses as the speech, W = 0 keeps them, and pause-only is the limit W → ∞.
 pub fn pause_map(
     rms: &[f64],
     grid: &FrameGrid,
