@@ -486,7 +486,7 @@ mod tests {
     #[ignore = "needs the fold sets of lpvox eval --loso (LPVOX_FOLD_SETS) and the shared speech"]
     fn fold_networks_are_calibrated_near_the_network_temperature() {
         use crate::lipsync::data::{find_sets, read_labelled};
-        use crate::lipsync::phones::phone_index;
+        use crate::lipsync::transcript::Phone;
         let Some(sets) = std::env::var_os("LPVOX_FOLD_SETS").map(std::path::PathBuf::from) else {
             eprintln!("skipped: set LPVOX_FOLD_SETS to a folder of <speaker>.json fold sets");
             return;
@@ -530,19 +530,24 @@ mod tests {
                     Some(&mut lp),
                 )
                 .unwrap();
-                for (t, row) in lp.chunks_exact(phones::PHONE_COUNT).enumerate() {
-                    let centre_s = (t as f64 + 0.5) / analysis.frame_rate_hz;
-                    let Some(label) = phone_index(u.phone_at(centre_s)) else {
-                        continue;
-                    };
-                    for (k, &temperature) in temperatures.iter().enumerate() {
-                        let z: Vec<f64> = row.iter().map(|&v| f64::from(v) / temperature).collect();
-                        let top = z.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-                        let norm = top + z.iter().map(|v| (v - top).exp()).sum::<f64>().ln();
-                        nll[k] += norm - z[label];
+                // The labelled phone (in Phone::ALL order) at each frame's centre.
+                let rate = analysis.frame_rate_hz;
+                let labels: Vec<Option<usize>> = (0..lp.len() / phones::PHONE_COUNT)
+                    .map(|t| Phone::from_arpabet(u.phone_at((t as f64 + 0.5) / rate)))
+                    .map(|p| p.map(|p| p.index()))
+                    .collect();
+                let scores =
+                    align::PhoneScores::from_columns(rate, &phones::PHONES, &lp, None).unwrap();
+                for (k, &temperature) in temperatures.iter().enumerate() {
+                    let mut tempered = scores.clone();
+                    tempered.temper(temperature).unwrap();
+                    for (t, label) in labels.iter().enumerate() {
+                        if let Some(label) = label {
+                            nll[k] -= tempered.row(t)[*label];
+                        }
                     }
-                    n += 1;
                 }
+                n += labels.iter().flatten().count();
             }
             for (p, v) in pooled.iter_mut().zip(&nll) {
                 *p += v;
