@@ -476,13 +476,7 @@ fn a_pitch_change_lands_on_the_target_f0_and_keeps_the_formants() {
     // where it was (the synthesis filters are the source's): the warp that maps the input's
     // harmonic envelope onto the output's harmonics is 1 within 5 %, where moving the formants
     // with the pitch would make it p (the measure gives 1.2 for the formant shift x1.2).
-    let vowel = synthetic_vowel(&[
-        (730.0, 80.0),
-        (1090.0, 90.0),
-        (2440.0, 120.0),
-        (3400.0, 200.0),
-        (4500.0, 250.0),
-    ]);
+    let vowel = synthetic_vowel(&OPEN_VOWEL);
     let analysis = Analyzer::new(synth_config_fps(100.0))
         .unwrap()
         .analyze(&vowel);
@@ -575,6 +569,15 @@ fn harmonic_envelope_warp(input: &[f64], f0_in: f64, output: &[f64], f0_out: f64
         .unwrap()
 }
 
+/// The formants (centre, bandwidth, Hz) of an open /a/-like vowel for [`synthetic_vowel`].
+const OPEN_VOWEL: [(f64, f64); 5] = [
+    (730.0, 80.0),
+    (1090.0, 90.0),
+    (2440.0, 120.0),
+    (3400.0, 200.0),
+    (4500.0, 250.0),
+];
+
 /// Two seconds of a vowel: a 120 Hz pulse train through /a/-like formants at 20 kHz.
 fn synthetic_vowel(formants: &[(f64, f64)]) -> Vec<f64> {
     use crate::analysis::filter::synthesis_filter;
@@ -621,13 +624,7 @@ fn first_two_formants(signal: &[f64]) -> (f64, f64) {
 
 #[test]
 fn a_formant_shift_moves_the_first_two_formants_and_keeps_the_pitch() {
-    let vowel = synthetic_vowel(&[
-        (730.0, 80.0),
-        (1090.0, 90.0),
-        (2440.0, 120.0),
-        (3400.0, 200.0),
-        (4500.0, 250.0),
-    ]);
+    let vowel = synthetic_vowel(&OPEN_VOWEL);
     let analysis = Analyzer::new(synth_config_fps(100.0))
         .unwrap()
         .analyze(&vowel);
