@@ -2,10 +2,14 @@
 //! shared scorer (`../shared/tools/eval_lipsync.py --kind lpvox`): how `docs/realtime.md`
 //! measures the live mode against the offline one.
 //!
-//! `cargo run --release --example live_predict -- [--min-hold N] REFS.json LOOKAHEAD_MS OUT_DIR FILE.wav...`
+//! `cargo run --release --example live_predict -- [--min-hold N] [--weights FPS] REFS.json LOOKAHEAD_MS OUT_DIR FILE.wav...`
 //! (REFS `-` for the built-in set). Each file's frames are the stream's offline mode
 //! (`LiveLipSync::run`, which equals any blocking of the stream); consecutive frames of one
 //! shape become one cue, the last ending at the file's end.
+//!
+//! With `--weights FPS` the stream runs at FPS animation frames a second and each file gets
+//! `OUT_DIR/<stem>.weights.tsv` instead: one line per frame, its time then the nine shape
+//! weights (A–H, X), as `scripts/closure_ceiling.py` reads them.
 
 use std::path::Path;
 
@@ -14,12 +18,20 @@ use lpvox::lipsync::{LiveConfig, LiveLipSync, ReferenceSet};
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut args: Vec<String> = std::env::args().skip(1).collect();
     let mut min_hold_frames = LiveConfig::default().min_hold_frames;
-    if args.first().is_some_and(|a| a == "--min-hold") && args.len() > 1 {
-        min_hold_frames = args[1].parse()?;
+    let mut weights_fps = None;
+    loop {
+        match args.first().map(String::as_str) {
+            Some("--min-hold") if args.len() > 1 => min_hold_frames = args[1].parse()?,
+            Some("--weights") if args.len() > 1 => weights_fps = Some(args[1].parse::<f64>()?),
+            _ => break,
+        }
         args.drain(..2);
     }
     if args.len() < 4 {
-        return Err("usage: live_predict REFS.json|- LOOKAHEAD_MS OUT_DIR FILE.wav...".into());
+        return Err(
+            "usage: live_predict [--min-hold N] [--weights FPS] REFS.json|- LOOKAHEAD_MS OUT_DIR FILE.wav..."
+                .into(),
+        );
     }
     let loaded;
     let refs = if args[0] == "-" {
@@ -38,9 +50,23 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             lookahead_ms,
             sample_rate_hz: audio.sample_rate_hz,
             min_hold_frames,
+            fps: weights_fps.unwrap_or(LiveConfig::default().fps),
             ..LiveConfig::default()
         };
         let frames = LiveLipSync::run(refs, config, &samples)?;
+        let stem = Path::new(file).file_stem().unwrap().to_string_lossy();
+        if weights_fps.is_some() {
+            let mut table = String::new();
+            for f in &frames {
+                table += &format!("{:.4}", f.time_s);
+                for w in f.weights {
+                    table += &format!("\t{w:.5}");
+                }
+                table.push('\n');
+            }
+            std::fs::write(out_dir.join(format!("{stem}.weights.tsv")), table)?;
+            continue;
+        }
         let duration = audio.duration_s();
         let mut cues: Vec<(f64, f64, char)> = Vec::new();
         for f in &frames {
@@ -54,7 +80,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             .iter()
             .map(|(s, e, v)| serde_json::json!({"start": s, "end": e, "value": v.to_string()}))
             .collect();
-        let stem = Path::new(file).file_stem().unwrap().to_string_lossy();
         std::fs::write(
             out_dir.join(format!("{stem}.json")),
             serde_json::to_string(&serde_json::json!({ "mouthCues": json }))?,
