@@ -24,28 +24,11 @@ import subprocess
 import sys
 import tempfile
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-SHARED = os.environ.get('LPVOX_SPEECH_DIR', os.path.join(ROOT, '..', 'shared', 'data', 'speech'))
+from shared_speech import ROOT, SHARED, speakers
+
 PREDICT = os.path.join(ROOT, 'target', 'release', 'examples', 'live_predict')
 CLOSED = {'M', 'B', 'P'}
 FRAME_S = 0.01
-
-
-def speakers():
-    """speaker -> [(wav path, alignment path)], over the shared speech folders."""
-    out = {}
-    for sub in sorted(os.listdir(SHARED)):
-        meta = os.path.join(SHARED, sub, 'metadata.tsv')
-        if not os.path.isfile(meta):
-            continue
-        with open(meta) as f:
-            header = f.readline().rstrip('\n').split('\t')
-            for line in f:
-                row = dict(zip(header, line.rstrip('\n').split('\t')))
-                out.setdefault(row['speaker'], []).append((
-                    os.path.join(SHARED, sub, 'wav', row['utt'] + '.wav'),
-                    os.path.join(SHARED, sub, 'align', row['utt'] + '.tsv')))
-    return out
 
 
 def closure_runs(align_path):
@@ -166,9 +149,9 @@ def main():
                     sys.exit(f'closure_ceiling: no fold set {fold}')
                 out = os.path.join(tmp, f'{seed}-{speaker}')
                 subprocess.run([PREDICT, '--weights', '100', fold, args.lookahead_ms, out]
-                               + [w for w, _ in items], check=True)
-                for wav, align in items:
-                    stem = os.path.splitext(os.path.basename(wav))[0]
+                               + [u['wav'] for u in items], check=True)
+                for u in items:
+                    stem, align = u['utt'], u['align']
                     times, a = [], []
                     with open(os.path.join(out, stem + '.weights.tsv')) as f:
                         for line in f:

@@ -18,8 +18,8 @@ import subprocess
 import sys
 import tempfile
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-SHARED = os.environ.get('LPVOX_SPEECH_DIR', os.path.join(ROOT, '..', 'shared', 'data', 'speech'))
+import shared_speech
+from shared_speech import ROOT, SHARED
 SCORER = os.path.join(ROOT, '..', 'shared', 'tools', 'eval_lipsync.py')
 LPVOX = os.path.join(ROOT, 'target', 'release', 'lpvox')
 PREDICT = os.path.join(ROOT, 'target', 'release', 'examples', 'live_predict')
@@ -27,18 +27,7 @@ PREDICT = os.path.join(ROOT, 'target', 'release', 'examples', 'live_predict')
 
 def speakers():
     """speaker -> list of wav paths, over the shared speech folders."""
-    out = {}
-    for sub in sorted(os.listdir(SHARED)):
-        meta = os.path.join(SHARED, sub, 'metadata.tsv')
-        if not os.path.isfile(meta):
-            continue
-        with open(meta) as f:
-            header = f.readline().rstrip('\n').split('\t')
-            for line in f:
-                row = dict(zip(header, line.rstrip('\n').split('\t')))
-                out.setdefault(row['speaker'], []).append(
-                    os.path.join(SHARED, sub, 'wav', row['utt'] + '.wav'))
-    return out
+    return {s: [u['wav'] for u in rows] for s, rows in shared_speech.speakers().items()}
 
 
 def score(pred, speaker):

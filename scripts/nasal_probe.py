@@ -26,8 +26,8 @@ from scipy.linalg import solve_toeplitz
 from sklearn.linear_model import LogisticRegression
 from sklearn.preprocessing import StandardScaler
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-SHARED = os.environ.get('LPVOX_SPEECH_DIR', os.path.join(ROOT, '..', 'shared', 'data', 'speech'))
+from shared_speech import SHARED, utterances
+
 RATE_HZ, WINDOW, HOP, NFFT, ORDER, BANDS = 16000, 400, 160, 512, 20, 40
 CONTEXT = (-10, -6, -3, 0, 3, 6, 10)
 
@@ -71,34 +71,27 @@ def main():
     filters = mel_filters()
     feats = {'lpc': [], 'fft': []}
     is_m, speaker_of = [], []
-    for sub in sorted(os.listdir(SHARED)):
-        meta = os.path.join(SHARED, sub, 'metadata.tsv')
-        if not os.path.isfile(meta):
-            continue
-        with open(meta) as f:
-            header = f.readline().rstrip('\n').split('\t')
-            rows = [dict(zip(header, l.rstrip('\n').split('\t'))) for l in f if l.strip()]
-        for row in rows:
-            with wave.open(os.path.join(SHARED, sub, 'wav', row['utt'] + '.wav')) as w:
-                x = np.frombuffer(w.readframes(w.getnframes()), dtype=np.int16) / 32768.0
-            bands = dict(zip(('lpc', 'fft'), band_features(x, filters)))
-            n = len(bands['lpc'])
-            with open(os.path.join(SHARED, sub, 'align', row['utt'] + '.tsv')) as f:
-                f.readline()
-                labels = [l.rstrip('\n').split('\t') for l in f if l.strip()]
-            for start, end, phone in labels:
-                if phone not in ('M', 'N'):
+    for row in utterances():
+        with wave.open(row['wav']) as w:
+            x = np.frombuffer(w.readframes(w.getnframes()), dtype=np.int16) / 32768.0
+        bands = dict(zip(('lpc', 'fft'), band_features(x, filters)))
+        n = len(bands['lpc'])
+        with open(row['align']) as f:
+            f.readline()
+            labels = [l.rstrip('\n').split('\t') for l in f if l.strip()]
+        for start, end, phone in labels:
+            if phone not in ('M', 'N'):
+                continue
+            for t in np.arange(float(start) + 0.015, float(end) - 0.015, 0.01):
+                i = int(round((t - 0.0125) / 0.01))
+                if not 0 <= i < n:
                     continue
-                for t in np.arange(float(start) + 0.015, float(end) - 0.015, 0.01):
-                    i = int(round((t - 0.0125) / 0.01))
-                    if not 0 <= i < n:
-                        continue
-                    offsets = CONTEXT if args.context else (0,)
-                    for k in feats:
-                        feats[k].append(np.concatenate(
-                            [bands[k][min(max(i + o, 0), n - 1)] for o in offsets]))
-                    is_m.append(phone == 'M')
-                    speaker_of.append(row['speaker'])
+                offsets = CONTEXT if args.context else (0,)
+                for k in feats:
+                    feats[k].append(np.concatenate(
+                        [bands[k][min(max(i + o, 0), n - 1)] for o in offsets]))
+                is_m.append(phone == 'M')
+                speaker_of.append(row['speaker'])
     y, groups = np.array(is_m), np.array(speaker_of)
     feats = {k: np.array(v) for k, v in feats.items()}
     feats['both'] = np.hstack([feats['lpc'], feats['fft']])

@@ -1,0 +1,34 @@
+"""The shared speech set's layout, for the scripts that read it (../shared/data/speech, or
+LPVOX_SPEECH_DIR): folders with metadata.tsv, wav/<utt>.wav and align/<utt>.tsv."""
+import os
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+SHARED = os.environ.get('LPVOX_SPEECH_DIR', os.path.join(ROOT, '..', 'shared', 'data', 'speech'))
+
+
+def utterances():
+    """Every utterance, in folder then metadata order: its metadata row as a dict (utt, speaker,
+    sex, …) plus 'wav' and 'align', the paths of its audio and phone labels."""
+    out = []
+    for sub in sorted(os.listdir(SHARED)):
+        meta = os.path.join(SHARED, sub, 'metadata.tsv')
+        if not os.path.isfile(meta):
+            continue
+        with open(meta) as f:
+            header = f.readline().rstrip('\n').split('\t')
+            for line in f:
+                if not line.strip():
+                    continue
+                row = dict(zip(header, line.rstrip('\n').split('\t')))
+                row['wav'] = os.path.join(SHARED, sub, 'wav', row['utt'] + '.wav')
+                row['align'] = os.path.join(SHARED, sub, 'align', row['utt'] + '.tsv')
+                out.append(row)
+    return out
+
+
+def speakers():
+    """speaker -> [utterance rows] (see utterances)."""
+    out = {}
+    for row in utterances():
+        out.setdefault(row['speaker'], []).append(row)
+    return out
