@@ -37,13 +37,7 @@ impl LevelMatch {
     /// The matcher for blocks of `block` samples at `sample_rate_hz`.
     pub(super) fn new(block: usize, sample_rate_hz: f64) -> Self {
         LevelMatch {
-            alpha: (-(block as f64)
-                / (std::env::var("LPVOX_X_LMS")
-                    .ok()
-                    .and_then(|v| v.parse().ok())
-                    .unwrap_or(LEVEL_MATCH_S)
-                    * sample_rate_hz))
-                .exp(),
+            alpha: (-(block as f64) / (LEVEL_MATCH_S * sample_rate_hz)).exp(),
             target: 0.0,
             actual: 0.0,
         }
@@ -63,9 +57,6 @@ impl LevelMatch {
             return;
         }
         let gain = (self.target / self.actual).sqrt().clamp(0.25, 4.0);
-        if std::env::var("LPVOX_X_NOLM").is_ok() {
-            return;
-        }
         for v in block.iter_mut() {
             *v *= gain;
         }

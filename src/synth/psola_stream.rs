@@ -114,24 +114,7 @@ impl PsolaStream {
             Some(p) => (tempo / p.ratio(), TimeMap::Constant(tempo / p.ratio())),
             None => (tempo, map),
         };
-        let wsola = (retiming != Retiming::Psola).then(|| {
-            if pitch.is_some() {
-                let env = |n: &str, d: f64| {
-                    std::env::var(n)
-                        .ok()
-                        .and_then(|v| v.parse().ok())
-                        .unwrap_or(d)
-                };
-                Wsola::sized(
-                    rate_hz,
-                    map,
-                    env("LPVOX_X_WFRAME", wsola::WSOLA_FRAME_S),
-                    env("LPVOX_X_WTOL", wsola::WSOLA_TOLERANCE_S),
-                )
-            } else {
-                Wsola::with_map(rate_hz, map)
-            }
-        });
+        let wsola = (retiming != Retiming::Psola).then(|| Wsola::with_map(rate_hz, map));
         Ok(PsolaStream {
             rate_hz,
             tempo,

@@ -65,7 +65,6 @@ pub(super) struct FrameQueue {
     shifter: Option<(FormantShifter, f64)>,
     /// Bandwidth expansion γ of the filters (analysis and synthesis): a_k → γ^k a_k.
     expansion: Option<f64>,
-    xp_f0: Option<f64>,
     /// The expanded predictor coefficients of the frame being pushed (reused).
     expanded: Vec<f64>,
     frames: VecDeque<SynthFrame>,
@@ -90,7 +89,6 @@ impl FrameQueue {
             fills_gaps,
             shifter: (formant_shift != 1.0).then(|| (FormantShifter::new(), formant_shift)),
             expansion: None,
-            xp_f0: None,
             expanded: Vec::new(),
             frames: VecDeque::new(),
             base: 0,
@@ -142,53 +140,10 @@ impl FrameQueue {
     pub fn push(&mut self, frame: &Frame) {
         let mut k = frame.reflection.clone();
         let mut coefficients = &frame.coefficients[..];
-        let xo = xp_env("LPVOX_X_ORDER", 0.0) as usize;
-        let mut xa_trunc = frame.coefficients.clone();
-        let lag_m = xp_env("LPVOX_X_LAG", 0.0);
-        let lag0 = xp_env("LPVOX_X_LAG0", 0.0);
-        let sigma = match frame.f0_hz {
-            Some(f) if lag_m > 0.0 => lag_m * f,
-            _ => lag0,
-        };
-        if self.expansion.is_some() && sigma > 0.0 {
-            // model autocorrelation from k
-            let p = k.len();
-            let mut r = vec![0.0; p + 1];
-            r[0] = 1.0;
-            let mut a = vec![0.0; p];
-            let mut e = 1.0;
-            for i in 0..p {
-                let mut acc = k[i] * e;
-                for j in 0..i {
-                    acc += a[j] * r[i - j];
-                }
-                r[i + 1] = acc;
-                crate::analysis::levinson::reflection_to_lpc(&k[..=i], &mut a[..=i]);
-                e *= 1.0 - k[i] * k[i];
-            }
-            let fs = xp_env("LPVOX_X_FS", 20000.0);
-            for (t, v) in r.iter_mut().enumerate() {
-                let x = 2.0 * std::f64::consts::PI * sigma * t as f64 / fs;
-                *v *= (-0.5 * x * x).exp();
-            }
-            r[0] *= 1.0 + 1e-9;
-            let mut kk = vec![0.0; p];
-            crate::analysis::levinson::levinson_durbin(&r, &mut xa_trunc, &mut kk);
-            k = kk;
-        }
-        if self.expansion.is_some() && xo > 0 && xo < k.len() {
-            let mut kt = k.clone();
-            for v in kt[xo..].iter_mut() {
-                *v = 0.0;
-            }
-            crate::analysis::levinson::reflection_to_lpc(&kt, &mut xa_trunc);
-            k = kt;
-        }
-        if let Some(gamma0) = self.expansion {
-            let gamma = xp_gamma(gamma0, frame.f0_hz, &mut self.xp_f0);
+        if let Some(gamma) = self.expansion {
             self.expanded.clear();
             let mut g = 1.0;
-            self.expanded.extend(xa_trunc.iter().map(|a| {
+            self.expanded.extend(frame.coefficients.iter().map(|a| {
                 g *= gamma;
                 g * a
             }));
@@ -202,23 +157,8 @@ impl FrameQueue {
         }
         let c: Vec<f64> = k.iter().map(|&k| lattice::cosine(k)).collect();
         let level = frame.gain / c.iter().product::<f64>();
-        let xa = xp_env("LPVOX_X_GA", -1.0);
-        let xa_stages = (self.expansion.is_some() && xa > 0.0).then(|| {
-            let mut g = 1.0;
-            let e: Vec<f64> = xa_trunc
-                .iter()
-                .map(|a| {
-                    g *= xa;
-                    g * a
-                })
-                .collect();
-            let mut ek = vec![0.0; e.len()];
-            assert!(crate::analysis::levinson::lpc_to_reflection(&e, &mut ek));
-            let ec: Vec<f64> = ek.iter().map(|&k| lattice::cosine(k)).collect();
-            (ek, ec)
-        });
         let (k, c, analysis) = match &mut self.shifter {
-            None => (k, c, xa_stages),
+            None => (k, c, None),
             Some((shifter, factor)) => {
                 let mut shifted = vec![0.0; self.order];
                 shifter.shift(coefficients, *factor, &mut shifted);
@@ -302,51 +242,6 @@ impl FrameQueue {
         while self.base < first && !self.frames.is_empty() {
             self.frames.pop_front();
             self.base += 1;
-        }
-    }
-}
-
-fn xp_env(name: &str, default: f64) -> f64 {
-    std::env::var(name)
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(default)
-}
-
-/// EXPERIMENT: gamma from F0. LPVOX_X_GMODE 0 fixed, 1 per frame, 2 running speaker F0;
-/// bandwidth B = c * F0 (LPVOX_X_C), gamma = exp(-pi B / fs) (fs LPVOX_X_FS, 20000),
-/// limited to at most gamma0 (LPVOX_X_GMAX=1: at most gamma0) and at least LPVOX_X_GMIN.
-fn xp_gamma(gamma0: f64, f0: Option<f64>, running: &mut Option<f64>) -> f64 {
-    let mode = xp_env("LPVOX_X_GMODE", 0.0) as i32;
-    let g0 = xp_env("LPVOX_X_G0", gamma0);
-    if mode == 0 {
-        return g0;
-    }
-    let c = xp_env("LPVOX_X_C", 1.0);
-    let fs = xp_env("LPVOX_X_FS", 20000.0);
-    let gmin = xp_env("LPVOX_X_GMIN", 0.9);
-    let f = match mode {
-        1 => f0,
-        _ => {
-            if let Some(f) = f0 {
-                let a = xp_env("LPVOX_X_ALPHA", 0.98);
-                *running = Some(match *running {
-                    None => f.ln(),
-                    Some(r) => a * r + (1.0 - a) * f.ln(),
-                });
-            }
-            running.map(|r| r.exp())
-        }
-    };
-    match f {
-        None => g0,
-        Some(f) => {
-            let g = (-std::f64::consts::PI * c * f / fs).exp();
-            if xp_env("LPVOX_X_GMAX", 1.0) > 0.5 {
-                g.min(g0).max(gmin)
-            } else {
-                g.max(gmin)
-            }
         }
     }
 }

@@ -206,14 +206,8 @@ impl Synthesizer {
             median: median_f0_hz,
             frames: match cfg.retiming() {
                 Retiming::WsolaResampled(_) if psola.is_some() => {
-                    FrameQueue::new(grid, order, fills_gaps, cfg.formant_shift).with_expansion({
-                        let env = |n: &str| std::env::var(n).ok().and_then(|v| v.parse().ok());
-                        if cfg.pitch_scale > 1.0 {
-                            env("LPVOX_X_GUP").unwrap_or(PITCH_BANDWIDTH_EXPANSION)
-                        } else {
-                            env("LPVOX_X_GDN").unwrap_or(PITCH_BANDWIDTH_EXPANSION)
-                        }
-                    })
+                    FrameQueue::new(grid, order, fills_gaps, cfg.formant_shift)
+                        .with_expansion(PITCH_BANDWIDTH_EXPANSION)
                 }
                 _ => FrameQueue::new(grid, order, fills_gaps, cfg.formant_shift),
             },

@@ -79,12 +79,7 @@ impl Wsola {
 
     /// The schedule whose frames are laid nominally where `map` puts their output start.
     pub(crate) fn with_map(rate_hz: f64, map: TimeMap) -> Self {
-        Self::sized(rate_hz, map, WSOLA_FRAME_S, WSOLA_TOLERANCE_S)
-    }
-
-    /// EXPERIMENT
-    pub(crate) fn sized(rate_hz: f64, map: TimeMap, frame_s: f64, tolerance_s: f64) -> Self {
-        let hop = ((frame_s * rate_hz / 2.0).round() as usize).max(1);
+        let hop = ((WSOLA_FRAME_S * rate_hz / 2.0).round() as usize).max(1);
         let frame = 2 * hop;
         let window = (0..frame)
             .map(|i| 0.5 - 0.5 * (2.0 * std::f64::consts::PI * i as f64 / frame as f64).cos())
@@ -92,7 +87,7 @@ impl Wsola {
         Wsola {
             frame,
             hop,
-            tolerance: (tolerance_s * rate_hz).round() as usize,
+            tolerance: (WSOLA_TOLERANCE_S * rate_hz).round() as usize,
             window,
             map,
             k: 0,
