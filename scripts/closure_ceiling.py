@@ -8,8 +8,8 @@ the network's whole context (`examples/live_predict.rs --weights 100`). Threshol
 of A (closed lips) and keeping runs of at least a minimum length gives closure cues; they are
 scored as `lpvox eval` and ../shared/tools/eval_lipsync.py score closures (an M/B/P run of
 >= 50 ms is caught when a cue overlaps it widened by 20 ms each side; a cue overlapping no M/B/P
-run so widened is false). The printed curve is the best any decoder reading only the A evidence
-can do; the offline decoder's own point (`lpvox eval`) can be compared with it.
+run so widened is false). The printed curve is what a decoder reading A's weight alone can
+reach; the offline decoder's own point (`lpvox eval`) can be compared with it.
 
   cargo build --release --example live_predict
   python3 scripts/closure_ceiling.py --models /tmp/lm3/models/synaug --seeds 1
