@@ -184,8 +184,7 @@ impl SynthConfig {
                 ));
             }
         }
-        if self.retimes_pauses() && !(self.excitation == Excitation::Residual && self.keeps_pitch())
-        {
+        if self.retimes_pauses() && !self.follows_time_map() {
             return Err(Error::invalid(
                 if self.pause_only {
                     "pause-only"

@@ -87,6 +87,12 @@ impl SynthConfig {
         self.excitation == Excitation::Vocoder && self.mix == super::Mix::Bands
     }
 
+    /// Whether the residual is re-timed by WSOLA with the pitch kept: the one path that follows
+    /// a varying tempo (the pauses' time map, [`super::pauses`]).
+    pub(crate) fn follows_time_map(&self) -> bool {
+        self.excitation == Excitation::Residual && self.keeps_pitch()
+    }
+
     /// Whether the residual is re-timed (a tempo or pitch change of the residual excitation).
     fn retimes_residual(&self) -> bool {
         self.excitation == Excitation::Residual && !(self.tempo == 1.0 && self.keeps_pitch())
@@ -161,9 +167,7 @@ impl Synthesizer {
                     format!("the synthesizer's tempo {}", cfg.tempo),
                 ));
             }
-            TimeMap::Knots { .. }
-                if !(cfg.excitation == Excitation::Residual && cfg.keeps_pitch()) =>
-            {
+            TimeMap::Knots { .. } if !cfg.follows_time_map() => {
                 return Err(Error::invalid(
                     "time map",
                     "a varying tempo with a pitch control or a synthetic excitation",
