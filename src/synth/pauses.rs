@@ -388,6 +388,7 @@ pub fn pause_map(
 mod tests {
     use super::*;
     use crate::analysis::{AnalysisConfig, Analyzer, FrameHop};
+    use crate::synth::tests::max_step;
     use crate::synth::{Excitation, SynthConfig, Synthesizer};
 
     const RATE: f64 = 20_000.0;
@@ -480,12 +481,6 @@ mod tests {
             ..SynthConfig::default()
         })
         .unwrap()
-    }
-
-    fn largest_step(x: &[f64]) -> f64 {
-        x.windows(2)
-            .map(|w| (w[1] - w[0]).abs())
-            .fold(0.0, f64::max)
     }
 
     #[test]
@@ -590,10 +585,10 @@ mod tests {
             // click is a step of the waveform's own size). Measured: 1.011 at x0.5, at a splice
             // in the last millisecond of a burst's decay as its pause starts.
             assert!(
-                largest_step(&y) <= largest_step(&x) * 1.05,
+                max_step(&y) <= max_step(&x) * 1.05,
                 "tempo {tempo}: step {} against {}",
-                largest_step(&y),
-                largest_step(&x)
+                max_step(&y),
+                max_step(&x)
             );
             // A lengthened pause is room tone, not digital zeros: its level stays within 3 dB
             // of the input's (the middle of the second pause).
@@ -638,7 +633,7 @@ mod tests {
         assert!(!note.contains('\n'));
         let y = synth.synthesize(&analysis);
         assert_eq!(y.len(), (x.len() as f64 / 2.0).round() as usize);
-        assert!(largest_step(&y) <= largest_step(&x) * 1.05);
+        assert!(max_step(&y) <= max_step(&x) * 1.05);
         // Four pauses of 50 ms fall under the detector's 150 ms: one speech run is left.
         assert_eq!(runs(&y).iter().filter(|r| r.0).count(), 0, "{:?}", runs(&y));
 

@@ -252,7 +252,7 @@ fn aligned_f0(input: &[f64], output: &[f64], tempo: f64, expect: f64) -> (f64, f
 }
 
 /// The largest sample-to-sample step of `x`.
-fn max_step(x: &[f64]) -> f64 {
+pub(super) fn max_step(x: &[f64]) -> f64 {
     x.windows(2)
         .map(|w| (w[1] - w[0]).abs())
         .fold(0.0, f64::max)
