@@ -6,12 +6,13 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 SHARED = os.environ.get('LPVOX_SPEECH_DIR', os.path.join(ROOT, '..', 'shared', 'data', 'speech'))
 
 
-def utterances():
-    """Every utterance, in folder then metadata order: its metadata row as a dict (utt, speaker,
-    sex, …) plus 'wav' and 'align', the paths of its audio and phone labels."""
+def utterances(root=SHARED):
+    """Every utterance of the labelled folders under `root` (the shared set by default), in
+    folder then metadata order: its metadata row as a dict (utt, speaker, sex, …) plus 'wav'
+    and 'align', the paths of its audio and phone labels."""
     out = []
-    for sub in sorted(os.listdir(SHARED)):
-        meta = os.path.join(SHARED, sub, 'metadata.tsv')
+    for sub in sorted(os.listdir(root)):
+        meta = os.path.join(root, sub, 'metadata.tsv')
         if not os.path.isfile(meta):
             continue
         with open(meta) as f:
@@ -20,8 +21,8 @@ def utterances():
                 if not line.strip():
                     continue
                 row = dict(zip(header, line.rstrip('\n').split('\t')))
-                row['wav'] = os.path.join(SHARED, sub, 'wav', row['utt'] + '.wav')
-                row['align'] = os.path.join(SHARED, sub, 'align', row['utt'] + '.tsv')
+                row['wav'] = os.path.join(root, sub, 'wav', row['utt'] + '.wav')
+                row['align'] = os.path.join(root, sub, 'align', row['utt'] + '.tsv')
                 out.append(row)
     return out
 

@@ -66,6 +66,8 @@ import subprocess
 import sys
 import tempfile
 
+import shared_speech
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 SHARED = os.path.normpath(os.path.join(ROOT, "..", "shared"))
@@ -230,18 +232,8 @@ def score(x, fs, fwd, back, tempo, pitch):
 
 def shared_files(root):
     """(path, speaker) for every file of the shared set, from the metadata tables."""
-    out = []
-    for folder in sorted(os.listdir(root)):
-        meta = os.path.join(root, folder, "metadata.tsv")
-        if not os.path.isfile(meta):
-            continue
-        with open(meta) as fh:
-            rows = [line.rstrip("\n").split("\t") for line in fh][1:]
-        for r in rows:
-            path = os.path.join(root, folder, "wav", r[0] + ".wav")
-            if os.path.isfile(path):
-                out.append((path, r[1]))
-    return out
+    return [(u["wav"], u["speaker"]) for u in shared_speech.utterances(root)
+            if os.path.isfile(u["wav"])]
 
 
 def files_of(args):
