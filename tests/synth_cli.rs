@@ -464,87 +464,31 @@ fn stretch_pause_only_keeps_the_speech_and_the_length() {
     // Bad combinations: one line each, nothing written.
     let out = dir.path().join("bad.wav");
     let o_path = out.to_str().unwrap();
-    for (args, needle) in [
+    // Each case: the command, its flags after `IN -o OUT`, and what the error must name.
+    for (command, flags, needle) in [
+        ("stretch", "--pitch-scale 1.2 --pause-only", "--tempo"),
+        ("resynth", "--pause-only", "--pause-only needs"),
         (
-            vec![
-                "stretch",
-                i,
-                "-o",
-                o_path,
-                "--pitch-scale",
-                "1.2",
-                "--pause-only",
-            ],
-            "--tempo",
-        ),
-        (
-            vec!["resynth", i, "-o", o_path, "--pause-only"],
-            "--pause-only needs",
-        ),
-        (
-            vec![
-                "stretch",
-                i,
-                "-o",
-                o_path,
-                "--tempo",
-                "0.8",
-                "--pause-only",
-                "--pitch-scale",
-                "1.2",
-            ],
+            "stretch",
+            "--tempo 0.8 --pause-only --pitch-scale 1.2",
             "pause-only",
         ),
         (
-            vec![
-                "stretch",
-                i,
-                "-o",
-                o_path,
-                "--tempo",
-                "0.8",
-                "--pause-only",
-                "--excitation",
-                "vocoder",
-            ],
+            "stretch",
+            "--tempo 0.8 --pause-only --excitation vocoder",
             "pause-only",
         ),
+        ("stretch", "--tempo 5 --pause-only", "tempo"),
         (
-            vec!["stretch", i, "-o", o_path, "--tempo", "5", "--pause-only"],
-            "tempo",
-        ),
-        (
-            vec![
-                "stretch",
-                i,
-                "-o",
-                o_path,
-                "--tempo",
-                "0.8",
-                "--pause-only",
-                "--pause-weight",
-                "2",
-            ],
+            "stretch",
+            "--tempo 0.8 --pause-only --pause-weight 2",
             "cannot be used with",
         ),
-        (
-            vec![
-                "stretch",
-                i,
-                "-o",
-                o_path,
-                "--tempo",
-                "0.8",
-                "--pause-weight",
-                "30",
-            ],
-            "pause weight",
-        ),
-        (
-            vec!["resynth", i, "-o", o_path, "--pause-weight", "2"],
-            "--pause-weight needs",
-        ),
+        ("stretch", "--tempo 0.8 --pause-weight 30", "pause weight"),
+        ("resynth", "--pause-weight 2", "--pause-weight needs"),
     ] {
+        let mut args = vec![command, i, "-o", o_path];
+        args.extend(flags.split_whitespace());
         let o = lpvox(&args);
         assert!(!o.status.success(), "{args:?}");
         let err = stderr(&o);
