@@ -251,12 +251,18 @@ pub fn pause_map(
         .iter()
         .map(|&i| (shortest.min(i), PAUSE_MAX_LENGTHENING * i))
         .collect();
-    let total = |k: f64| -> f64 {
+    // Every interior scaled by k within its bounds.
+    let clamped = |k: f64| {
         lengths
             .iter()
             .zip(&bounds)
-            .map(|(&i, &(lo, hi))| (k * i).clamp(lo, hi))
-            .sum()
+            .map(move |(&i, &(lo, hi))| (k * i).clamp(lo, hi))
+    };
+    // Every interior scaled past its bounds by the one factor that, with the speech at
+    // `speech_tempo`, gives the output length.
+    let past_limits = |speech_tempo: f64| -> Vec<f64> {
+        let k = ((o - edges - speech_in / speech_tempo) / pause_in).max(1e-3);
+        lengths.iter().map(|&i| k * i).collect()
     };
     let (lo_sum, hi_sum) = (
         bounds.iter().map(|b| b.0).sum::<f64>(),
@@ -266,23 +272,14 @@ pub fn pause_map(
     let (pause_out, speech_tempo): (Vec<f64>, f64) = if let Some(w) = weight {
         // One speech tempo t, the interiors at t^W: the output length falls as t rises (bisect
         // ln t within WSOLA's 0.25-4).
-        let at = |t: f64| -> Vec<f64> {
-            let k = t.powf(-w);
-            lengths
-                .iter()
-                .zip(&bounds)
-                .map(|(&i, &(lo, hi))| (k * i).clamp(lo, hi))
-                .collect()
-        };
+        let at = |t: f64| -> Vec<f64> { clamped(t.powf(-w)).collect() };
         let total_at = |t: f64| speech_in / t + edges + at(t).iter().sum::<f64>();
         let (mut a, mut b) = (0.25f64.ln(), 4.0f64.ln());
         if total_at(4.0) > o {
             // Even the fastest speech leaves too much: the pauses take the rest.
-            let k = ((o - edges - speech_in / 4.0) / pause_in).max(1e-3);
-            (lengths.iter().map(|&i| k * i).collect(), 4.0)
+            (past_limits(4.0), 4.0)
         } else if total_at(0.25) < o {
-            let k = ((o - edges - speech_in / 0.25) / pause_in).max(1e-3);
-            (lengths.iter().map(|&i| k * i).collect(), 0.25)
+            (past_limits(0.25), 0.25)
         } else {
             for _ in 0..200 {
                 let mid = 0.5 * (a + b);
@@ -300,19 +297,13 @@ pub fn pause_map(
         let (mut a, mut b) = (0.0, PAUSE_MAX_LENGTHENING);
         for _ in 0..200 {
             let mid = 0.5 * (a + b);
-            if total(mid) < wanted {
+            if clamped(mid).sum::<f64>() < wanted {
                 a = mid;
             } else {
                 b = mid;
             }
         }
-        let k = 0.5 * (a + b);
-        let out = lengths
-            .iter()
-            .zip(&bounds)
-            .map(|(&i, &(lo, hi))| (k * i).clamp(lo, hi))
-            .collect();
-        (out, 1.0)
+        (clamped(0.5 * (a + b)).collect(), 1.0)
     } else {
         // The pauses at their limit and the speech takes the rest at one tempo, within WSOLA's
         // 0.25-4; if that is not enough the pauses take what is left, past their limit (by at
@@ -332,8 +323,7 @@ pub fn pause_map(
                 4.0
             };
             // Positive but where the edges alone outlast the output (x4 of 150 ms pauses).
-            let k = ((o - edges - speech_in / speech_tempo) / pause_in).max(1e-3);
-            (lengths.iter().map(|&i| k * i).collect(), speech_tempo)
+            (past_limits(speech_tempo), speech_tempo)
         }
     };
     report.speech_tempo = speech_tempo;
