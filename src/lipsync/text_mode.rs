@@ -491,11 +491,11 @@ mod tests {
             eprintln!("skipped: set LPVOX_FOLD_SETS to a folder of <speaker>.json fold sets");
             return;
         };
-        let speech = std::env::var_os("LPVOX_SPEECH_DIR")
-            .map(std::path::PathBuf::from)
-            .unwrap_or_else(|| {
-                std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/speech")
-            });
+        let Some(speech) = align::testdata::speech_dir(
+            "fold_networks_are_calibrated_near_the_network_temperature",
+        ) else {
+            return;
+        };
         let utterances = read_labelled(&find_sets(&speech).unwrap()).unwrap();
         let temperatures = [1.0, 1.25, 1.5, 1.75, 2.0, 2.25, 2.5, 3.0, 4.0];
         let config = LipSyncConfig {

@@ -63,7 +63,7 @@ pub(crate) mod mapping;
 pub(crate) mod viterbi;
 
 #[cfg(test)]
-mod testdata;
+pub(crate) mod testdata;
 #[cfg(test)]
 mod tests;
 

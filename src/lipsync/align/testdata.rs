@@ -147,7 +147,7 @@ pub(super) struct Utterance {
 /// The shared speech set (`$LPVOX_SPEECH_DIR`, else `../shared/data/speech`), or `None` after
 /// printing one line that `test` was skipped (a failure when `LPVOX_REQUIRE_SHARED` is set, as
 /// in CI; the integration tests' `tests/support/shared.rs` does the same).
-pub(super) fn speech_dir(test: &str) -> Option<PathBuf> {
+pub(crate) fn speech_dir(test: &str) -> Option<PathBuf> {
     let dir = std::env::var_os("LPVOX_SPEECH_DIR")
         .map(PathBuf::from)
         .or_else(|| {
