@@ -77,7 +77,7 @@ use super::classes::Shape;
 use super::classify::{SILENCE_BY_LEVEL_DB, UNAVAILABLE};
 use super::cues::animation_frames;
 use super::envelope::EnvelopeExtractor;
-use super::net::{NetScorer, NetScratch, Network};
+use super::net::{NetScorer, NetScratch, Network, RowCache};
 use super::phones::PHONE_COUNT;
 use super::references::ReferenceSet;
 use super::tracks::{FacePose, LOUDNESS_GAIN, shape_pose};
@@ -312,6 +312,8 @@ pub struct LiveLipSync {
     outputs: Vec<f32>,
     window: Vec<f32>,
     scratch: NetScratch,
+    /// The hidden rows shared by consecutive outputs' windows.
+    kept_rows: RowCache,
     lp: Vec<f32>,
     /// Frames analysed, frames complete (posteriors and gate known), outputs computed.
     analysed: usize,
@@ -407,6 +409,7 @@ impl LiveLipSync {
             outputs: vec![0.0; 2 * PHONE_COUNT],
             window: vec![0.0; net.input_frames(1) * dims],
             scratch: NetScratch::default(),
+            kept_rows: RowCache::new(net),
             lp: vec![0.0; PHONE_COUNT],
             analysed: 0,
             complete: 0,
@@ -650,8 +653,14 @@ impl LiveLipSync {
         }
         let slot = (o / self.net.stride()) % 2;
         let out = &mut self.outputs[slot * PHONE_COUNT..(slot + 1) * PHONE_COUNT];
-        self.net
-            .log_posteriors(&self.window, 1, &mut self.scratch, out);
+        self.net.log_posteriors_cached(
+            &self.window,
+            o as i64 - left as i64,
+            seen as i64,
+            &mut self.kept_rows,
+            &mut self.scratch,
+            out,
+        );
     }
 
     /// Completes frame `self.complete`: its posteriors, gate and shape costs. `last` is the

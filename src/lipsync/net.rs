@@ -399,6 +399,169 @@ impl Network {
     }
 }
 
+/// The hidden rows a stream of one-output windows can share (`Network::log_posteriors_cached`).
+///
+/// Consecutive outputs of a stream read overlapping windows. A hidden row whose inputs are all
+/// genuine frames, none of them padding, comes out the same in every window that holds it. So
+/// it is computed once and kept, keyed by the absolute frame of its centre. Each element's sum
+/// is taken in the same order whatever the number of rows computed together
+/// ([`super::gemm`]), so a kept row is bit for bit the row the whole window would give.
+#[derive(Clone, Debug, Default)]
+pub struct RowCache {
+    layers: Vec<LayerRows>,
+    /// Per row of the current layer's input: the absolute frame of its centre, and the latest
+    /// frame it depends on.
+    centre: Vec<i64>,
+    latest: Vec<i64>,
+    next_centre: Vec<i64>,
+    next_latest: Vec<i64>,
+}
+
+#[derive(Clone, Debug)]
+struct LayerRows {
+    width: usize,
+    /// Frames between the centres of consecutive rows.
+    spacing: i64,
+    tags: Vec<i64>,
+    rows: Vec<f32>,
+}
+
+impl LayerRows {
+    fn slot(&self, centre: i64) -> usize {
+        centre
+            .div_euclid(self.spacing)
+            .rem_euclid(self.tags.len() as i64) as usize
+    }
+}
+
+impl RowCache {
+    /// A cache for `net`'s hidden layers, sized for one output window.
+    pub fn new(net: &Network) -> Self {
+        let mut rows = net.input_frames(1);
+        let mut spacing = 1i64;
+        let mut layers = Vec::new();
+        let hidden = net.layers.len().saturating_sub(1);
+        for layer in &net.layers[..hidden] {
+            rows = layer.rows_out(rows);
+            spacing *= layer.stride as i64;
+            // A window's rows plus the rows it moves by per output, so a row is not evicted
+            // while a later window still holds it.
+            let slots = rows + net.stride().div_ceil(spacing as usize) + 1;
+            layers.push(LayerRows {
+                width: layer.outputs,
+                spacing,
+                tags: vec![i64::MIN; slots],
+                rows: vec![0.0; slots * layer.outputs],
+            });
+        }
+        let frames = net.input_frames(1);
+        RowCache {
+            layers,
+            centre: Vec::with_capacity(frames),
+            latest: Vec::with_capacity(frames),
+            next_centre: Vec::with_capacity(frames),
+            next_latest: Vec::with_capacity(frames),
+        }
+    }
+}
+
+impl Network {
+    /// The log posteriors of one output (`out`: 40 values), as [`Network::log_posteriors`]
+    /// gives them for `rows_out` 1, reusing the hidden rows `cache` holds. `input` holds
+    /// [`Network::input_frames`]`(1)` rows. Its row `t` is absolute frame `first_frame + t`,
+    /// and the rows past frame `genuine_through` are padding (they stand for frames not yet
+    /// seen). Only rows that read no padding are kept or reused. One cache serves one stream
+    /// of windows over the same frames.
+    pub fn log_posteriors_cached(
+        &self,
+        input: &[f32],
+        first_frame: i64,
+        genuine_through: i64,
+        cache: &mut RowCache,
+        scratch: &mut NetScratch,
+        out: &mut [f32],
+    ) {
+        let mut rows = self.input_frames(1);
+        let NetScratch { a, b } = scratch;
+        a.clear();
+        a.extend_from_slice(&input[..rows * self.features.dims()]);
+        let RowCache {
+            layers,
+            centre,
+            latest,
+            next_centre,
+            next_latest,
+        } = cache;
+        centre.clear();
+        latest.clear();
+        centre.extend((0..rows as i64).map(|t| first_frame + t));
+        latest.extend_from_slice(centre);
+        for (l, layer) in self.layers.iter().enumerate() {
+            let rows_out = layer.rows_out(rows);
+            let (left, _) = layer.context();
+            let (k, n) = (layer.inputs, layer.outputs);
+            b.resize(rows_out * n, 0.0);
+            next_centre.clear();
+            next_latest.clear();
+            for r in 0..rows_out {
+                let base = layer.stride * r;
+                let c = centre[base + left];
+                let dep = layer
+                    .offsets
+                    .iter()
+                    .map(|&o| latest[(base as i64 + left as i64 + i64::from(o)) as usize])
+                    .max()
+                    .unwrap_or(c);
+                next_centre.push(c);
+                next_latest.push(dep);
+            }
+            // Rows kept from earlier windows are copied; each run of the others is computed
+            // in one product (the blocked GEMM is fastest on several rows at once).
+            let mut r = 0;
+            while r < rows_out {
+                let kept = layers.get(l).filter(|_| next_latest[r] <= genuine_through);
+                if let Some(kept) = kept {
+                    let (slot, w) = (kept.slot(next_centre[r]), kept.width);
+                    if kept.tags[slot] == next_centre[r] {
+                        b[r * n..(r + 1) * n].copy_from_slice(&kept.rows[slot * w..(slot + 1) * w]);
+                        r += 1;
+                        continue;
+                    }
+                }
+                let mut end = r + 1;
+                while end < rows_out
+                    && !layers.get(l).is_some_and(|kept| {
+                        next_latest[end] <= genuine_through
+                            && kept.tags[kept.slot(next_centre[end])] == next_centre[end]
+                    })
+                {
+                    end += 1;
+                }
+                layer.forward(&a[layer.stride * r * k..], end - r, &mut b[r * n..end * n]);
+                if let Some(kept) = layers.get_mut(l) {
+                    let w = kept.width;
+                    for j in r..end {
+                        if next_latest[j] <= genuine_through {
+                            let slot = kept.slot(next_centre[j]);
+                            kept.tags[slot] = next_centre[j];
+                            kept.rows[slot * w..(slot + 1) * w]
+                                .copy_from_slice(&b[j * n..(j + 1) * n]);
+                        }
+                    }
+                }
+                r = end;
+            }
+            std::mem::swap(a, b);
+            std::mem::swap(centre, next_centre);
+            std::mem::swap(latest, next_latest);
+            rows = rows_out;
+        }
+        debug_assert_eq!(rows, 1);
+        log_softmax_rows(&mut a[..PHONE_COUNT], PHONE_COUNT);
+        out[..PHONE_COUNT].copy_from_slice(&a[..PHONE_COUNT]);
+    }
+}
+
 /// Turns a frame's 40 phone log posteriors into the decoders' costs: per class,
 /// ln Σ P(phone) over its phones renormalised over the thirteen (the script scores only them),
 /// minus `class_prior_exponent` × ln prior; per shape, ln Σ P(phone) over the phones drawn with
@@ -614,6 +777,82 @@ mod tests {
             base64_f32::decode("Zm9v").is_err(),
             "3 bytes are not an f32"
         );
+    }
+
+    /// The reference for the row cache is the whole window through
+    /// [`Network::log_posteriors`]: every output of a stream of windows, at several amounts of
+    /// genuine future and with the stream's end, must agree bit for bit.
+    #[test]
+    fn kept_rows_give_the_bits_of_the_whole_window() {
+        use rand::{RngExt, SeedableRng};
+        let refs = crate::lipsync::ReferenceSet::builtin();
+        let net = refs
+            .network
+            .as_ref()
+            .expect("the built-in set has a network");
+        let dims = net.features.dims();
+        let (left, right) = net.context();
+        let frames = 160usize;
+        let mut rng = rand::rngs::ChaCha8Rng::seed_from_u64(7);
+        let features: Vec<f32> = (0..frames * dims)
+            .map(|_| rng.random_range(-2.0f32..2.0))
+            .collect();
+        let window_rows = net.input_frames(1);
+        for (ahead, last) in [
+            (0usize, None),
+            (2, None),
+            (right, None),
+            (3, Some(120usize)),
+        ] {
+            let mut cache = RowCache::new(net);
+            let (mut plain_scratch, mut cached_scratch) =
+                (NetScratch::default(), NetScratch::default());
+            let mut window = vec![0.0f32; window_rows * dims];
+            let (mut plain, mut cached) = (vec![0.0f32; PHONE_COUNT], vec![0.0f32; PHONE_COUNT]);
+            let end = last.unwrap_or(frames - 1);
+            let mut reused = 0usize;
+            for o in (0..=end).step_by(net.stride()) {
+                let seen = (o + ahead).min(end);
+                for (r, t) in (o as isize - left as isize..=(o + right) as isize).enumerate() {
+                    let t = (t.max(0) as usize).min(seen);
+                    window[r * dims..(r + 1) * dims]
+                        .copy_from_slice(&features[t * dims..(t + 1) * dims]);
+                }
+                net.log_posteriors(&window, 1, &mut plain_scratch, &mut plain);
+                let before = cache
+                    .layers
+                    .iter()
+                    .map(|l| l.tags.clone())
+                    .collect::<Vec<_>>();
+                net.log_posteriors_cached(
+                    &window,
+                    o as i64 - left as i64,
+                    seen as i64,
+                    &mut cache,
+                    &mut cached_scratch,
+                    &mut cached,
+                );
+                let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(
+                    bits(&plain),
+                    bits(&cached),
+                    "output {o}, {ahead} frames ahead"
+                );
+                reused += cache
+                    .layers
+                    .iter()
+                    .zip(&before)
+                    .map(|(l, b)| {
+                        l.tags
+                            .iter()
+                            .zip(b)
+                            .filter(|(x, y)| x == y && **x != i64::MIN)
+                            .count()
+                    })
+                    .sum::<usize>();
+            }
+            assert!(reused > 0, "{ahead} frames ahead: no row was kept");
+        }
     }
 
     #[test]
