@@ -294,7 +294,7 @@ pub struct ModelArgs {
     #[arg(long, value_name = "N", default_value_t = 1)]
     pub seed: u64,
     /// Network hidden layers: OFFSETS:WIDTH[:STRIDE] separated by ';', e.g. "-2,-1,0,1,2:128;-3,0,3:128;-6,0,6:128" [default: the built-in set's]
-    #[arg(long, value_name = "SPEC")]
+    #[arg(long, value_name = "SPEC", allow_hyphen_values = true)]
     pub layers: Option<String>,
     /// Peak learning rate of the network
     #[arg(long = "learning-rate", value_name = "X", default_value_t = 2e-3)]

@@ -389,6 +389,19 @@ fn bad_flags_and_inputs_give_one_line_errors() {
         &["eval", "--data", dir.path().to_str().unwrap()],
         "no metadata.tsv",
     );
+    // A layer spec starts with a negative offset: it is the flag's value, not another flag.
+    one_line_error(
+        &[
+            "train",
+            "--data",
+            dir.path().to_str().unwrap(),
+            "--layers",
+            "-3,0,3:0",
+            "-o",
+            dir.path().join("set.json").to_str().unwrap(),
+        ],
+        "invalid layer \"-3,0,3:0\"",
+    );
 }
 
 #[test]
