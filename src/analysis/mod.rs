@@ -26,8 +26,8 @@ pub use grid::{FrameGrid, GridPoint};
 pub use spectrum::LpcSpectrum;
 pub(crate) use stream::measure_file_levels;
 pub use stream::{
-    AnalysisStream, LiveAnalysis, LoudnessMeter, StreamInfo, analyze_file, measure_file,
-    stream_file,
+    AnalysisStream, DeferredDecisions, LiveAnalysis, LoudnessMeter, StreamInfo, analyze_file,
+    analyze_file_deferred, measure_file, stream_file,
 };
 pub use window::WindowKind;
 

@@ -153,6 +153,27 @@ struct Live {
     levels: super::levels::RunningLevels,
 }
 
+/// What the voicing and F0 decisions read of each frame, kept by a deferred stream until the
+/// signal's end: its RMS (for the silence gate), its voicing error and its F0 candidates.
+#[derive(Debug, Default)]
+struct Deferred {
+    rms: Vec<f64>,
+    voicing_error: Vec<f64>,
+    /// Candidates per frame, and all of them in frame order.
+    counts: Vec<u8>,
+    candidates: Vec<super::pitch::PitchCandidate>,
+}
+
+/// The decisions of a deferred stream ([`AnalysisStream::finish_deferred`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct DeferredDecisions {
+    /// The signal's loud level, as [`measure_file`] finds it.
+    pub loud_level: f64,
+    /// Each frame's F0 in Hz, in order; `None` for an unvoiced frame. It is what the two-pass
+    /// analysis gives as [`super::Frame::f0_hz`] (and `voiced` is `f0_hz.is_some()`).
+    pub f0_hz: Vec<Option<f64>>,
+}
+
 /// Pass 2: the frames of a signal fed a block at a time.
 pub struct AnalysisStream<'a> {
     analyzer: AnalyzerRef<'a>,
@@ -184,6 +205,9 @@ pub struct AnalysisStream<'a> {
     f0s: Vec<Option<f64>>,
     /// A live stream's running loud level (`None`: the gate is the whole file's).
     live: Option<Live>,
+    /// A one-pass stream's pitch results, for the voicing and F0 decisions made once the loud
+    /// level is known ([`Analyzer::deferred_stream`]).
+    deferred: Option<Deferred>,
     /// Frames and pitch results handed out before, whose buffers the next ones reuse.
     spare_frames: Vec<Frame>,
     spare_pitch: Vec<FramePitch>,
@@ -218,6 +242,19 @@ impl Analyzer {
     /// [`loudness_meter`](Self::loudness_meter).
     pub fn stream(&mut self, loud_level: f64) -> AnalysisStream<'_> {
         AnalysisStream::over(AnalyzerRef::Borrowed(self), loud_level)
+    }
+
+    /// A one-pass stream for a whole file: no first pass to find the loud level. Frames go to
+    /// the sink as soon as their pitch search is done, with their voicing and F0 not yet
+    /// decided (`voiced` false, `f0_hz` `None`). At the end,
+    /// [`finish_deferred`](AnalysisStream::finish_deferred) makes those decisions from the
+    /// loud level of all the frames, by the same arithmetic and in the same order as the
+    /// two-pass stream ([`stream`](Self::stream) after [`loudness_meter`](Self::loudness_meter)),
+    /// so the decisions are the same. It keeps about 40 bytes a frame until then.
+    pub fn deferred_stream(&mut self) -> AnalysisStream<'_> {
+        let mut stream = self.stream(0.0);
+        stream.deferred = Some(Deferred::default());
+        stream
     }
 
     /// A one-pass stream for real time: no first pass over the file. The voicing gate follows
@@ -266,6 +303,7 @@ impl<'a> AnalysisStream<'a> {
             f0: F0Path::new(1.0 / cfg.frame_rate_hz, cfg.f0_min_hz),
             f0s: Vec::new(),
             live: None,
+            deferred: None,
             spare_frames: Vec::new(),
             spare_pitch: Vec::new(),
             forget: true,
@@ -360,9 +398,62 @@ impl AnalysisStream<'_> {
         self.end(sink);
     }
 
+    /// Ends a [`deferred`](Analyzer::deferred_stream) stream: the last frames go to `sink`,
+    /// then the voicing and F0 of every frame are decided from the loud level of them all
+    /// (`None` for a stream that is not deferred).
+    pub fn finish_deferred(
+        mut self,
+        sink: &mut impl FnMut(FrameHop<'_>),
+    ) -> Option<DeferredDecisions> {
+        self.end(sink);
+        let d = self.deferred.take()?;
+        let cfg = self.analyzer.config;
+        // The first pass's loud level: its frame RMS are these, by the same arithmetic
+        // (`Analyzer::window_energy_at` against `window_frame`).
+        let loud_level = loud_level(d.rms.clone());
+        let gate = loud_level * 10f64.powf(-cfg.silence_db / 20.0);
+        // The two-pass stream's calls, in its order: each frame's voicing, and the F0 path fed
+        // every frame as its voicing is decided.
+        let mut voicing = VoicingPath::new(cfg.voicing_threshold, VOICING_SWITCH_COST);
+        let mut f0 = F0Path::new(1.0 / cfg.frame_rate_hz, cfg.f0_min_hz);
+        let mut voiced = Vec::new();
+        let mut f0_hz = Vec::with_capacity(d.rms.len());
+        let mut pitch = FramePitch::default();
+        let mut first = Vec::with_capacity(d.rms.len() + 1);
+        first.push(0usize);
+        for &c in &d.counts {
+            first.push(first.last().copied().unwrap_or(0) + usize::from(c));
+        }
+        let mut tracked = 0usize;
+        let mut track = |voiced: &[bool], f0_hz: &mut Vec<Option<f64>>, f0: &mut F0Path| {
+            for &v in &voiced[tracked..] {
+                pitch.voicing_error = d.voicing_error[tracked];
+                pitch.candidates.clear();
+                pitch
+                    .candidates
+                    .extend_from_slice(&d.candidates[first[tracked]..first[tracked + 1]]);
+                f0.push(&pitch, v, f0_hz);
+                tracked += 1;
+            }
+        };
+        for (n, (&rms, &error)) in d.rms.iter().zip(&d.voicing_error).enumerate() {
+            let allowed = rms > gate && d.counts[n] > 0;
+            voicing.push(error, allowed, &mut voiced);
+            track(&voiced, &mut f0_hz, &mut f0);
+        }
+        voicing.finish(&mut voiced);
+        track(&voiced, &mut f0_hz, &mut f0);
+        f0.finish(&mut f0_hz);
+        Some(DeferredDecisions { loud_level, f0_hz })
+    }
+
     fn end(&mut self, sink: &mut impl FnMut(FrameHop<'_>)) {
         let len = self.signal.end();
         self.advance(Some(len), sink);
+        if self.deferred.is_some() {
+            debug_assert!(self.pending.is_empty());
+            return;
+        }
         self.voicing.finish(&mut self.voiced);
         self.track_decided();
         self.f0.finish(&mut self.f0s);
@@ -456,13 +547,27 @@ impl AnalysisStream<'_> {
             );
             let slot = &mut self.pending[n - self.first_pending];
             slot.frame.voicing_error = pitch.voicing_error;
-            let allowed = slot.frame.rms > slot.gate && !pitch.candidates.is_empty();
-            self.voicing
-                .push(pitch.voicing_error, allowed, &mut self.voiced);
+            if let Some(d) = &mut self.deferred {
+                d.rms.push(slot.frame.rms);
+                d.voicing_error.push(pitch.voicing_error);
+                d.counts.push(pitch.candidates.len() as u8);
+                d.candidates.extend_from_slice(&pitch.candidates);
+            } else {
+                let allowed = slot.frame.rms > slot.gate && !pitch.candidates.is_empty();
+                self.voicing
+                    .push(pitch.voicing_error, allowed, &mut self.voiced);
+            }
             slot.pitch = Some(pitch);
             self.next_pitch += 1;
         }
-        self.track_decided();
+        if self.deferred.is_some() {
+            // Undecided: every searched frame leaves now.
+            self.f0s.resize(self.next_pitch - self.first_pending, None);
+            self.voiced.resize(self.f0s.len(), false);
+            self.to_track = self.f0s.len();
+        } else {
+            self.track_decided();
+        }
         self.emit(sink);
 
         // Forget what no later frame reads.
@@ -686,6 +791,52 @@ pub fn analyze_file<S>(
     Ok((info, state))
 }
 
+/// [`analyze_file`] in one pass ([`Analyzer::deferred_stream`]): `sink` receives every frame,
+/// in order, as it is analysed, with its voicing and F0 not yet decided. The decisions come
+/// back at the end with what the pass found of the file. They are what [`analyze_file`] gives.
+/// For a sink that needs only the frames and can take their voicing afterwards (the lip-sync's
+/// frame table), this reads and converts the file once instead of twice.
+pub fn analyze_file_deferred(
+    path: &Path,
+    analyzer: &mut Analyzer,
+    mut sink: impl FnMut(FrameHop<'_>) -> Result<()>,
+) -> Result<(StreamInfo, DeferredDecisions)> {
+    let mut input = AudioStream::open(path)?;
+    let failure = std::cell::RefCell::new(None);
+    let mut deliver = |hop: FrameHop<'_>| {
+        if failure.borrow().is_none() {
+            if let Err(e) = sink(hop) {
+                *failure.borrow_mut() = Some(e);
+            }
+        }
+    };
+    let rate = analyzer.config.sample_rate_hz;
+    let grid = analyzer.grid;
+    let mut samples = 0usize;
+    let mut stream = analyzer.deferred_stream();
+    let complete = each_block(&mut input, rate, |block| {
+        samples += block.len();
+        stream.push(block, &mut deliver);
+        failure.borrow().is_none()
+    })?;
+    let decisions = complete.then(|| stream.finish_deferred(&mut deliver));
+    if let Some(e) = failure.into_inner() {
+        return Err(e);
+    }
+    let decisions = decisions
+        .flatten()
+        .expect("a deferred stream read to its end decides");
+    let info = StreamInfo {
+        input_sample_rate_hz: input.sample_rate_hz(),
+        source_channels: input.source_channels(),
+        input_samples: input.samples_read(),
+        samples,
+        frames: grid.count(samples),
+        loud_level: decisions.loud_level,
+    };
+    Ok((info, decisions))
+}
+
 #[cfg(test)]
 mod tests {
     use super::super::{AnalysisConfig, Analyzer, Frame, FrameGrid, FrameHop, WindowKind};
@@ -796,6 +947,27 @@ mod tests {
                     assert_eq!(frames, whole.frames, "{what}");
                     assert_eq!(residual, whole.residual, "{what}");
                     assert_eq!(signal_out, whole.signal, "{what}");
+                    // One pass, the voicing decided at the end: the same frames once the
+                    // decisions are applied, and the first pass's loud level.
+                    let mut undecided = Vec::new();
+                    let mut sink = |hop: FrameHop<'_>| {
+                        assert!(!hop.frame.voiced && hop.frame.f0_hz.is_none());
+                        undecided.push(hop.frame.clone());
+                    };
+                    let mut stream = analyzer.deferred_stream();
+                    let mut i = 0;
+                    for &b in &blocks {
+                        stream.push(&x[i..i + b], &mut sink);
+                        i += b;
+                    }
+                    let decisions = stream.finish_deferred(&mut sink).expect("deferred");
+                    assert_eq!(decisions.loud_level.to_bits(), loud.to_bits(), "{what}");
+                    assert_eq!(decisions.f0_hz.len(), undecided.len(), "{what}");
+                    for (f, f0) in undecided.iter_mut().zip(&decisions.f0_hz) {
+                        f.f0_hz = *f0;
+                        f.voiced = f0.is_some();
+                    }
+                    assert_eq!(undecided, whole.frames, "{what}: deferred");
                     if config.high_pass_hz == 0.0 {
                         assert_eq!(whole.signal, x, "{what}");
                     }
@@ -983,6 +1155,20 @@ mod tests {
             assert_eq!(info.samples, whole.signal.len(), "{name}");
             assert_eq!(frames, whole.frames, "{name}");
             assert_eq!(residual, whole.residual, "{name}");
+            // The one-pass form: the same frames once its decisions are applied, and the
+            // same file facts.
+            let mut frames = Vec::new();
+            let (one_pass, decisions) = super::analyze_file_deferred(&path, &mut analyzer, |hop| {
+                frames.push(hop.frame.clone());
+                Ok(())
+            })
+            .unwrap();
+            assert_eq!(one_pass, info, "{name}");
+            for (f, f0) in frames.iter_mut().zip(&decisions.f0_hz) {
+                (f.f0_hz, f.voiced) = (*f0, f0.is_some());
+            }
+            assert_eq!(decisions.f0_hz.len(), whole.frames.len(), "{name}");
+            assert_eq!(frames, whole.frames, "{name}: one pass");
         }
     }
 

@@ -258,6 +258,17 @@ impl FrameTable {
         self.f0_hz.push(frame.f0_hz.unwrap_or(f64::NAN));
     }
 
+    /// Sets every frame's voicing and F0 from a one-pass analysis's decisions
+    /// ([`crate::analysis::DeferredDecisions::f0_hz`], one per frame, in order): `voiced` is
+    /// `f0_hz.is_some()`, as the analysis sets it.
+    pub fn set_f0(&mut self, f0_hz: &[Option<f64>]) {
+        assert_eq!(f0_hz.len(), self.f0_hz.len(), "one decision per frame");
+        for ((v, f), d) in self.voiced.iter_mut().zip(&mut self.f0_hz).zip(f0_hz) {
+            *v = d.is_some();
+            *f = d.unwrap_or(f64::NAN);
+        }
+    }
+
     /// Frees all the coefficients and envelopes (the largest columns);
     /// [`FrameView::coefficients`] and [`FrameView::mel_bands`] panic after.
     pub fn release_coefficients(&mut self) {
