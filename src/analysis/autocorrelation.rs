@@ -63,42 +63,86 @@ fn autocorrelation_kernel<const FUSED: bool>(
     r: &mut [f64],
 ) {
     let head = &x[..len];
-    for (b, block) in r.chunks_mut(LAG_BLOCK).enumerate() {
-        let lag0 = first_lag + b * LAG_BLOCK;
-        // Every window x[n + lag0 ..][..LAG_BLOCK] for n < len lies inside `ahead`, so the
-        // compiler can drop the per-sample bounds checks.
-        let ahead = &x[lag0..lag0 + len + LAG_BLOCK - 1];
-        // Two sets of accumulators, for even and odd n: twice as many independent chains, so
-        // the multiply-adds are limited by throughput rather than by their latency.
-        let mut even = [0.0f64; LAG_BLOCK];
-        let mut odd = [0.0f64; LAG_BLOCK];
-        let pairs = len / 2;
-        for p in 0..pairs {
-            let n = 2 * p;
-            let (x0, x1) = (head[n], head[n + 1]);
-            let w0 = &ahead[n..n + LAG_BLOCK];
-            let w1 = &ahead[n + 1..n + 1 + LAG_BLOCK];
-            for j in 0..LAG_BLOCK {
-                even[j] = madd::<FUSED>(x0, w0[j], even[j]);
-                odd[j] = madd::<FUSED>(x1, w1[j], odd[j]);
-            }
+    let mut lag0 = first_lag;
+    let mut rest = r;
+    while !rest.is_empty() {
+        // Blocks of LAG_BLOCK lags, and a last block of half that when it holds all that is
+        // left (an order-20 LPC needs 21 lags: 16 + 8, not 16 + 16). Each lag's sum is taken
+        // the same way in either, so the results do not depend on the blocking.
+        let take = rest.len().min(LAG_BLOCK);
+        let (block, tail) = rest.split_at_mut(take);
+        if take <= LAG_BLOCK / 2 {
+            lag_block::<FUSED, { LAG_BLOCK / 2 }>(head, &x[lag0..], block);
+        } else {
+            lag_block::<FUSED, LAG_BLOCK>(head, &x[lag0..], block);
         }
-        if len % 2 == 1 {
-            let n = len - 1;
-            let w = &ahead[n..n + LAG_BLOCK];
-            for j in 0..LAG_BLOCK {
-                even[j] = madd::<FUSED>(head[n], w[j], even[j]);
-            }
+        lag0 += take;
+        rest = tail;
+    }
+}
+
+/// `out[j] = Σ_n head[n] · ahead[n + j]` for j < `out.len()` ≤ `L`, computed for all `L` lags.
+#[inline(always)]
+fn lag_block<const FUSED: bool, const L: usize>(head: &[f64], ahead: &[f64], out: &mut [f64]) {
+    let len = head.len();
+    // Every window ahead[n..][..L] for n < len lies inside `ahead`, so the compiler can drop
+    // the per-sample bounds checks.
+    let ahead = &ahead[..len + L - 1];
+    // Two sets of accumulators, for even and odd n: twice as many independent chains, so the
+    // multiply-adds are limited by throughput rather than by their latency.
+    let mut even = [0.0f64; L];
+    let mut odd = [0.0f64; L];
+    let pairs = len / 2;
+    for p in 0..pairs {
+        let n = 2 * p;
+        let (x0, x1) = (head[n], head[n + 1]);
+        let w0 = &ahead[n..n + L];
+        let w1 = &ahead[n + 1..n + 1 + L];
+        for j in 0..L {
+            even[j] = madd::<FUSED>(x0, w0[j], even[j]);
+            odd[j] = madd::<FUSED>(x1, w1[j], odd[j]);
         }
-        for ((out, e), o) in block.iter_mut().zip(&even).zip(&odd) {
-            *out = e + o;
+    }
+    if len % 2 == 1 {
+        let n = len - 1;
+        let w = &ahead[n..n + L];
+        for j in 0..L {
+            even[j] = madd::<FUSED>(head[n], w[j], even[j]);
         }
+    }
+    for ((out, e), o) in out.iter_mut().zip(&even).zip(&odd) {
+        *out = e + o;
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A lag's sum does not depend on the block it falls in: 21 lags (16 + 8), 8 lags (one
+    /// half block) and 5 lags from lag 16 give the bits of the same lags among 48.
+    #[test]
+    fn each_lag_has_the_same_bits_whatever_the_blocking() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand::rngs::ChaCha8Rng::seed_from_u64(11);
+        for len in [1usize, 2, 9, 400, 667] {
+            let x: Vec<f64> = (0..len).map(|_| rng.random::<f64>() - 0.5).collect();
+            let mut all = vec![0.0; 48];
+            autocorrelation(&x, &mut all);
+            for (first, lags) in [(0usize, 21usize), (0, 8), (16, 5), (3, 19), (0, 1)] {
+                let mut part = vec![0.0; lags];
+                autocorrelation_from_lag(&x, first, &mut part);
+                for (j, v) in part.iter().enumerate() {
+                    assert_eq!(
+                        v.to_bits(),
+                        all[first + j].to_bits(),
+                        "len {len}, lag {} of {lags} from {first}",
+                        first + j
+                    );
+                }
+            }
+        }
+    }
 
     #[test]
     fn matches_the_definition_on_seeded_random_input() {
