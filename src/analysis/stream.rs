@@ -164,6 +164,16 @@ struct Deferred {
     candidates: Vec<super::pitch::PitchCandidate>,
 }
 
+impl Deferred {
+    /// Room for `frames` frames' records (about three candidates each).
+    fn reserve(&mut self, frames: usize) {
+        self.rms.reserve_exact(frames);
+        self.voicing_error.reserve_exact(frames);
+        self.counts.reserve_exact(frames);
+        self.candidates.reserve(3 * frames);
+    }
+}
+
 /// The decisions of a deferred stream ([`AnalysisStream::finish_deferred`]).
 #[derive(Clone, Debug, PartialEq)]
 pub struct DeferredDecisions {
@@ -796,24 +806,36 @@ pub fn analyze_file<S>(
 /// back at the end with what the pass found of the file. They are what [`analyze_file`] gives.
 /// For a sink that needs only the frames and can take their voicing afterwards (the lip-sync's
 /// frame table), this reads and converts the file once instead of twice.
-pub fn analyze_file_deferred(
+///
+/// `start` hears how many frames the file's header promises (0 when it does not say; a hint
+/// for sizing, not checked) and makes the state `S` that `sink` receives with every frame.
+pub fn analyze_file_deferred<S>(
     path: &Path,
     analyzer: &mut Analyzer,
-    mut sink: impl FnMut(FrameHop<'_>) -> Result<()>,
-) -> Result<(StreamInfo, DeferredDecisions)> {
+    start: impl FnOnce(usize) -> Result<S>,
+    mut sink: impl FnMut(&mut S, FrameHop<'_>) -> Result<()>,
+) -> Result<(StreamInfo, S, DeferredDecisions)> {
     let mut input = AudioStream::open(path)?;
+    let rate = analyzer.config.sample_rate_hz;
+    let grid = analyzer.grid;
+    let expected = input.declared_frames().map_or(0, |n| {
+        let at_rate = n as f64 * f64::from(rate) / f64::from(input.sample_rate_hz());
+        grid.count(at_rate.ceil() as usize)
+    });
+    let mut state = start(expected)?;
     let failure = std::cell::RefCell::new(None);
     let mut deliver = |hop: FrameHop<'_>| {
         if failure.borrow().is_none() {
-            if let Err(e) = sink(hop) {
+            if let Err(e) = sink(&mut state, hop) {
                 *failure.borrow_mut() = Some(e);
             }
         }
     };
-    let rate = analyzer.config.sample_rate_hz;
-    let grid = analyzer.grid;
     let mut samples = 0usize;
     let mut stream = analyzer.deferred_stream();
+    if let Some(d) = &mut stream.deferred {
+        d.reserve(expected);
+    }
     let complete = each_block(&mut input, rate, |block| {
         samples += block.len();
         stream.push(block, &mut deliver);
@@ -834,7 +856,7 @@ pub fn analyze_file_deferred(
         frames: grid.count(samples),
         loud_level: decisions.loud_level,
     };
-    Ok((info, decisions))
+    Ok((info, state, decisions))
 }
 
 #[cfg(test)]
@@ -1158,12 +1180,23 @@ mod tests {
             // The one-pass form: the same frames once its decisions are applied, and the
             // same file facts.
             let mut frames = Vec::new();
-            let (one_pass, decisions) = super::analyze_file_deferred(&path, &mut analyzer, |hop| {
-                frames.push(hop.frame.clone());
-                Ok(())
-            })
-            .unwrap();
+            let (one_pass, expected, decisions) =
+                super::analyze_file_deferred(&path, &mut analyzer, Ok, |_, hop| {
+                    frames.push(hop.frame.clone());
+                    Ok(())
+                })
+                .unwrap();
             assert_eq!(one_pass, info, "{name}");
+            // A WAV header's promise, converted to frames at the analysis rate (FLAC's is not
+            // read: 0).
+            if name.ends_with(".wav") {
+                assert!(
+                    expected.abs_diff(info.frames) <= 1,
+                    "{name}: {expected} expected"
+                );
+            } else {
+                assert_eq!(expected, 0, "{name}");
+            }
             for (f, f0) in frames.iter_mut().zip(&decisions.f0_hz) {
                 (f.f0_hz, f.voiced) = (*f0, f0.is_some());
             }

@@ -34,6 +34,8 @@ enum StreamSource {
     Wav {
         samples: WavSamples,
         declared: usize,
+        /// The file's size, bytes: a bound on what a header may declare.
+        file_bytes: u64,
     },
     Memory {
         audio: Audio,
@@ -136,7 +138,11 @@ impl AudioStream {
                         path: path.into(),
                         sample_rate_hz: spec.sample_rate,
                         channels: usize::from(spec.channels),
-                        source: StreamSource::Wav { samples, declared },
+                        source: StreamSource::Wav {
+                            samples,
+                            declared,
+                            file_bytes: meta.len(),
+                        },
                         read: 0,
                         delivered: 0,
                         interleaved: Vec::new(),
@@ -192,6 +198,23 @@ impl AudioStream {
             delivered: 0,
             interleaved: Vec::new(),
         })
+    }
+
+    /// How many samples per channel the file declares, for sizing buffers ahead: a WAV's
+    /// header, at most one per byte of the file; `None` when the format does not say (it is
+    /// not checked, and the samples read may be fewer).
+    pub(crate) fn declared_frames(&self) -> Option<usize> {
+        match &self.source {
+            StreamSource::Wav {
+                declared,
+                file_bytes,
+                ..
+            } => {
+                let bound = usize::try_from(*file_bytes).unwrap_or(usize::MAX);
+                Some((*declared).min(bound) / self.channels.max(1))
+            }
+            _ => None,
+        }
     }
 
     /// Starts again from the first sample (a second pass over the file).
@@ -257,7 +280,9 @@ impl AudioStream {
                 *position = end;
                 n
             }
-            StreamSource::Wav { samples, declared } => {
+            StreamSource::Wav {
+                samples, declared, ..
+            } => {
                 let channels = self.channels;
                 let want = max_samples * channels;
                 self.interleaved.clear();

@@ -706,16 +706,22 @@ fn stream_frames(
         ClassifierKind::Auto | ClassifierKind::Network => refs.network.as_ref(),
         _ => None,
     };
-    let mut frames = match network {
-        Some(net) => FrameTable::for_network(analysis.order, 0, &net.features, rate),
-        None => FrameTable::with_capacity(analysis.order, 0),
-    };
     // One pass: the table takes each frame as it is analysed (it reads no voicing on the
     // way), and every frame's voicing and F0 once the file's loud level is known.
-    let (info, decisions) = crate::analysis::analyze_file_deferred(path, &mut analyzer, |hop| {
-        frames.push(hop.frame);
-        Ok(())
-    })?;
+    let (info, mut frames, decisions) = crate::analysis::analyze_file_deferred(
+        path,
+        &mut analyzer,
+        |expected| {
+            Ok(match network {
+                Some(net) => FrameTable::for_network(analysis.order, expected, &net.features, rate),
+                None => FrameTable::with_capacity(analysis.order, expected),
+            })
+        },
+        |frames: &mut FrameTable, hop| {
+            frames.push(hop.frame);
+            Ok(())
+        },
+    )?;
     frames.set_f0(&decisions.f0_hz);
     let duration_s = info.input_samples as f64 / f64::from(info.input_sample_rate_hz);
     Ok((frames, duration_s))
