@@ -801,20 +801,26 @@ pub fn analyze_file<S>(
     Ok((info, state))
 }
 
-/// [`analyze_file`] in one pass ([`Analyzer::deferred_stream`]): `sink` receives every frame,
-/// in order, as it is analysed, with its voicing and F0 not yet decided. The decisions come
-/// back at the end with what the pass found of the file. They are what [`analyze_file`] gives.
-/// For a sink that needs only the frames and can take their voicing afterwards (the lip-sync's
-/// frame table), this reads and converts the file once instead of twice.
+/// [`analyze_file`] in one pass where that is cheap enough ([`Analyzer::deferred_stream`]):
+/// `sink` receives every frame, in order, as it is analysed, with its voicing and F0 not yet
+/// decided, and the decisions come back at the end (`Some`). They are what [`analyze_file`]
+/// gives. For a sink that needs only the frames and can take their voicing afterwards (the
+/// lip-sync's frame table), this reads and converts the file once instead of twice.
 ///
-/// `start` hears how many frames the file's header promises (0 when it does not say; a hint
-/// for sizing, not checked) and makes the state `S` that `sink` receives with every frame.
+/// The one pass keeps each frame's pitch results until the end (about 60 bytes a frame), so it
+/// is used only when the file's header promises at most `one_pass_max_frames` frames. A longer
+/// file, or one whose header does not say (FLAC, Ogg, MP3), gets the two passes of
+/// [`analyze_file`]: its frames reach `sink` decided, and the decisions are `None`.
+///
+/// `start` hears how many frames the header promises (0 when it does not say; a hint for
+/// sizing, not checked) and makes the state `S` that `sink` receives with every frame.
 pub fn analyze_file_deferred<S>(
     path: &Path,
     analyzer: &mut Analyzer,
+    one_pass_max_frames: usize,
     start: impl FnOnce(usize) -> Result<S>,
     mut sink: impl FnMut(&mut S, FrameHop<'_>) -> Result<()>,
-) -> Result<(StreamInfo, S, DeferredDecisions)> {
+) -> Result<(StreamInfo, S, Option<DeferredDecisions>)> {
     let mut input = AudioStream::open(path)?;
     let rate = analyzer.config.sample_rate_hz;
     let grid = analyzer.grid;
@@ -822,6 +828,14 @@ pub fn analyze_file_deferred<S>(
         let at_rate = n as f64 * f64::from(rate) / f64::from(input.sample_rate_hz());
         grid.count(at_rate.ceil() as usize)
     });
+    if expected == 0 || expected > one_pass_max_frames {
+        let info = measure_file(&mut input, analyzer)?;
+        let mut state = start(expected)?;
+        stream_file(&mut input, analyzer, info.loud_level, |hop| {
+            sink(&mut state, hop)
+        })?;
+        return Ok((info, state, None));
+    }
     let mut state = start(expected)?;
     let failure = std::cell::RefCell::new(None);
     let mut deliver = |hop: FrameHop<'_>| {
@@ -856,7 +870,7 @@ pub fn analyze_file_deferred<S>(
         frames: grid.count(samples),
         loud_level: decisions.loud_level,
     };
-    Ok((info, state, decisions))
+    Ok((info, state, Some(decisions)))
 }
 
 #[cfg(test)]
@@ -1177,31 +1191,34 @@ mod tests {
             assert_eq!(info.samples, whole.signal.len(), "{name}");
             assert_eq!(frames, whole.frames, "{name}");
             assert_eq!(residual, whole.residual, "{name}");
-            // The one-pass form: the same frames once its decisions are applied, and the
-            // same file facts.
-            let mut frames = Vec::new();
-            let (one_pass, expected, decisions) =
-                super::analyze_file_deferred(&path, &mut analyzer, Ok, |_, hop| {
-                    frames.push(hop.frame.clone());
-                    Ok(())
-                })
-                .unwrap();
-            assert_eq!(one_pass, info, "{name}");
-            // A WAV header's promise, converted to frames at the analysis rate (FLAC's is not
-            // read: 0).
-            if name.ends_with(".wav") {
-                assert!(
-                    expected.abs_diff(info.frames) <= 1,
-                    "{name}: {expected} expected"
-                );
-            } else {
-                assert_eq!(expected, 0, "{name}");
+            // The one-pass form (a WAV, whose header gives its length) and its two-pass
+            // fallback: the same frames once the decisions are applied, the same file facts.
+            for max_frames in [usize::MAX, 0] {
+                let mut frames = Vec::new();
+                let (one_pass, expected, decisions) =
+                    super::analyze_file_deferred(&path, &mut analyzer, max_frames, Ok, |_, hop| {
+                        frames.push(hop.frame.clone());
+                        Ok(())
+                    })
+                    .unwrap();
+                let what = format!("{name}, one pass up to {max_frames} frames");
+                assert_eq!(one_pass, info, "{what}");
+                let wav = name.ends_with(".wav");
+                // A WAV header's promise, in frames at the analysis rate; FLAC's is not read.
+                if wav {
+                    assert!(expected.abs_diff(info.frames) <= 1, "{what}: {expected}");
+                } else {
+                    assert_eq!(expected, 0, "{what}");
+                }
+                assert_eq!(decisions.is_some(), wav && max_frames > 0, "{what}");
+                if let Some(decisions) = decisions {
+                    assert_eq!(decisions.f0_hz.len(), whole.frames.len(), "{what}");
+                    for (f, f0) in frames.iter_mut().zip(&decisions.f0_hz) {
+                        (f.f0_hz, f.voiced) = (*f0, f0.is_some());
+                    }
+                }
+                assert_eq!(frames, whole.frames, "{what}");
             }
-            for (f, f0) in frames.iter_mut().zip(&decisions.f0_hz) {
-                (f.f0_hz, f.voiced) = (*f0, f0.is_some());
-            }
-            assert_eq!(decisions.f0_hz.len(), whole.frames.len(), "{name}");
-            assert_eq!(frames, whole.frames, "{name}: one pass");
         }
     }
 

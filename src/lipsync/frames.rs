@@ -9,7 +9,7 @@
 //! classified.
 
 use super::envelope::{EnvelopeConfig, EnvelopeExtractor};
-use crate::analysis::Frame;
+use crate::analysis::{Frame, FrameGrid};
 
 /// Read access to a sequence of analysis frames, by index.
 pub trait FrameView {
@@ -161,6 +161,9 @@ pub struct FrameTable {
     mel: Option<MelStore>,
     /// Blocks before this one are freed.
     released_blocks: usize,
+    /// The frames' grid when their timing follows it (`with_grid`): then the three timing
+    /// columns stay empty and are computed as the analysis computes them.
+    grid: Option<GridTiming>,
     time_s: Vec<f64>,
     start_sample: Vec<usize>,
     end_sample: Vec<usize>,
@@ -173,7 +176,72 @@ pub struct FrameTable {
     f0_hz: Vec<f64>,
 }
 
+/// The timing of a table's frames on an analysis grid: frame n's centre is
+/// [`FrameGrid::centre`]`(n)`, its hop starts at [`FrameGrid::hop_start`]`(n)` and ends where
+/// the next begins, the last one at the signal's end.
+#[derive(Clone, Copy, Debug)]
+struct GridTiming {
+    grid: FrameGrid,
+    sample_rate_hz: f64,
+    /// The last frame's end sample.
+    last_end: usize,
+}
+
+impl GridTiming {
+    fn time_s(&self, t: usize) -> f64 {
+        // As the analysis makes it (`Analyzer::lpc_frame_reusing`): centre / rate.
+        self.grid.centre(t) / self.sample_rate_hz
+    }
+    fn end_sample(&self, t: usize, frames: usize) -> usize {
+        if t + 1 == frames {
+            self.last_end
+        } else {
+            self.grid.hop_start(t + 1)
+        }
+    }
+}
+
 impl FrameTable {
+    /// A table that computes its frames' timing from the analysis `grid` at `sample_rate_hz`
+    /// instead of storing it (24 bytes a frame). A frame whose timing is not the grid's turns
+    /// the table back to storing it.
+    pub fn with_grid(mut self, grid: FrameGrid, sample_rate_hz: u32) -> Self {
+        if self.gain.is_empty() {
+            self.grid = Some(GridTiming {
+                grid,
+                sample_rate_hz: f64::from(sample_rate_hz),
+                last_end: 0,
+            });
+            self.time_s = Vec::new();
+            self.start_sample = Vec::new();
+            self.end_sample = Vec::new();
+        }
+        self
+    }
+
+    /// Pushes a frame's timing: checked against the grid's, or stored.
+    fn push_timing(&mut self, frame: &Frame) {
+        let n = self.gain.len();
+        if let Some(g) = &mut self.grid {
+            let follows = frame.time_s.to_bits() == g.time_s(n).to_bits()
+                && frame.start_sample == g.grid.hop_start(n)
+                && (n == 0 || g.last_end == frame.start_sample)
+                && frame.end_sample <= g.grid.hop_start(n + 1);
+            if follows {
+                g.last_end = frame.end_sample;
+                return;
+            }
+            // Not the grid's: store every frame's timing from here on.
+            let g = self.grid.take().expect("checked above");
+            self.time_s = (0..n).map(|t| g.time_s(t)).collect();
+            self.start_sample = (0..n).map(|t| g.grid.hop_start(t)).collect();
+            self.end_sample = (0..n).map(|t| g.end_sample(t, n)).collect();
+        }
+        self.time_s.push(frame.time_s);
+        self.start_sample.push(frame.start_sample);
+        self.end_sample.push(frame.end_sample);
+    }
+
     /// An empty table for frames of LPC order `order`, with room for `frames` frames.
     pub fn with_capacity(order: usize, frames: usize) -> Self {
         let block_frames = (COEFFICIENT_BLOCK_BYTES / (8 * order.max(1))).max(1);
@@ -184,6 +252,7 @@ impl FrameTable {
             coefficients: Vec::with_capacity(frames.div_ceil(block_frames)),
             mel: None,
             released_blocks: 0,
+            grid: None,
             time_s: Vec::with_capacity(frames),
             start_sample: Vec::with_capacity(frames),
             end_sample: Vec::with_capacity(frames),
@@ -247,9 +316,7 @@ impl FrameTable {
             mel.extractor.mel_f32(&frame.coefficients, &mut mel.scratch);
             push_blocked(&mut mel.blocks, mel.block_frames * mel.bands, &mel.scratch);
         }
-        self.time_s.push(frame.time_s);
-        self.start_sample.push(frame.start_sample);
-        self.end_sample.push(frame.end_sample);
+        self.push_timing(frame);
         self.gain.push(frame.gain);
         self.error.push(frame.error);
         self.voicing_error.push(frame.voicing_error);
@@ -304,20 +371,29 @@ fn release_blocks<T>(blocks: &mut [Vec<T>], block_frames: usize, released: &mut 
 
 impl FrameView for FrameTable {
     fn len(&self) -> usize {
-        self.time_s.len()
+        self.gain.len()
     }
     fn coefficients(&self, t: usize) -> &[f64] {
         let (block, i) = (t / self.block_frames, t % self.block_frames);
         &self.coefficients[block][i * self.order..(i + 1) * self.order]
     }
     fn time_s(&self, t: usize) -> f64 {
-        self.time_s[t]
+        match &self.grid {
+            Some(g) if t < self.gain.len() => g.time_s(t),
+            _ => self.time_s[t],
+        }
     }
     fn start_sample(&self, t: usize) -> usize {
-        self.start_sample[t]
+        match &self.grid {
+            Some(g) if t < self.gain.len() => g.grid.hop_start(t),
+            _ => self.start_sample[t],
+        }
     }
     fn end_sample(&self, t: usize) -> usize {
-        self.end_sample[t]
+        match &self.grid {
+            Some(g) if t < self.gain.len() => g.end_sample(t, self.gain.len()),
+            _ => self.end_sample[t],
+        }
     }
     fn gain(&self, t: usize) -> f64 {
         self.gain[t]
@@ -357,6 +433,59 @@ impl FrameView for FrameTable {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A table on the analysis grid gives back the timing of a real analysis's frames without
+    /// storing it, and one frame off the grid turns it back to storing (same values either way).
+    #[test]
+    fn grid_timing_is_the_analysis_timing() {
+        use crate::analysis::{AnalysisConfig, Analyzer};
+        for (config, samples) in [
+            (AnalysisConfig::for_rate(16_000), 16_123usize),
+            (AnalysisConfig::default(), 7_001),
+            (
+                AnalysisConfig {
+                    frame_rate_hz: 47.0,
+                    ..AnalysisConfig::default()
+                },
+                5_555,
+            ),
+        ] {
+            let x: Vec<f64> = (0..samples)
+                .map(|i| ((i * 7919) % 200) as f64 / 400.0 - 0.25)
+                .collect();
+            let frames = Analyzer::new(config).unwrap().analyze(&x).frames;
+            let grid = FrameGrid::new(&config);
+            let mut table =
+                FrameTable::with_capacity(config.order, 0).with_grid(grid, config.sample_rate_hz);
+            for f in &frames {
+                table.push(f);
+            }
+            assert!(
+                table.grid.is_some() && table.time_s.is_empty(),
+                "the timing was stored"
+            );
+            assert_eq!(table.len(), frames.len());
+            for (t, f) in frames.iter().enumerate() {
+                assert_eq!(table.time_s(t).to_bits(), f.time_s.to_bits(), "frame {t}");
+                assert_eq!(table.start_sample(t), f.start_sample, "frame {t}");
+                assert_eq!(table.end_sample(t), f.end_sample, "frame {t}");
+            }
+            // A frame off the grid: the table stores every frame's timing from then on.
+            let mut off = frames.clone();
+            off[3].time_s += 1e-3;
+            let mut table =
+                FrameTable::with_capacity(config.order, 0).with_grid(grid, config.sample_rate_hz);
+            for f in &off {
+                table.push(f);
+            }
+            assert!(table.grid.is_none());
+            for (t, f) in off.iter().enumerate() {
+                assert_eq!(table.time_s(t).to_bits(), f.time_s.to_bits(), "frame {t}");
+                assert_eq!(table.start_sample(t), f.start_sample, "frame {t}");
+                assert_eq!(table.end_sample(t), f.end_sample, "frame {t}");
+            }
+        }
+    }
 
     #[test]
     fn the_table_reads_back_every_column_of_the_frames() {

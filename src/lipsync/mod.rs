@@ -693,6 +693,11 @@ pub fn lipsync_file(
 /// decoded, brought to the analysis rate and analysed a block at a time into a compact
 /// [`FrameTable`] (the network's envelopes, not the coefficients, when the network runs), and
 /// the file's duration in seconds.
+/// Longest file read in one pass, seconds of audio by its header: the one pass keeps about 60
+/// bytes a frame more until the end (22 MB an hour at 100 frames/s), so a longer file is read
+/// twice, within the memory of the two passes (under 200 MB for 3 hours).
+const ONE_PASS_MAX_S: f64 = 3600.0;
+
 fn stream_frames(
     path: &std::path::Path,
     analysis: &AnalysisConfig,
@@ -706,23 +711,30 @@ fn stream_frames(
         ClassifierKind::Auto | ClassifierKind::Network => refs.network.as_ref(),
         _ => None,
     };
-    // One pass: the table takes each frame as it is analysed (it reads no voicing on the
-    // way), and every frame's voicing and F0 once the file's loud level is known.
+    // One pass for a file of up to an hour: the table takes each frame as it is analysed (it
+    // reads no voicing on the way), and every frame's voicing and F0 once the file's loud
+    // level is known. Longer files, and those whose header does not give a length, get two.
+    let one_pass_max_frames = (ONE_PASS_MAX_S * analysis.frame_rate_hz) as usize;
     let (info, mut frames, decisions) = crate::analysis::analyze_file_deferred(
         path,
         &mut analyzer,
+        one_pass_max_frames,
         |expected| {
-            Ok(match network {
+            let table = match network {
                 Some(net) => FrameTable::for_network(analysis.order, expected, &net.features, rate),
                 None => FrameTable::with_capacity(analysis.order, expected),
-            })
+            };
+            // Its timing is the grid's: computed, not stored.
+            Ok(table.with_grid(crate::analysis::FrameGrid::new(analysis), rate))
         },
         |frames: &mut FrameTable, hop| {
             frames.push(hop.frame);
             Ok(())
         },
     )?;
-    frames.set_f0(&decisions.f0_hz);
+    if let Some(decisions) = decisions {
+        frames.set_f0(&decisions.f0_hz);
+    }
     let duration_s = info.input_samples as f64 / f64::from(info.input_sample_rate_hz);
     Ok((frames, duration_s))
 }
