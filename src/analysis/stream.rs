@@ -260,7 +260,7 @@ impl Analyzer {
     /// [`finish_deferred`](AnalysisStream::finish_deferred) makes those decisions from the
     /// loud level of all the frames, by the same arithmetic and in the same order as the
     /// two-pass stream ([`stream`](Self::stream) after [`loudness_meter`](Self::loudness_meter)),
-    /// so the decisions are the same. It keeps about 40 bytes a frame until then.
+    /// so the decisions are the same. It keeps about 60 bytes a frame until then.
     pub fn deferred_stream(&mut self) -> AnalysisStream<'_> {
         let mut stream = self.stream(0.0);
         stream.deferred = Some(Deferred::default());
@@ -812,8 +812,9 @@ pub fn analyze_file<S>(
 /// file, or one whose header does not say (FLAC, Ogg, MP3), gets the two passes of
 /// [`analyze_file`]: its frames reach `sink` decided, and the decisions are `None`.
 ///
-/// `start` hears how many frames the header promises (0 when it does not say; a hint for
-/// sizing, not checked) and makes the state `S` that `sink` receives with every frame.
+/// `start` hears how many frames to expect and makes the state `S` that `sink` receives with
+/// every frame. With two passes that is the first pass's count. With one it is what the header
+/// promises: a hint for sizing, not checked.
 pub fn analyze_file_deferred<S>(
     path: &Path,
     analyzer: &mut Analyzer,
@@ -830,7 +831,7 @@ pub fn analyze_file_deferred<S>(
     });
     if expected == 0 || expected > one_pass_max_frames {
         let info = measure_file(&mut input, analyzer)?;
-        let mut state = start(expected)?;
+        let mut state = start(info.frames)?;
         stream_file(&mut input, analyzer, info.loud_level, |hop| {
             sink(&mut state, hop)
         })?;
@@ -1203,14 +1204,15 @@ mod tests {
                     .unwrap();
                 let what = format!("{name}, one pass up to {max_frames} frames");
                 assert_eq!(one_pass, info, "{what}");
+                // One pass for a WAV, whose header gives its length; FLAC's is not read.
                 let wav = name.ends_with(".wav");
-                // A WAV header's promise, in frames at the analysis rate; FLAC's is not read.
-                if wav {
-                    assert!(expected.abs_diff(info.frames) <= 1, "{what}: {expected}");
-                } else {
-                    assert_eq!(expected, 0, "{what}");
-                }
                 assert_eq!(decisions.is_some(), wav && max_frames > 0, "{what}");
+                // Two passes expect the first pass's count; one, the header's promise in frames
+                // at the analysis rate.
+                match decisions {
+                    None => assert_eq!(expected, info.frames, "{what}"),
+                    Some(_) => assert!(expected.abs_diff(info.frames) <= 1, "{what}: {expected}"),
+                }
                 if let Some(decisions) = decisions {
                     assert_eq!(decisions.f0_hz.len(), whole.frames.len(), "{what}");
                     for (f, f0) in frames.iter_mut().zip(&decisions.f0_hz) {

@@ -689,15 +689,15 @@ pub fn lipsync_file(
     ))
 }
 
-/// The streamed front end of [`lipsync_file`] (and of [`lipsync_file_with_text`]): the file
-/// decoded, brought to the analysis rate and analysed a block at a time into a compact
-/// [`FrameTable`] (the network's envelopes, not the coefficients, when the network runs), and
-/// the file's duration in seconds.
 /// Longest file read in one pass, seconds of audio by its header: the one pass keeps about 60
 /// bytes a frame more until the end (22 MB an hour at 100 frames/s), so a longer file is read
 /// twice, within the memory of the two passes (under 200 MB for 3 hours).
 const ONE_PASS_MAX_S: f64 = 3600.0;
 
+/// The streamed front end of [`lipsync_file`] (and of [`lipsync_file_with_text`]): the file
+/// decoded, brought to the analysis rate and analysed a block at a time into a compact
+/// [`FrameTable`] (the network's envelopes, not the coefficients, when the network runs), and
+/// the file's duration in seconds.
 fn stream_frames(
     path: &std::path::Path,
     analysis: &AnalysisConfig,
