@@ -1168,6 +1168,8 @@ mod tests {
                 },
             ),
             ("slt-fox-16k.flac", AnalysisConfig::for_rate(16_000)),
+            ("slt-fox-16k.mp3", AnalysisConfig::for_rate(16_000)),
+            ("slt-fox-16k.ogg", AnalysisConfig::for_rate(16_000)),
         ] {
             let path = dir.join(name);
             let mut analyzer = Analyzer::new(config).unwrap();
@@ -1204,9 +1206,14 @@ mod tests {
                     .unwrap();
                 let what = format!("{name}, one pass up to {max_frames} frames");
                 assert_eq!(one_pass, info, "{what}");
-                // One pass for a WAV, whose header gives its length; FLAC's is not read.
-                let wav = name.ends_with(".wav");
-                assert_eq!(decisions.is_some(), wav && max_frames > 0, "{what}");
+                // One pass for a WAV and a FLAC, whose headers give their lengths; two when
+                // the limit is 0.
+                let declares = name.ends_with(".wav") || name.ends_with(".flac");
+                if max_frames == 0 {
+                    assert!(decisions.is_none(), "{what}");
+                } else if declares {
+                    assert!(decisions.is_some(), "{what}");
+                }
                 // Two passes expect the first pass's count; one, the header's promise in frames
                 // at the analysis rate.
                 match decisions {

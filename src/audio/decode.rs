@@ -317,6 +317,9 @@ pub(super) struct SymphoniaStream {
     /// Channels (the most any packet had) and the rate (every packet's).
     pub(super) channels: usize,
     pub(super) rate: u32,
+    /// The samples per channel the container declares (FLAC's STREAMINFO, say), at most the
+    /// budget; not checked.
+    pub(super) declared_frames: Option<usize>,
     budget: usize,
     source_len: usize,
     decoded: usize,
@@ -359,6 +362,7 @@ impl SymphoniaStream {
             .default_track(TrackType::Audio)
             .ok_or_else(|| decode_err("no audio track".into()))?;
         let track_id = track.id;
+        let declared = track.num_frames;
         let params = track
             .codec_params
             .as_ref()
@@ -375,6 +379,11 @@ impl SymphoniaStream {
             track_id,
             channels: params.channels.as_ref().map_or(0, |c| c.count()),
             rate: 0,
+            declared_frames: declared.filter(|&n| n > 0).map(|n| {
+                usize::try_from(n)
+                    .unwrap_or(usize::MAX)
+                    .min(decoded_frame_budget(source_len))
+            }),
             // Compressed audio can decode to far more than its size (a FLAC frame of a dozen
             // bytes can hold 65 535 samples of one value), so the output is bounded by the
             // input's size.

@@ -201,8 +201,9 @@ impl AudioStream {
     }
 
     /// How many samples per channel the file declares, for sizing buffers ahead: a WAV's
-    /// header, at most one per byte of the file; `None` when the format does not say (it is
-    /// not checked, and the samples read may be fewer).
+    /// header (at most one per byte of the file) or a compressed container's count (at most
+    /// what its size can decode to); `None` when the file does not say. It is not checked:
+    /// the samples read may be fewer, or more.
     pub(crate) fn declared_frames(&self) -> Option<usize> {
         match &self.source {
             StreamSource::Wav {
@@ -213,7 +214,8 @@ impl AudioStream {
                 let bound = usize::try_from(*file_bytes).unwrap_or(usize::MAX);
                 Some((*declared).min(bound) / self.channels.max(1))
             }
-            _ => None,
+            StreamSource::Compressed { decoder, .. } => decoder.declared_frames,
+            StreamSource::Memory { .. } => None,
         }
     }
 
