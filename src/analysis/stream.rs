@@ -809,8 +809,9 @@ pub fn analyze_file<S>(
 ///
 /// The one pass keeps each frame's pitch results until the end (about 60 bytes a frame), so it
 /// is used only when the file's header promises at most `one_pass_max_frames` frames. A longer
-/// file, or one whose header does not say (FLAC, Ogg, MP3), gets the two passes of
-/// [`analyze_file`]: its frames reach `sink` decided, and the decisions are `None`.
+/// file, or one whose header does not say (a pipe, an Ogg or MP3 without a count), gets the
+/// two passes of [`analyze_file`]: its frames reach `sink` decided, and the decisions are
+/// `None`.
 ///
 /// `start` hears how many frames to expect and makes the state `S` that `sink` receives with
 /// every frame. With two passes that is the first pass's count. With one it is what the header
@@ -1194,7 +1195,7 @@ mod tests {
             assert_eq!(info.samples, whole.signal.len(), "{name}");
             assert_eq!(frames, whole.frames, "{name}");
             assert_eq!(residual, whole.residual, "{name}");
-            // The one-pass form (a WAV, whose header gives its length) and its two-pass
+            // The one-pass form (a file whose header gives its length) and its two-pass
             // fallback: the same frames once the decisions are applied, the same file facts.
             for max_frames in [usize::MAX, 0] {
                 let mut frames = Vec::new();
