@@ -517,24 +517,24 @@ impl Network {
             }
             // Rows kept from earlier windows are copied; each run of the others is computed
             // in one product (the blocked GEMM is fastest on several rows at once).
+            // The slot holding row j from an earlier window, if it reads no padding and is kept.
+            let kept_slot = |layers: &[LayerRows], j: usize| {
+                let kept = layers.get(l)?;
+                let slot = kept.slot(next_centre[j]);
+                (next_latest[j] <= genuine_through && kept.tags[slot] == next_centre[j])
+                    .then_some(slot)
+            };
             let mut r = 0;
             while r < rows_out {
-                let kept = layers.get(l).filter(|_| next_latest[r] <= genuine_through);
-                if let Some(kept) = kept {
-                    let (slot, w) = (kept.slot(next_centre[r]), kept.width);
-                    if kept.tags[slot] == next_centre[r] {
-                        b[r * n..(r + 1) * n].copy_from_slice(&kept.rows[slot * w..(slot + 1) * w]);
-                        r += 1;
-                        continue;
-                    }
+                if let Some(slot) = kept_slot(layers, r) {
+                    let w = layers[l].width;
+                    b[r * n..(r + 1) * n]
+                        .copy_from_slice(&layers[l].rows[slot * w..(slot + 1) * w]);
+                    r += 1;
+                    continue;
                 }
                 let mut end = r + 1;
-                while end < rows_out
-                    && !layers.get(l).is_some_and(|kept| {
-                        next_latest[end] <= genuine_through
-                            && kept.tags[kept.slot(next_centre[end])] == next_centre[end]
-                    })
-                {
+                while end < rows_out && kept_slot(layers, end).is_none() {
                     end += 1;
                 }
                 layer.forward(&a[layer.stride * r * k..], end - r, &mut b[r * n..end * n]);
