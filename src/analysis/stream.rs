@@ -755,8 +755,26 @@ pub fn stream_file<E: From<crate::error::Error>>(
     input: &mut AudioStream,
     analyzer: &mut Analyzer,
     loud_level: f64,
-    mut sink: impl FnMut(FrameHop<'_>) -> std::result::Result<(), E>,
+    sink: impl FnMut(FrameHop<'_>) -> std::result::Result<(), E>,
 ) -> std::result::Result<(), E> {
+    let rate = analyzer.config.sample_rate_hz;
+    let stream = analyzer.stream(loud_level);
+    run_pass(input, rate, stream, sink, |stream, mut deliver| {
+        stream.finish(&mut deliver)
+    })?;
+    Ok(())
+}
+
+/// Feeds `stream` all of `input`, converted to `rate_hz` ([`each_block`]), handing `sink` every
+/// frame, then ends the stream with `end`. The first error from `sink` stops the pass and is
+/// returned. Returns what `end` gives and how many samples the stream was fed.
+fn run_pass<'a, E: From<crate::error::Error>, R>(
+    input: &mut AudioStream,
+    rate_hz: u32,
+    mut stream: AnalysisStream<'a>,
+    mut sink: impl FnMut(FrameHop<'_>) -> std::result::Result<(), E>,
+    end: impl FnOnce(AnalysisStream<'a>, &mut dyn FnMut(FrameHop<'_>)) -> R,
+) -> std::result::Result<(R, usize), E> {
     let failure = std::cell::RefCell::new(None);
     let mut deliver = |hop: FrameHop<'_>| {
         if failure.borrow().is_none() {
@@ -765,19 +783,18 @@ pub fn stream_file<E: From<crate::error::Error>>(
             }
         }
     };
-    let rate = analyzer.config.sample_rate_hz;
-    let mut stream = analyzer.stream(loud_level);
-    let complete = each_block(input, rate, |block| {
+    let mut samples = 0usize;
+    let complete = each_block(input, rate_hz, |block| {
+        samples += block.len();
         stream.push(block, &mut deliver);
         failure.borrow().is_none()
     })?;
-    if complete {
-        stream.finish(&mut deliver);
+    let ended = complete.then(|| end(stream, &mut deliver));
+    if let Some(e) = failure.into_inner() {
+        return Err(e);
     }
-    match failure.into_inner() {
-        Some(e) => Err(e),
-        None => Ok(()),
-    }
+    // `each_block` stops early only when the sink has failed.
+    Ok((ended.expect("a pass read to its end"), samples))
 }
 
 /// Analyses the file at `path` in bounded memory: decoded and converted to the analysis rate a
@@ -839,31 +856,18 @@ pub fn analyze_file_deferred<S>(
         return Ok((info, state, None));
     }
     let mut state = start(expected)?;
-    let failure = std::cell::RefCell::new(None);
-    let mut deliver = |hop: FrameHop<'_>| {
-        if failure.borrow().is_none() {
-            if let Err(e) = sink(&mut state, hop) {
-                *failure.borrow_mut() = Some(e);
-            }
-        }
-    };
-    let mut samples = 0usize;
     let mut stream = analyzer.deferred_stream();
     if let Some(d) = &mut stream.deferred {
         d.reserve(expected);
     }
-    let complete = each_block(&mut input, rate, |block| {
-        samples += block.len();
-        stream.push(block, &mut deliver);
-        failure.borrow().is_none()
-    })?;
-    let decisions = complete.then(|| stream.finish_deferred(&mut deliver));
-    if let Some(e) = failure.into_inner() {
-        return Err(e);
-    }
-    let decisions = decisions
-        .flatten()
-        .expect("a deferred stream read to its end decides");
+    let (decisions, samples) = run_pass(
+        &mut input,
+        rate,
+        stream,
+        |hop| sink(&mut state, hop),
+        |stream, mut deliver| stream.finish_deferred(&mut deliver),
+    )?;
+    let decisions = decisions.expect("a deferred stream decides");
     let info = StreamInfo {
         input_sample_rate_hz: input.sample_rate_hz(),
         source_channels: input.source_channels(),
