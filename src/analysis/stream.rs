@@ -184,6 +184,12 @@ pub struct DeferredDecisions {
     pub f0_hz: Vec<Option<f64>>,
 }
 
+/// The voicing decision's silence gate: the RMS `config.silence_db` below `loud_level`, under
+/// which a frame is never voiced.
+fn silence_gate(config: &super::AnalysisConfig, loud_level: f64) -> f64 {
+    loud_level * 10f64.powf(-config.silence_db / 20.0)
+}
+
 /// Pass 2: the frames of a signal fed a block at a time.
 pub struct AnalysisStream<'a> {
     analyzer: AnalyzerRef<'a>,
@@ -295,7 +301,7 @@ impl<'a> AnalysisStream<'a> {
             high_pass: analyzer.high_pass(),
             grid: analyzer.grid,
             mu: pre_emphasis_coefficient(cfg.pre_emphasis_hz, rate),
-            gate: loud_level * 10f64.powf(-cfg.silence_db / 20.0),
+            gate: silence_gate(&cfg, loud_level),
             signal: Tail::default(),
             residual: Tail::default(),
             combined: vec![0.0; cfg.order + 1],
@@ -421,38 +427,35 @@ impl AnalysisStream<'_> {
         // The first pass's loud level: its frame RMS are these, by the same arithmetic
         // (`Analyzer::window_energy_at` against `window_frame`).
         let loud_level = loud_level(d.rms.clone());
-        let gate = loud_level * 10f64.powf(-cfg.silence_db / 20.0);
-        // The two-pass stream's calls, in its order: each frame's voicing, and the F0 path fed
-        // every frame as its voicing is decided.
-        let mut voicing = VoicingPath::new(cfg.voicing_threshold, VOICING_SWITCH_COST);
-        let mut f0 = F0Path::new(1.0 / cfg.frame_rate_hz, cfg.f0_min_hz);
+        let gate = silence_gate(&cfg, loud_level);
+        // The two-pass stream's calls, in its order, on its own (so far unused) voicing and F0
+        // paths: each frame's voicing, and the F0 path fed every frame as its voicing is
+        // decided, with that frame's candidates (the next `counts[n]` of them).
+        let (voicing, f0) = (&mut self.voicing, &mut self.f0);
         let mut voiced = Vec::new();
         let mut f0_hz = Vec::with_capacity(d.rms.len());
         let mut pitch = FramePitch::default();
-        let mut first = Vec::with_capacity(d.rms.len() + 1);
-        first.push(0usize);
-        for &c in &d.counts {
-            first.push(first.last().copied().unwrap_or(0) + usize::from(c));
-        }
-        let mut tracked = 0usize;
+        let (mut tracked, mut next_candidate) = (0usize, 0usize);
         let mut track = |voiced: &[bool], f0_hz: &mut Vec<Option<f64>>, f0: &mut F0Path| {
             for &v in &voiced[tracked..] {
+                let count = usize::from(d.counts[tracked]);
                 pitch.voicing_error = d.voicing_error[tracked];
                 pitch.candidates.clear();
                 pitch
                     .candidates
-                    .extend_from_slice(&d.candidates[first[tracked]..first[tracked + 1]]);
+                    .extend_from_slice(&d.candidates[next_candidate..next_candidate + count]);
                 f0.push(&pitch, v, f0_hz);
                 tracked += 1;
+                next_candidate += count;
             }
         };
         for (n, (&rms, &error)) in d.rms.iter().zip(&d.voicing_error).enumerate() {
             let allowed = rms > gate && d.counts[n] > 0;
             voicing.push(error, allowed, &mut voiced);
-            track(&voiced, &mut f0_hz, &mut f0);
+            track(&voiced, &mut f0_hz, f0);
         }
         voicing.finish(&mut voiced);
-        track(&voiced, &mut f0_hz, &mut f0);
+        track(&voiced, &mut f0_hz, f0);
         f0.finish(&mut f0_hz);
         Some(DeferredDecisions { loud_level, f0_hz })
     }
@@ -502,7 +505,7 @@ impl AnalysisStream<'_> {
             let gate = match &mut self.live {
                 Some(live) => {
                     live.levels.push_rms(frame.rms);
-                    live.levels.loud_rms() * 10f64.powf(-self.analyzer.config.silence_db / 20.0)
+                    silence_gate(&self.analyzer.config, live.levels.loud_rms())
                 }
                 None => self.gate,
             };
