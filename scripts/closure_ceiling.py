@@ -24,26 +24,22 @@ import subprocess
 import sys
 import tempfile
 
-from shared_speech import ROOT, SHARED, speakers
+from shared_speech import ROOT, SHARED, phones, speakers
 
 PREDICT = os.path.join(ROOT, 'target', 'release', 'examples', 'live_predict')
 CLOSED = {'M', 'B', 'P'}
 FRAME_S = 0.01
 
 
-def closure_runs(align_path):
-    """The file's runs of M/B/P label phones (adjacent ones merged), as [start, end]."""
+def closure_runs(labels):
+    """The runs of M/B/P among a file's phone labels (adjacent ones merged), as [start, end]."""
     runs = []
-    with open(align_path) as f:
-        f.readline()
-        for line in f:
-            start, end, phone = line.rstrip('\n').split('\t')
-            start, end = float(start), float(end)
-            if phone in CLOSED:
-                if runs and abs(runs[-1][1] - start) < 1e-6:
-                    runs[-1][1] = end
-                else:
-                    runs.append([start, end])
+    for start, end, phone in labels:
+        if phone in CLOSED:
+            if runs and abs(runs[-1][1] - start) < 1e-6:
+                runs[-1][1] = end
+            else:
+                runs.append([start, end])
     return runs
 
 
@@ -86,11 +82,8 @@ def breakdown(pred_dir):
     for path in glob.glob(os.path.join(pred_dir, '*', '*.json')):
         folder, stem = path.split(os.sep)[-2], os.path.splitext(os.path.basename(path))[0]
         align = os.path.join(SHARED, folder, 'align', stem + '.tsv')
-        with open(align) as f:
-            f.readline()
-            phones = [(float(a), float(b), p) for a, b, p in
-                      (l.rstrip('\n').split('\t') for l in f if l.strip())]
-        runs = closure_runs(align)
+        labels = phones(align)
+        runs = closure_runs(labels)
         with open(path) as f:
             cues = json.load(f)['mouthCues']
         for c in cues:
@@ -100,7 +93,7 @@ def breakdown(pred_dir):
             if any(s - 0.02 < c['end'] and e + 0.02 > c['start'] for s, e in runs):
                 continue
             overlap = collections.Counter()
-            for a, b, p in phones:
+            for a, b, p in labels:
                 o = min(b, c['end']) - max(a, c['start'])
                 if o > 0:
                     overlap[p] += o
@@ -158,7 +151,7 @@ def main():
                             v = line.split('\t')
                             times.append(float(v[0]))
                             a.append(float(v[1]))
-                    files.append((closure_runs(align), times, a))
+                    files.append((closure_runs(phones(align)), times, a))
     print('shortest cue  A weight >  caught  false  cues')
     for min_s in (0.02, 0.04, 0.06):
         for threshold in (0.2, 0.3, 0.4, 0.5, 0.6, 0.7):

@@ -26,7 +26,7 @@ from scipy.linalg import solve_toeplitz
 from sklearn.linear_model import LogisticRegression
 from sklearn.preprocessing import StandardScaler
 
-from shared_speech import SHARED, utterances
+from shared_speech import SHARED, phones, utterances
 
 RATE_HZ, WINDOW, HOP, NFFT, ORDER, BANDS = 16000, 400, 160, 512, 20, 40
 CONTEXT = (-10, -6, -3, 0, 3, 6, 10)
@@ -76,13 +76,10 @@ def main():
             x = np.frombuffer(w.readframes(w.getnframes()), dtype=np.int16) / 32768.0
         bands = dict(zip(('lpc', 'fft'), band_features(x, filters)))
         n = len(bands['lpc'])
-        with open(row['align']) as f:
-            f.readline()
-            labels = [l.rstrip('\n').split('\t') for l in f if l.strip()]
-        for start, end, phone in labels:
+        for start, end, phone in phones(row['align']):
             if phone not in ('M', 'N'):
                 continue
-            for t in np.arange(float(start) + 0.015, float(end) - 0.015, 0.01):
+            for t in np.arange(start + 0.015, end - 0.015, 0.01):
                 i = int(round((t - 0.0125) / 0.01))
                 if not 0 <= i < n:
                     continue

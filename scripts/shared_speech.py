@@ -27,6 +27,15 @@ def utterances(root=SHARED):
     return out
 
 
+def phones(align_path):
+    """An utterance's phone labels (align/<utt>.tsv: a header, then start_s, end_s, phone) as
+    [(start, end, phone)] in seconds."""
+    with open(align_path) as f:
+        f.readline()
+        rows = (line.rstrip('\n').split('\t') for line in f if line.strip())
+        return [(float(a), float(b), p) for a, b, p, *_ in rows]
+
+
 def speakers():
     """speaker -> [utterance rows] (see utterances)."""
     out = {}
