@@ -69,6 +69,18 @@ pub(crate) struct Wsola {
     previous: Option<isize>,
     /// The signal over the next frame's [`Self::needs`] (reused).
     scratch: Vec<f64>,
+    /// The coarse search's working rows (reused): [`LagSums`].
+    search: LagSums,
+}
+
+/// The coarse search's rows: every second sample of the reference and of the signal from the
+/// first lag, and each coarse lag's sums ([`lag_sums`]).
+#[derive(Clone, Debug, Default)]
+struct LagSums {
+    reference: Vec<f64>,
+    signal: Vec<f64>,
+    xy: Vec<f64>,
+    yy: Vec<f64>,
 }
 
 impl Wsola {
@@ -93,6 +105,7 @@ impl Wsola {
             k: 0,
             previous: None,
             scratch: Vec::new(),
+            search: LagSums::default(),
         }
     }
 
@@ -151,7 +164,10 @@ impl Wsola {
                 let mut scratch = std::mem::take(&mut self.scratch);
                 scratch.clear();
                 scratch.extend((lo..hi).map(&signal));
-                let best = self.best_source(p + self.hop as isize, nominal, lo, &scratch);
+                let mut search = std::mem::take(&mut self.search);
+                let best =
+                    self.best_source(p + self.hop as isize, nominal, lo, &scratch, &mut search);
+                self.search = search;
                 self.scratch = scratch;
                 best
             }
@@ -165,7 +181,14 @@ impl Wsola {
     /// `natural` (normalised cross-correlation over a frame); searched on every second lag and
     /// sample, then refined to the sample. Ties keep the natural continuation, so silence and
     /// tempo 1 copy straight through. `signal` holds the signal from source sample `lo`.
-    fn best_source(&self, natural: isize, nominal: isize, lo: isize, signal: &[f64]) -> isize {
+    fn best_source(
+        &self,
+        natural: isize,
+        nominal: isize,
+        lo: isize,
+        signal: &[f64],
+        search: &mut LagSums,
+    ) -> isize {
         let t = self.tolerance as isize;
         let (first, last) = (nominal - t, nominal + t);
         let n = self.frame;
@@ -196,13 +219,36 @@ impl Wsola {
         } else {
             (f64::NEG_INFINITY, nominal)
         };
-        let mut p = first;
-        while p <= last {
-            let c = score(p, 2);
+        // The coarse lags first, first + 2, …, last: their sums at once ([`lag_sums`], the
+        // same sums in the same order as `score(p, 2)`).
+        let lags = ((last - first) / 2 + 1) as usize;
+        let m = n.div_ceil(2);
+        search.reference.clear();
+        search.reference.extend(reference.iter().step_by(2));
+        search.signal.clear();
+        search.signal.extend(
+            signal[(first - lo) as usize..]
+                .iter()
+                .step_by(2)
+                .take(lags - 1 + m),
+        );
+        search.xy.resize(lags, 0.0);
+        search.yy.resize(lags, 0.0);
+        lag_sums(
+            &search.reference,
+            &search.signal,
+            &mut search.xy,
+            &mut search.yy,
+        );
+        for (g, (&xy, &yy)) in search.xy.iter().zip(&search.yy).enumerate() {
+            let c = if xx2 <= 1e-20 || yy <= 1e-20 {
+                0.0
+            } else {
+                xy / (xx2 * yy).sqrt()
+            };
             if c > best.0 + 1e-12 {
-                best = (c, p);
+                best = (c, first + 2 * g as isize);
             }
-            p += 2;
         }
         if in_range && best.1 == natural {
             return natural;
@@ -220,6 +266,73 @@ impl Wsola {
         }
         fine.1
     }
+}
+
+/// `xy[g] = Σ_i reference[i] · signal[g + i]` and `yy[g] = Σ_i signal[g + i]²` for every lag
+/// g, each summed in the order of i from zero: the WSOLA search's cross-correlations and
+/// candidate energies. Compiled for AVX2 where the CPU has it (eight lags at a time, one lane
+/// each; Rust never fuses a multiply and an add, so the lanes do the scalar form's IEEE
+/// operations and the results are bit-identical to [`lag_sums_scalar`]).
+fn lag_sums(reference: &[f64], signal: &[f64], xy: &mut [f64], yy: &mut [f64]) {
+    assert_eq!(xy.len(), yy.len());
+    assert!(xy.is_empty() || signal.len() + 1 >= xy.len() + reference.len());
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has the feature the function is compiled for (checked just above).
+        unsafe { lag_sums_avx2(reference, signal, xy, yy) };
+        return;
+    }
+    lag_sums_scalar(reference, signal, xy, yy, 0);
+}
+
+/// [`lag_sums`] from lag `from` on, one lag at a time (the reference form).
+fn lag_sums_scalar(reference: &[f64], signal: &[f64], xy: &mut [f64], yy: &mut [f64], from: usize) {
+    for g in from..xy.len() {
+        let (mut a, mut b) = (0.0, 0.0);
+        for (r, v) in reference.iter().zip(&signal[g..]) {
+            a += r * v;
+            b += v * v;
+        }
+        xy[g] = a;
+        yy[g] = b;
+    }
+}
+
+/// [`lag_sums`] in AVX2 intrinsics: lags g..g + 8 in two 256-bit registers per sum, a multiply
+/// and an add per term as separate IEEE operations.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn lag_sums_avx2(reference: &[f64], signal: &[f64], xy: &mut [f64], yy: &mut [f64]) {
+    use std::arch::x86_64::{_mm256_add_pd, _mm256_loadu_pd, _mm256_mul_pd, _mm256_set1_pd};
+    use std::arch::x86_64::{_mm256_setzero_pd, _mm256_storeu_pd};
+    const LAGS: usize = 8;
+    let m = reference.len();
+    let blocks = xy.len() / LAGS * LAGS;
+    for g in (0..blocks).step_by(LAGS) {
+        let (mut a0, mut a1) = (_mm256_setzero_pd(), _mm256_setzero_pd());
+        let (mut b0, mut b1) = (_mm256_setzero_pd(), _mm256_setzero_pd());
+        for (i, &r) in reference.iter().enumerate() {
+            // SAFETY: g + 7 + i <= xy.len() - 1 + m - 1 < signal.len() (asserted by lag_sums).
+            unsafe {
+                let rb = _mm256_set1_pd(r);
+                let v0 = _mm256_loadu_pd(signal.as_ptr().add(g + i));
+                let v1 = _mm256_loadu_pd(signal.as_ptr().add(g + i + 4));
+                a0 = _mm256_add_pd(a0, _mm256_mul_pd(rb, v0));
+                a1 = _mm256_add_pd(a1, _mm256_mul_pd(rb, v1));
+                b0 = _mm256_add_pd(b0, _mm256_mul_pd(v0, v0));
+                b1 = _mm256_add_pd(b1, _mm256_mul_pd(v1, v1));
+            }
+        }
+        debug_assert!(g + LAGS - 1 + m <= signal.len());
+        // SAFETY: g + 8 <= blocks <= xy.len() = yy.len().
+        unsafe {
+            _mm256_storeu_pd(xy.as_mut_ptr().add(g), a0);
+            _mm256_storeu_pd(xy.as_mut_ptr().add(g + 4), a1);
+            _mm256_storeu_pd(yy.as_mut_ptr().add(g), b0);
+            _mm256_storeu_pd(yy.as_mut_ptr().add(g + 4), b1);
+        }
+    }
+    lag_sums_scalar(reference, signal, xy, yy, blocks);
 }
 
 /// Largest numerator and denominator of the pitch factor as a ratio of whole numbers (the rate
@@ -495,6 +608,41 @@ mod tests {
         ))
         .unwrap();
         crate::audio::resample(&audio, 20_000).unwrap().samples
+    }
+
+    #[test]
+    fn the_search_kernel_matches_the_one_lag_at_a_time_sums_bit_for_bit() {
+        // Lag counts around the kernel's block of 8, reference lengths with and without a
+        // remainder, and signals with a wide dynamic range (rounding would show).
+        let mut rng = 0x2545_f491_4f6c_dd1du64;
+        let mut next = || {
+            rng ^= rng << 13;
+            rng ^= rng >> 7;
+            rng ^= rng << 17;
+            (rng >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        for lags in [1usize, 7, 8, 9, 16, 51, 101] {
+            for m in [1usize, 5, 100, 201] {
+                let reference: Vec<f64> = (0..m).map(|i| next() * (1.0 + i as f64)).collect();
+                let signal: Vec<f64> = (0..lags - 1 + m).map(|_| next() * 1e3).collect();
+                let (mut xy, mut yy) = (vec![0.0; lags], vec![0.0; lags]);
+                lag_sums(&reference, &signal, &mut xy, &mut yy);
+                let (mut want_xy, mut want_yy) = (vec![0.0; lags], vec![0.0; lags]);
+                lag_sums_scalar(&reference, &signal, &mut want_xy, &mut want_yy, 0);
+                for g in 0..lags {
+                    // The definition, summed in order.
+                    let (mut a, mut b) = (0.0f64, 0.0f64);
+                    for i in 0..m {
+                        a += reference[i] * signal[g + i];
+                        b += signal[g + i] * signal[g + i];
+                    }
+                    assert_eq!(want_xy[g].to_bits(), a.to_bits());
+                    assert_eq!(want_yy[g].to_bits(), b.to_bits());
+                    assert_eq!(xy[g].to_bits(), a.to_bits(), "lags {lags}, m {m}, g {g}");
+                    assert_eq!(yy[g].to_bits(), b.to_bits(), "lags {lags}, m {m}, g {g}");
+                }
+            }
+        }
     }
 
     #[test]
