@@ -112,7 +112,49 @@ impl LatticeInverse {
         }
         f
     }
+
+    /// The samples of `x` through the filter in place, as [`Self::tick`] on each in turn with
+    /// the same coefficients, and bit-identical to it. The inverse lattice has no feedback:
+    /// stage i of sample n reads only stage i − 1 of samples n and n − 1, so the block is
+    /// filtered a stage at a time across its samples (up to [`LANES`] of them, which the
+    /// compiler vectorises) instead of a sample at a time through a chain of 2P dependent
+    /// operations.
+    pub fn block(&mut self, stages: &StageCoefficients, x: &mut [f64]) {
+        for chunk in x.chunks_mut(LANES) {
+            if let Ok(lanes) = <&mut [f64; LANES]>::try_from(&mut *chunk) {
+                self.lanes(stages, lanes);
+            } else {
+                for s in chunk {
+                    *s = self.tick(stages, *s);
+                }
+            }
+        }
+    }
+
+    #[inline]
+    fn lanes(&mut self, stages: &StageCoefficients, x: &mut [f64; LANES]) {
+        let p = self.backward.len();
+        let (k, c, inv_c) = (&stages.k[..p], &stages.c[..p], &stages.inv_c[..p]);
+        let g = &mut self.backward[..];
+        let mut f = *x; // f_i[n] of each sample
+        let mut carry = *x; // g_i[n] of each sample (g_0[n] = s[n])
+        for i in 0..p {
+            // g_i[n − 1]: the block's previous sample, or the state for its first.
+            let mut previous = [0.0; LANES];
+            previous[0] = g[i];
+            previous[1..].copy_from_slice(&carry[..LANES - 1]);
+            g[i] = carry[LANES - 1];
+            for n in 0..LANES {
+                f[n] = (f[n] - k[i] * previous[n]) * inv_c[i];
+                carry[n] = -k[i] * f[n] + c[i] * previous[n];
+            }
+        }
+        *x = f;
+    }
 }
+
+/// Samples filtered together by [`LatticeInverse::block`]: the synthesis's coefficient block.
+const LANES: usize = super::COEFFICIENT_BLOCK;
 
 /// The synthesis lattice (Π c_i) / A(z): excitation in, signal out.
 #[derive(Clone, Debug)]
@@ -169,6 +211,32 @@ mod tests {
         (0..order)
             .map(|_| bound * (2.0 * rng.random::<f64>() - 1.0))
             .collect()
+    }
+
+    #[test]
+    fn the_inverse_lattice_by_blocks_is_bit_identical_to_one_sample_at_a_time() {
+        let mut rng = rand::rngs::ChaCha8Rng::seed_from_u64(11);
+        for order in [0usize, 1, 7, 20, 24] {
+            let (mut by_tick, mut by_block) =
+                (LatticeInverse::new(order), LatticeInverse::new(order));
+            // Blocks of every length up to three of the vector width, each with new stages.
+            for len in (0..=3 * LANES).chain([LANES; 5]) {
+                let stages =
+                    StageCoefficients::from_reflection(&random_reflection(&mut rng, order, 0.99));
+                let x: Vec<f64> = (0..len).map(|_| 2.0 * rng.random::<f64>() - 1.0).collect();
+                let want: Vec<f64> = x.iter().map(|&s| by_tick.tick(&stages, s)).collect();
+                let mut got = x.clone();
+                by_block.block(&stages, &mut got);
+                for (n, (w, g)) in want.iter().zip(&got).enumerate() {
+                    assert_eq!(
+                        w.to_bits(),
+                        g.to_bits(),
+                        "order {order}, block of {len}, sample {n}"
+                    );
+                }
+                assert_eq!(by_tick.backward, by_block.backward);
+            }
+        }
     }
 
     #[test]

@@ -78,14 +78,19 @@ impl ResidualStage {
             let (k1, c1) = frames.get(at.m1).analysis_stages();
             self.stages.interpolate(k0, c0, k1, c1, at.w);
             residual.cover(end);
-            for n in start..end {
+            let mut block = [0.0; COEFFICIENT_BLOCK];
+            let block = &mut block[..end - start];
+            for e in block.iter_mut() {
                 let Some(s) = self.signal.pop_front() else {
                     debug_assert!(false, "the signal has arrived");
                     break;
                 };
-                let e = s - self.mu * self.emphasis_prev;
+                *e = s - self.mu * self.emphasis_prev;
                 self.emphasis_prev = s;
-                *residual.at(n) = self.inverse.tick(&self.stages, e);
+            }
+            self.inverse.block(&self.stages, block);
+            for (n, &e) in (start..end).zip(block.iter()) {
+                *residual.at(n) = e;
             }
             self.block += 1;
         }
