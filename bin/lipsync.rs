@@ -299,6 +299,12 @@ pub struct ModelArgs {
     /// Peak learning rate of the network
     #[arg(long = "learning-rate", value_name = "X", default_value_t = 2e-3)]
     pub learning_rate: f64,
+    /// Weight of the network's mouth-shape loss beside its phone loss (0: phones only) [default: the built-in set's]
+    #[arg(long = "shape-loss", value_name = "X")]
+    pub shape_loss: Option<f64>,
+    /// Weigh each training frame by its shape's share to the power -X (0: every frame alike) [default: the built-in set's]
+    #[arg(long = "shape-balance", value_name = "X")]
+    pub shape_balance: Option<f64>,
     /// Corner of the front end's high-pass, Hz (0: none) [default: 60]
     #[arg(long = "high-pass", value_name = "HZ")]
     pub high_pass: Option<f64>,
@@ -402,6 +408,18 @@ impl ModelArgs {
             };
             if let Some(spec) = &self.layers {
                 net.hidden = parse_layers(spec)?;
+            }
+            if let Some(x) = self.shape_loss {
+                if !(x.is_finite() && (0.0..=10.0).contains(&x)) {
+                    bail!("invalid shape loss {x}: expected 0-10");
+                }
+                net.shape_loss = x;
+            }
+            if let Some(x) = self.shape_balance {
+                if !(x.is_finite() && (0.0..=1.0).contains(&x)) {
+                    bail!("invalid shape balance {x}: expected 0-1");
+                }
+                net.shape_balance = x;
             }
             Some(net)
         };

@@ -402,6 +402,23 @@ fn bad_flags_and_inputs_give_one_line_errors() {
         ],
         "invalid layer \"-3,0,3:0\"",
     );
+    for (flag, value, message) in [
+        ("--shape-loss", "-1", "invalid shape loss -1"),
+        ("--shape-loss", "nan", "invalid shape loss NaN"),
+        ("--shape-balance", "2", "invalid shape balance 2"),
+    ] {
+        one_line_error(
+            &[
+                "train",
+                "--data",
+                dir.path().to_str().unwrap(),
+                &format!("{flag}={value}"),
+                "-o",
+                dir.path().join("set.json").to_str().unwrap(),
+            ],
+            message,
+        );
+    }
 }
 
 #[test]

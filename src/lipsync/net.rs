@@ -134,7 +134,7 @@ impl Default for NetDecoder {
     fn default() -> Self {
         NetDecoder {
             class_prior_exponent: 0.5,
-            shape_prior_exponent: 0.7,
+            shape_prior_exponent: 0.6,
             class_scale: 1.0,
             class_switch_cost: 3.0,
             class_min_frames: 3,

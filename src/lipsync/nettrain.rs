@@ -1,17 +1,21 @@
 //! Training the network classifier ([`super::net`]) by minibatch gradient descent on the
-//! frames' cross-entropy against their phone labels, with Adam and decoupled weight decay
-//! (Kingma & Ba 2015; Loshchilov & Hutter 2019) and a cosine learning-rate schedule.
+//! frames' cross-entropy against their phone labels plus that against their mouth shapes
+//! ([`NetTraining::shape_loss`]), with Adam and decoupled weight decay (Kingma & Ba 2015;
+//! Loshchilov & Hutter 2019) and a cosine learning-rate schedule.
 //!
 //! Reproducible bit for bit from a seed: the generator is SplitMix64 (Steele, Lea & Flood
 //! 2014), initial weights are Irwin–Hall sums of its uniforms (no libm), the frames are taken in
 //! chunks of consecutive frames in a seeded shuffle, every gradient is summed in a fixed order
 //! on one thread (the crate's GEMM keeps the order inside the products), and the only
-//! transcendental calls are the softmax's `exp` and the Adam `sqrt` (correctly rounded).
+//! transcendental calls in the updates are the softmax's `exp` and the Adam `sqrt` (correctly
+//! rounded; `ln` only reports the loss, and `powf` sets the frame weights once when
+//! [`NetTraining::shape_balance`] is not 0).
 
+use super::classes::Shape;
 use super::envelope::EnvelopeConfig;
 use super::gemm::{gemm_acc, gemm_at_acc};
 use super::net::{NetDecoder, NetLayer, Network};
-use super::phones::PHONE_COUNT;
+use super::phones::{PHONE_COUNT, phone_shape};
 use crate::error::{Error, Result};
 
 /// SplitMix64: a tiny, fast, well-mixed 64-bit generator whose sequence is fixed forever.
@@ -95,6 +99,14 @@ pub struct NetTraining {
     pub weight_decay: f64,
     /// Seed of initial weights and frame order.
     pub seed: u64,
+    /// Weight λ of the mouth-shape cross-entropy added to the phone one: −ln Σ q_p over the
+    /// phones p of the labelled phone's shape ([`phone_shape`]). The phone loss alone counts a
+    /// phone taken for another of the same shape (d for t) as wrong as one taken for a
+    /// different shape (d for m); the decoder and the scorer see only shapes.
+    pub shape_loss: f64,
+    /// Exponent β of the frames' loss weights: a frame of shape S weighs P(S)^−β (the share
+    /// of S among the training frames), scaled so the mean weight is 1. 0: every frame alike.
+    pub shape_balance: f64,
 }
 
 impl Default for NetTraining {
@@ -115,6 +127,8 @@ impl Default for NetTraining {
             warmup_steps: 200,
             weight_decay: 1e-4,
             seed: 1,
+            shape_loss: 1.0,
+            shape_balance: 0.0,
         }
     }
 }
@@ -188,6 +202,63 @@ struct Buffers {
     acts: Vec<Vec<f32>>,
     d: Vec<f32>,
     d_prev: Vec<f32>,
+}
+
+/// What a chunk's pass minimises: the phone cross-entropy of each labelled frame, times its
+/// phone's weight, plus `shape_loss` times the shape cross-entropy ([`NetTraining::shape_loss`],
+/// [`NetTraining::shape_balance`]).
+struct Objective {
+    phone_weight: [f32; PHONE_COUNT],
+    shape_of: [u8; PHONE_COUNT],
+    shape_loss: f32,
+}
+
+impl Objective {
+    /// The phone cross-entropy alone, every frame alike.
+    #[cfg(test)]
+    fn phones() -> Self {
+        Objective {
+            phone_weight: [1.0; PHONE_COUNT],
+            shape_of: std::array::from_fn(|p| phone_shape(p).index() as u8),
+            shape_loss: 0.0,
+        }
+    }
+
+    /// The objective `config` asks for on the labelled frames of `seqs`.
+    fn new(seqs: &[NetSequence], config: &NetTraining) -> Self {
+        let shape_of: [u8; PHONE_COUNT] = std::array::from_fn(|p| phone_shape(p).index() as u8);
+        let mut phone_weight = [1.0f32; PHONE_COUNT];
+        if config.shape_balance != 0.0 {
+            let mut phone_frames = [0.0f64; PHONE_COUNT];
+            for s in seqs {
+                for &l in &s.labels {
+                    if l != IGNORE {
+                        phone_frames[l as usize] += 1.0;
+                    }
+                }
+            }
+            let mut shape_frames = [0.0f64; Shape::ALL.len()];
+            for (p, &n) in phone_frames.iter().enumerate() {
+                shape_frames[shape_of[p] as usize] += n;
+            }
+            let total: f64 = phone_frames.iter().sum::<f64>().max(1.0);
+            let w: Vec<f64> = (0..PHONE_COUNT)
+                .map(|p| {
+                    (shape_frames[shape_of[p] as usize].max(1.0) / total)
+                        .powf(-config.shape_balance)
+                })
+                .collect();
+            let mean = w.iter().zip(&phone_frames).map(|(w, n)| w * n).sum::<f64>() / total;
+            for (o, w) in phone_weight.iter_mut().zip(&w) {
+                *o = (w / mean) as f32;
+            }
+        }
+        Objective {
+            phone_weight,
+            shape_of,
+            shape_loss: config.shape_loss as f32,
+        }
+    }
 }
 
 /// Trains a network on `seqs` (features made with `features`, whose training mean of the mel
@@ -364,6 +435,7 @@ pub fn fit(
     let total_steps = (steps_per_epoch * config.epochs).max(1);
     let mut step = 0usize;
     let mut bufs = Buffers::default();
+    let objective = Objective::new(seqs, config);
     let mut input = Vec::new();
     let mut labels = Vec::new();
     let (beta1, beta2, eps) = (0.9f64, 0.999f64, 1e-8f32);
@@ -413,8 +485,11 @@ pub fn fit(
                 loss_sum += chunk_pass(
                     net,
                     &transposed,
-                    &input,
-                    &labels,
+                    ChunkData {
+                        input: &input,
+                        labels: &labels,
+                    },
+                    &objective,
                     scale,
                     &mut grads,
                     &mut bufs,
@@ -545,17 +620,25 @@ fn gather(
     }
 }
 
+/// One chunk: the standardised input rows its outputs read ([`gather`]) and the label of each
+/// output frame.
+struct ChunkData<'a> {
+    input: &'a [f32],
+    labels: &'a [u8],
+}
+
 /// Forward and backward through one chunk; adds its gradients (scaled by `scale`) into
-/// `grads` and returns its summed cross-entropy.
+/// `grads` and returns its summed loss.
 fn chunk_pass(
     net: &Network,
     transposed: &[Vec<f32>],
-    input: &[f32],
-    labels: &[u8],
+    chunk: ChunkData,
+    objective: &Objective,
     scale: f32,
     grads: &mut [LayerState],
     bufs: &mut Buffers,
 ) -> f64 {
+    let ChunkData { input, labels } = chunk;
     let layers = &net.layers;
     let dims = net.features.dims();
     let nl = layers.len();
@@ -571,7 +654,9 @@ fn chunk_pass(
         rows.push(out_rows);
     }
     debug_assert_eq!(rows[nl], labels.len());
-    // Softmax cross-entropy at the output.
+    // Softmax cross-entropy at the output: q = softmax(z), the loss w_y (−ln q_y − λ ln Q_S)
+    // with Q_S = Σ_{p ∈ S} q_p over the phones of y's shape S, whose gradient is
+    // w_y ((1 + λ) q_p − [p = y] − λ [p ∈ S] q_p / Q_S).
     let logits = &bufs.acts[nl];
     let d = &mut bufs.d;
     d.clear();
@@ -590,9 +675,32 @@ fn chunk_pass(
             sum += *o;
         }
         let inv = 1.0 / sum;
-        loss -= f64::from(((row[y as usize] - max) - sum.ln()).min(0.0));
-        for o in dr.iter_mut() {
-            *o *= inv * scale;
+        let weight = objective.phone_weight[y as usize];
+        let scale = scale * weight;
+        let phone_loss = f64::from(((row[y as usize] - max) - sum.ln()).min(0.0));
+        let lambda = objective.shape_loss;
+        if lambda == 0.0 {
+            loss -= f64::from(weight) * phone_loss;
+            for o in dr.iter_mut() {
+                *o *= inv * scale;
+            }
+        } else {
+            let shape = objective.shape_of[y as usize];
+            let mut in_shape = 0.0f32;
+            for (o, &s) in dr.iter().zip(&objective.shape_of) {
+                if s == shape {
+                    in_shape += *o;
+                }
+            }
+            // Q_S = in_shape / sum ≥ q_y > 0.
+            let shape_loss = f64::from((in_shape.ln() - sum.ln()).min(0.0));
+            loss -= f64::from(weight) * (phone_loss + f64::from(lambda) * shape_loss);
+            let inv_shape = 1.0 / in_shape;
+            for (o, &s) in dr.iter_mut().zip(&objective.shape_of) {
+                let q = *o * inv;
+                let own = if s == shape { *o * inv_shape } else { 0.0 };
+                *o = scale * (q + lambda * (q - own));
+            }
         }
         dr[y as usize] -= scale;
     }
@@ -779,47 +887,59 @@ mod tests {
         gather(&f, d, 0, 11, left, right, &mut input);
         let labels: Vec<u8> = (0..6).map(|j| seqs[0].labels[2 * j]).collect();
         let labels = &labels[..];
-        let loss_of = |net: &Network| {
-            let mut grads: Vec<LayerState> = net.layers.iter().map(LayerState::zeros).collect();
-            let tr: Vec<Vec<f32>> = net
-                .layers
-                .iter()
-                .map(|l| {
-                    let mut t = vec![0.0; l.weights.len()];
-                    transpose_offsets(l, &mut t);
-                    t
-                })
-                .collect();
-            let loss = chunk_pass(
-                net,
-                &tr,
-                &input,
-                labels,
-                1.0,
-                &mut grads,
-                &mut Buffers::default(),
-            );
-            (loss, grads)
-        };
-        let (_, grads) = loss_of(&net);
+        // The phone loss alone, and with the shape loss and uneven frame weights.
+        let mut weighted = Objective::phones();
+        weighted.shape_loss = 1.5;
+        for (p, w) in weighted.phone_weight.iter_mut().enumerate() {
+            *w = 0.5 + (p % 3) as f32 * 0.4;
+        }
         let mut checked = 0;
-        for (li, grad) in grads.iter().enumerate() {
-            for wi in (0..net.layers[li].weights.len()).step_by(37) {
-                let h = 1e-3f32;
-                let mut plus = net.clone();
-                plus.layers[li].weights[wi] += h;
-                let mut minus = net.clone();
-                minus.layers[li].weights[wi] -= h;
-                let numeric = (loss_of(&plus).0 - loss_of(&minus).0) / (2.0 * f64::from(h));
-                let analytic = f64::from(grad.w[wi]);
-                assert!(
-                    (numeric - analytic).abs() < 2e-2 * (1.0 + analytic.abs()),
-                    "layer {li} weight {wi}: {analytic} vs {numeric}"
+        for objective in [Objective::phones(), weighted] {
+            let loss_of = |net: &Network| {
+                let mut grads: Vec<LayerState> = net.layers.iter().map(LayerState::zeros).collect();
+                let tr: Vec<Vec<f32>> = net
+                    .layers
+                    .iter()
+                    .map(|l| {
+                        let mut t = vec![0.0; l.weights.len()];
+                        transpose_offsets(l, &mut t);
+                        t
+                    })
+                    .collect();
+                let loss = chunk_pass(
+                    net,
+                    &tr,
+                    ChunkData {
+                        input: &input,
+                        labels,
+                    },
+                    &objective,
+                    1.0,
+                    &mut grads,
+                    &mut Buffers::default(),
                 );
-                checked += 1;
+                (loss, grads)
+            };
+            let (_, grads) = loss_of(&net);
+
+            for (li, grad) in grads.iter().enumerate() {
+                for wi in (0..net.layers[li].weights.len()).step_by(37) {
+                    let h = 1e-3f32;
+                    let mut plus = net.clone();
+                    plus.layers[li].weights[wi] += h;
+                    let mut minus = net.clone();
+                    minus.layers[li].weights[wi] -= h;
+                    let numeric = (loss_of(&plus).0 - loss_of(&minus).0) / (2.0 * f64::from(h));
+                    let analytic = f64::from(grad.w[wi]);
+                    assert!(
+                        (numeric - analytic).abs() < 2e-2 * (1.0 + analytic.abs()),
+                        "layer {li} weight {wi}: {analytic} vs {numeric}"
+                    );
+                    checked += 1;
+                }
             }
         }
-        assert!(checked > 20);
+        assert!(checked > 40);
     }
 
     #[test]
