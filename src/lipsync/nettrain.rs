@@ -100,9 +100,10 @@ pub struct NetTraining {
     /// Seed of initial weights and frame order.
     pub seed: u64,
     /// Weight λ of the mouth-shape cross-entropy added to the phone one: −ln Σ q_p over the
-    /// phones p of the labelled phone's shape ([`phone_shape`]). The phone loss alone counts a
-    /// phone taken for another of the same shape (d for t) as wrong as one taken for a
-    /// different shape (d for m); the decoder and the scorer see only shapes.
+    /// phones p of the labelled phone's shape (as the scorer maps phones to shapes). The
+    /// phone loss alone counts a phone taken for another of the same shape (d for t) as wrong
+    /// as one taken for a different shape (d for m); the decoder and the scorer see only
+    /// shapes.
     pub shape_loss: f64,
     /// Exponent β of the frames' loss weights: a frame of shape S weighs P(S)^−β (the share
     /// of S among the training frames), scaled so the mean weight is 1. 0: every frame alike.
