@@ -218,11 +218,12 @@ impl Objective {
     /// The phone cross-entropy alone, every frame alike.
     #[cfg(test)]
     fn phones() -> Self {
-        Objective {
-            phone_weight: [1.0; PHONE_COUNT],
-            shape_of: std::array::from_fn(|p| phone_shape(p).index() as u8),
+        let config = NetTraining {
             shape_loss: 0.0,
-        }
+            shape_balance: 0.0,
+            ..NetTraining::default()
+        };
+        Objective::new(&[], &config)
     }
 
     /// The objective `config` asks for on the labelled frames of `seqs`.
@@ -230,14 +231,7 @@ impl Objective {
         let shape_of: [u8; PHONE_COUNT] = std::array::from_fn(|p| phone_shape(p).index() as u8);
         let mut phone_weight = [1.0f32; PHONE_COUNT];
         if config.shape_balance != 0.0 {
-            let mut phone_frames = [0.0f64; PHONE_COUNT];
-            for s in seqs {
-                for &l in &s.labels {
-                    if l != IGNORE {
-                        phone_frames[l as usize] += 1.0;
-                    }
-                }
-            }
+            let phone_frames = phone_frames(seqs);
             let mut shape_frames = [0.0f64; Shape::ALL.len()];
             for (p, &n) in phone_frames.iter().enumerate() {
                 shape_frames[shape_of[p] as usize] += n;
@@ -299,7 +293,14 @@ pub fn train_network_with(
 
 /// Phone priors of the labelled frames of `seqs` (add-one, so none is zero).
 pub fn phone_priors(seqs: &[NetSequence]) -> Vec<f64> {
-    let mut counts = vec![1.0f64; PHONE_COUNT];
+    let counts = phone_frames(seqs).map(|n| n + 1.0);
+    let total: f64 = counts.iter().sum();
+    counts.iter().map(|c| c / total).collect()
+}
+
+/// How many labelled frames of `seqs` each phone has.
+fn phone_frames(seqs: &[NetSequence]) -> [f64; PHONE_COUNT] {
+    let mut counts = [0.0f64; PHONE_COUNT];
     for s in seqs {
         for &l in &s.labels {
             if l != IGNORE {
@@ -307,8 +308,7 @@ pub fn phone_priors(seqs: &[NetSequence]) -> Vec<f64> {
             }
         }
     }
-    let total: f64 = counts.iter().sum();
-    counts.iter().map(|c| c / total).collect()
+    counts
 }
 
 /// A new network for `seqs`: the input normalisation and phone priors of its frames, and
@@ -922,7 +922,6 @@ mod tests {
                 (loss, grads)
             };
             let (_, grads) = loss_of(&net);
-
             for (li, grad) in grads.iter().enumerate() {
                 for wi in (0..net.layers[li].weights.len()).step_by(37) {
                     let h = 1e-3f32;
