@@ -24,11 +24,11 @@ use serde::{Deserialize, Serialize};
 pub use formants::{Formant, formants};
 pub use grid::{FrameGrid, GridPoint};
 pub use spectrum::LpcSpectrum;
-pub(crate) use stream::measure_file_levels;
 pub use stream::{
     AnalysisStream, DeferredDecisions, LiveAnalysis, LoudnessMeter, StreamInfo, analyze_file,
     analyze_file_deferred, measure_file, stream_file,
 };
+pub(crate) use stream::{measure_file_levels, stream_file_envelope};
 pub use window::WindowKind;
 
 use crate::audio::{Audio, Sample, resample};

@@ -230,6 +230,9 @@ pub struct AnalysisStream<'a> {
     /// Whether samples no later frame reads are dropped (false: the whole signal and residual
     /// stay, for [`Analyzer::analyze_signal`]).
     forget: bool,
+    /// Whether frames get a pitch search and voicing and F0 decisions (false: an
+    /// [envelope stream](Analyzer::envelope_stream)).
+    searches_pitch: bool,
 }
 
 impl std::fmt::Debug for AnalysisStream<'_> {
@@ -270,6 +273,17 @@ impl Analyzer {
     pub fn deferred_stream(&mut self) -> AnalysisStream<'_> {
         let mut stream = self.stream(0.0);
         stream.deferred = Some(Deferred::default());
+        stream
+    }
+
+    /// A one-pass stream for a consumer that reads only the envelope (the residual
+    /// excitation's resynthesis and its WSOLA re-timing): no pitch search, so no loud level
+    /// and no first pass either. Every frame leaves as soon as its LPC is done, unvoiced
+    /// (`voiced` false, `f0_hz` `None`, `voicing_error` 1); its coefficients, gain, error and
+    /// hops of the signal and residual are those of [`stream`](Self::stream).
+    pub(crate) fn envelope_stream(&mut self) -> AnalysisStream<'_> {
+        let mut stream = self.stream(0.0);
+        stream.searches_pitch = false;
         stream
     }
 
@@ -323,6 +337,7 @@ impl<'a> AnalysisStream<'a> {
             spare_frames: Vec::new(),
             spare_pitch: Vec::new(),
             forget: true,
+            searches_pitch: true,
             analyzer,
         }
     }
@@ -463,7 +478,7 @@ impl AnalysisStream<'_> {
     fn end(&mut self, sink: &mut impl FnMut(FrameHop<'_>)) {
         let len = self.signal.end();
         self.advance(Some(len), sink);
-        if self.deferred.is_some() {
+        if self.deferred.is_some() || !self.searches_pitch {
             debug_assert!(self.pending.is_empty());
             return;
         }
@@ -530,6 +545,23 @@ impl AnalysisStream<'_> {
             self.next_lpc += 1;
         }
 
+        if !self.searches_pitch {
+            // An envelope stream: every analysed frame leaves now, unvoiced.
+            self.next_pitch = self.next_lpc;
+            self.f0s.resize(self.next_lpc - self.first_pending, None);
+            self.voiced.resize(self.f0s.len(), false);
+            self.to_track = self.f0s.len();
+            self.emit(sink);
+            if self.forget {
+                let mut keep = self.grid.first_read(self.next_lpc, order);
+                if let Some(p) = self.pending.front() {
+                    keep = keep.min(p.frame.start_sample);
+                }
+                self.forget_signal_below(keep);
+            }
+            return;
+        }
+
         // The voicing low-pass, a decimation step at a time.
         let step = self.prepare.step();
         while self.prepare_at + step <= self.residual_end {
@@ -594,6 +626,16 @@ impl AnalysisStream<'_> {
         if let Some(p) = self.pending.front() {
             keep = keep.min(p.frame.start_sample);
         }
+        self.forget_signal_below(keep);
+        let (first, _) = self
+            .analyzer
+            .pitch
+            .frame_span(self.grid.centre(self.next_pitch));
+        self.prepared.forget_below(first.max(0) as usize);
+    }
+
+    /// Drops the signal, and the residual that shadows it, below sample `keep`.
+    fn forget_signal_below(&mut self, keep: usize) {
         self.signal.forget_below(keep);
         if self.residual.base < self.signal.base {
             let drop = self.signal.base - self.residual.base;
@@ -602,11 +644,6 @@ impl AnalysisStream<'_> {
                 .drain(..drop.min(self.residual.data.len()));
             self.residual.base = self.signal.base;
         }
-        let (first, _) = self
-            .analyzer
-            .pitch
-            .frame_span(self.grid.centre(self.next_pitch));
-        self.prepared.forget_below(first.max(0) as usize);
     }
 
     /// Feeds the F0 path every frame whose voicing is decided.
@@ -762,6 +799,21 @@ pub fn stream_file<E: From<crate::error::Error>>(
 ) -> std::result::Result<(), E> {
     let rate = analyzer.config.sample_rate_hz;
     let stream = analyzer.stream(loud_level);
+    run_pass(input, rate, stream, sink, |stream, mut deliver| {
+        stream.finish(&mut deliver)
+    })?;
+    Ok(())
+}
+
+/// [`stream_file`] of an [envelope stream](Analyzer::envelope_stream): one pass, no loud level,
+/// every frame unvoiced.
+pub(crate) fn stream_file_envelope<E: From<crate::error::Error>>(
+    input: &mut AudioStream,
+    analyzer: &mut Analyzer,
+    sink: impl FnMut(FrameHop<'_>) -> std::result::Result<(), E>,
+) -> std::result::Result<(), E> {
+    let rate = analyzer.config.sample_rate_hz;
+    let stream = analyzer.envelope_stream();
     run_pass(input, rate, stream, sink, |stream, mut deliver| {
         stream.finish(&mut deliver)
     })?;

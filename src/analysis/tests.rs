@@ -207,6 +207,52 @@ fn frame_count_and_times_follow_the_hop() {
 }
 
 #[test]
+fn an_envelope_stream_gives_the_frames_unvoiced_as_soon_as_their_window_is_in() {
+    // A voiced vowel between noise, so the full analysis has voiced and unvoiced frames.
+    let rate = 20_000.0;
+    let vowel = all_pole(&vowel_a(rate), &pulse_train(120.0, rate, 12_000));
+    let mut samples = white_noise(6_000, 3);
+    samples.iter_mut().for_each(|x| *x *= 0.05);
+    samples.extend(vowel);
+    samples.extend(white_noise(7_000, 4).iter().map(|x| 0.05 * x));
+    let config = AnalysisConfig::default();
+    let mut analyzer = Analyzer::new(config).unwrap();
+    let whole = analyzer.analyze(&samples);
+    assert!(whole.frames.iter().any(|f| f.voiced) && whole.frames.iter().any(|f| !f.voiced));
+    let grid = FrameGrid::new(&config);
+    let mut frames = Vec::new();
+    let mut residual = Vec::new();
+    let mut stream = analyzer.envelope_stream();
+    for (i, block) in samples.chunks(333).enumerate() {
+        let mut sink = |hop: FrameHop<'_>| {
+            frames.push(hop.frame.clone());
+            residual.extend_from_slice(hop.residual);
+        };
+        stream.push(block, &mut sink);
+        // Every frame whose window is in has left (no pitch search holds it back).
+        let received = ((i + 1) * 333).min(samples.len());
+        let ready = (0..).take_while(|&n| grid.needs(n) <= received).count();
+        assert_eq!(frames.len(), ready, "after {received} samples");
+    }
+    stream.finish(&mut |hop: FrameHop<'_>| {
+        frames.push(hop.frame.clone());
+        residual.extend_from_slice(hop.residual);
+    });
+    assert_eq!(frames.len(), whole.frames.len());
+    assert_eq!(residual, whole.residual);
+    for (got, want) in frames.iter().zip(&whole.frames) {
+        assert!(!got.voiced && got.f0_hz.is_none() && got.voicing_error == 1.0);
+        let unvoiced = Frame {
+            voiced: false,
+            f0_hz: None,
+            voicing_error: 1.0,
+            ..want.clone()
+        };
+        assert_eq!(*got, unvoiced);
+    }
+}
+
+#[test]
 fn degenerate_signals_give_finite_stable_frames() {
     let n = 8_000;
     let square: Vec<f64> = (0..n)

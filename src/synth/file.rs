@@ -16,7 +16,9 @@ use std::path::Path;
 
 use super::pauses::{PauseReport, TimeMap};
 use super::{Synthesizer, median_of};
-use crate::analysis::{AnalysisConfig, Analyzer, measure_file, measure_file_levels, stream_file};
+use crate::analysis::{
+    AnalysisConfig, Analyzer, measure_file, measure_file_levels, stream_file, stream_file_envelope,
+};
 use crate::audio::{
     AudioStream, RateConverter, WavFormat, WavStreamWriter, WavWriteReport, ensure_not_input,
 };
@@ -123,6 +125,21 @@ pub fn synthesize_stream(
     mut sink: impl FnMut(&[f64]) -> Result<()>,
 ) -> Result<Option<PauseReport>> {
     let mut analyzer = Analyzer::new(analysis)?;
+    if !synth.config().reads_f0() && !synth.config().retimes_pauses() {
+        // The envelope alone: one pass, no pitch search, no loud level (nothing reads them).
+        let map = TimeMap::Constant(synth.config().tempo);
+        let mut stream = synth.stream_with_map(&analysis, None, 0.0, map)?;
+        let mut out = Vec::new();
+        stream_file_envelope(audio, &mut analyzer, |hop| {
+            stream.push(hop, &mut out);
+            sink(&out)?;
+            out.clear();
+            Ok::<(), Error>(())
+        })?;
+        stream.finish(&mut out);
+        sink(&out)?;
+        return Ok(None);
+    }
     let (map, pauses, loud) = if synth.config().retimes_pauses() {
         let (info, rms) = measure_file_levels(audio, &analyzer)?;
         let (map, pauses) =
@@ -178,8 +195,20 @@ mod tests {
                 pitch_median_hz: Some(150.0),
                 ..SynthConfig::default()
             },
+            // The residual as it is, re-timed by WSOLA, and resampled for a pitch change: one
+            // pass without a pitch search, the same samples as the two-pass analysis gives.
+            SynthConfig::default(),
             SynthConfig {
                 tempo: 0.8,
+                ..SynthConfig::default()
+            },
+            SynthConfig {
+                pitch_scale: 1.2,
+                ..SynthConfig::default()
+            },
+            // LP-PSOLA reads the F0: two passes.
+            SynthConfig {
+                pitch_hz: Some(120.0),
                 ..SynthConfig::default()
             },
             // The pauses from the loudness pass's levels: those of the whole analysis.

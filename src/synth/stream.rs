@@ -87,6 +87,14 @@ impl SynthConfig {
         self.excitation == Excitation::Vocoder && self.mix == super::Mix::Bands
     }
 
+    /// Whether synthesis reads the analysed voicing and F0: the synthetic excitations do, and so
+    /// does LP-PSOLA (its marks and period scale). The residual excitation, as it is or re-timed
+    /// by WSOLA (with or without resampling), reads only the envelope, so its analysis needs no
+    /// pitch search ([`super::file::synthesize_stream`] then makes one pass, not two).
+    pub fn reads_f0(&self) -> bool {
+        self.excitation != Excitation::Residual || self.retiming() == Retiming::Psola
+    }
+
     /// Whether the residual is re-timed by WSOLA with the pitch kept: the one path that follows
     /// a varying tempo (the pauses' time map, [`super::pauses`]).
     pub(crate) fn follows_time_map(&self) -> bool {
@@ -191,11 +199,11 @@ impl Synthesizer {
             )?),
             false => None,
         };
-        // The band voicing reads the carried F0 even under a fixed pitch; PSOLA's period scale
-        // reads the gap-filled F0.
+        // The band voicing reads the carried F0 even under a fixed pitch; LP-PSOLA's period
+        // scale reads the gap-filled F0 (WSOLA reads no F0, so its frames never wait for one).
         let fills_gaps = (matches!(cfg.excitation, Excitation::Vocoder | Excitation::Pulse)
             && (cfg.pitch_hz.is_none() || cfg.mixes_bands()))
-            || psola.is_some();
+            || (psola.is_some() && cfg.retiming() == Retiming::Psola);
         let residual =
             (cfg.excitation == Excitation::Residual).then(|| ResidualStage::new(order, mu));
         let vocoder = (cfg.excitation != Excitation::Residual)

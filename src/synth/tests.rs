@@ -39,6 +39,68 @@ fn residual_excitation_with_no_change_reconstructs_the_input() {
 }
 
 #[test]
+fn the_residual_paths_stream_from_unvoiced_frames_in_bounded_memory() {
+    // What `synthesize_file` feeds these configurations: an envelope stream, every frame
+    // unvoiced. Frames must not wait for a voiced one (none comes), and the samples are those
+    // of the whole analysis, whose voicing these paths do not read.
+    let audio = sample("slt-calibration-16k-s16.wav");
+    let config = AnalysisConfig::default();
+    let whole = analyze(&audio, config);
+    let signal = crate::audio::resample(&audio, config.sample_rate_hz)
+        .unwrap()
+        .samples;
+    for cfg in [
+        SynthConfig::default(),
+        SynthConfig {
+            tempo: 0.7,
+            ..SynthConfig::default()
+        },
+        SynthConfig {
+            tempo: 1.25,
+            pitch_scale: 1.2,
+            ..SynthConfig::default()
+        },
+    ] {
+        assert!(!cfg.reads_f0());
+        let mut synth = Synthesizer::new(cfg.clone()).unwrap();
+        let want = synth.synthesize(&whole);
+        let mut analyzer = Analyzer::new(config).unwrap();
+        let mut stream = synth.stream(&config, None, 0.0).unwrap();
+        let (mut out, mut most_held) = (Vec::new(), 0);
+        {
+            let mut sink = |hop: crate::analysis::FrameHop<'_>| {
+                stream.push(hop, &mut out);
+                most_held = most_held.max(stream.held_frames());
+            };
+            let mut a = analyzer.envelope_stream();
+            for block in signal.chunks(1000) {
+                a.push(block, &mut sink);
+            }
+            a.finish(&mut sink);
+        }
+        stream.finish(&mut out);
+        assert!(
+            most_held < 60,
+            "{cfg:?}: {most_held} of {} frames held",
+            whole.frames.len()
+        );
+        assert!(out == want, "{cfg:?}: the samples differ");
+    }
+    for cfg in [
+        SynthConfig {
+            pitch_hz: Some(100.0),
+            ..SynthConfig::default()
+        },
+        SynthConfig {
+            excitation: Excitation::Vocoder,
+            ..SynthConfig::default()
+        },
+    ] {
+        assert!(cfg.reads_f0(), "{cfg:?}");
+    }
+}
+
+#[test]
 fn an_empty_analysis_gives_empty_output() {
     let analysis = Analyzer::new(AnalysisConfig::default())
         .unwrap()
