@@ -281,10 +281,10 @@ pub struct ModelArgs {
     /// Templates per class
     #[arg(long, value_name = "N", default_value_t = 4)]
     pub templates: usize,
-    /// Augmented copies of every training file (formant shift, tempo, reverb, noise, channel)
+    /// Augmented copies of every training file (formant shift, tempo, reverb, noise, channel, level)
     #[arg(long, value_name = "N", default_value_t = 4)]
     pub augment: usize,
-    /// Transforms the copies may use: a comma-separated list of formant, tempo, reverb, noise, channel, or all
+    /// Transforms the copies may use: a comma-separated list of formant, tempo, reverb, noise, channel, level, pitch, or all (every one but pitch)
     #[arg(long = "augment-kinds", value_name = "LIST", default_value = "all")]
     pub augment_kinds: String,
     /// Network training passes over the frames

@@ -3,8 +3,11 @@
 //!
 //! * formant shift ×0.85–1.2 through the synthesizer (residual excitation, so the voice's own
 //!   source): a crude vocal-tract length perturbation (Jaitly & Hinton 2013);
-//! * tempo ×0.9–1.1 by LP-PSOLA, the labels' times scaled with it (Ko et al. 2015 perturb speed
-//!   for the same reason);
+//! * tempo ×0.9–1.1 by WSOLA on the residual, the labels' times scaled with it (Ko et al. 2015
+//!   perturb speed for the same reason);
+//! * pitch ×0.7–1.45 with the formants kept (`pitch`, not in [`AugmentKinds::ALL`]: the
+//!   synthesizer's WSOLA and resampling of the residual), so a phone is heard at the F0 of
+//!   other voices, and the envelope's harmonics move under its formants;
 //! * reverb (the synthesizer's room, hall and plate);
 //! * added noise of random colour 3–35 dB below the speech ([`super::noise`]);
 //! * band-limiting to 4–6 kHz (a low sample rate somewhere upstream);
@@ -38,6 +41,8 @@ pub struct AugmentKinds {
     pub channel: bool,
     /// Gain wander and loud bursts.
     pub level: bool,
+    /// Pitch change with the formants kept.
+    pub pitch: bool,
 }
 
 impl AugmentKinds {
@@ -49,9 +54,11 @@ impl AugmentKinds {
         noise: true,
         channel: true,
         level: true,
+        pitch: false,
     };
 
-    /// Parses a comma-separated list of `formant tempo reverb noise channel level` (or `all`).
+    /// Parses a comma-separated list of `formant tempo reverb noise channel level pitch` (or
+    /// `all`: every one but `pitch`).
     pub fn parse(s: &str) -> std::result::Result<Self, String> {
         let mut k = AugmentKinds {
             formant: false,
@@ -60,6 +67,7 @@ impl AugmentKinds {
             noise: false,
             channel: false,
             level: false,
+            pitch: false,
         };
         for word in s.split(',').map(str::trim).filter(|w| !w.is_empty()) {
             match word {
@@ -70,9 +78,10 @@ impl AugmentKinds {
                 "noise" => k.noise = true,
                 "channel" => k.channel = true,
                 "level" => k.level = true,
+                "pitch" => k.pitch = true,
                 _ => {
                     return Err(format!(
-                        "unknown augmentation {word:?}: expected formant, tempo, reverb, noise, channel, level or all"
+                        "unknown augmentation {word:?}: expected formant, tempo, reverb, noise, channel, level, pitch or all"
                     ));
                 }
             }
@@ -88,6 +97,8 @@ pub struct Augmentation {
     pub formant_shift: f64,
     /// Tempo (1: none); the copy lasts 1 / tempo as long.
     pub tempo: f64,
+    /// Pitch scale with the formants kept (1: none).
+    pub pitch_scale: f64,
     /// Reverb, if any.
     pub reverb: Option<ReverbKind>,
     /// Noise: dB below the speech and the colour pole, if any.
@@ -112,6 +123,7 @@ impl Augmentation {
             let mut a = Augmentation {
                 formant_shift: 1.0,
                 tempo: 1.0,
+                pitch_scale: 1.0,
                 reverb: None,
                 noise: None,
                 band_limit_hz: None,
@@ -148,7 +160,13 @@ impl Augmentation {
                     a.burst_db = Some(10.0 * rng.uniform());
                 }
             }
+            // Drawn last, so the other kinds' draws are those of a set without it.
+            if kinds.pitch && rng.uniform() < 0.5 {
+                // Log-uniform over 0.7–1.45: a 120 Hz voice to 84–174 Hz, 190 Hz to 133–276 Hz.
+                a.pitch_scale = (0.7f64.ln() + rng.uniform() * (1.45f64 / 0.7).ln()).exp();
+            }
             if a.formant_shift != 1.0
+                || a.pitch_scale != 1.0
                 || a.tempo != 1.0
                 || a.reverb.is_some()
                 || a.noise.is_some()
@@ -167,7 +185,11 @@ impl Augmentation {
         let rate = audio.sample_rate_hz;
         let mut out = audio.clone();
         let mut labels = utterance.clone();
-        if self.formant_shift != 1.0 || self.tempo != 1.0 || self.reverb.is_some() {
+        if self.formant_shift != 1.0
+            || self.tempo != 1.0
+            || self.pitch_scale != 1.0
+            || self.reverb.is_some()
+        {
             let analysis_config = AnalysisConfig {
                 frame_rate_hz: 100.0,
                 ..AnalysisConfig::for_rate(rate)
@@ -176,6 +198,7 @@ impl Augmentation {
             let synth = SynthConfig {
                 formant_shift: self.formant_shift,
                 tempo: self.tempo,
+                pitch_scale: self.pitch_scale,
                 reverb: self.reverb.unwrap_or(ReverbKind::None),
                 seed: self.seed,
                 ..SynthConfig::default()
@@ -366,6 +389,7 @@ mod tests {
         let aug = Augmentation {
             formant_shift: 1.0,
             tempo: 0.8,
+            pitch_scale: 1.0,
             reverb: None,
             noise: None,
             band_limit_hz: None,
@@ -405,5 +429,83 @@ mod tests {
         let db = 20.0 * (rms(&burst) / speech).log10();
         assert!((db - 6.0).abs() < 0.5, "{db} dB");
         assert!(AugmentKinds::parse("wobble").is_err());
+    }
+
+    #[test]
+    fn pitch_copies_move_the_f0_and_keep_the_length_and_the_labels() {
+        let rate = 16_000;
+        // A pulse train at 120 Hz through a vowel-like resonance, 1 s.
+        let n = rate as usize;
+        let mut x = vec![0.0; n];
+        for i in (0..n).step_by((rate / 120) as usize) {
+            x[i] = 1.0;
+        }
+        let (r, w) = (0.97f64, std::f64::consts::TAU * 700.0 / f64::from(rate));
+        let (mut y1, mut y2) = (0.0, 0.0);
+        for v in x.iter_mut() {
+            let y = *v + 2.0 * r * w.cos() * y1 - r * r * y2;
+            (y2, y1) = (y1, y);
+            *v = 0.05 * y;
+        }
+        let audio = Audio::mono(x, rate);
+        let utt = Utterance {
+            id: "u".into(),
+            speaker: "s".into(),
+            set: "x".into(),
+            sex: String::new(),
+            wav: "u.wav".into(),
+            phones: vec![PhoneSpan {
+                start_s: 0.0,
+                end_s: 1.0,
+                phone: "AA".into(),
+            }],
+        };
+        let f0 = |a: &Audio| {
+            let analysis = Analyzer::new(AnalysisConfig {
+                frame_rate_hz: 100.0,
+                ..AnalysisConfig::for_rate(rate)
+            })
+            .unwrap()
+            .analyze(&a.samples);
+            let mut v: Vec<f64> = analysis.frames.iter().filter_map(|f| f.f0_hz).collect();
+            v.sort_by(f64::total_cmp);
+            v[v.len() / 2]
+        };
+        let before = f0(&audio);
+        assert!((before - 120.0).abs() < 3.0, "{before} Hz");
+        for scale in [0.75, 1.4] {
+            let aug = Augmentation {
+                formant_shift: 1.0,
+                tempo: 1.0,
+                pitch_scale: scale,
+                reverb: None,
+                noise: None,
+                band_limit_hz: None,
+                telephone: false,
+                gain_wander_db: None,
+                burst_db: None,
+                seed: 1,
+            };
+            let (out, labels) = aug.apply(&audio, &utt).unwrap();
+            assert_eq!(out.samples.len(), audio.samples.len());
+            assert_eq!(labels, utt);
+            let after = f0(&out);
+            assert!(
+                (after / before / scale - 1.0).abs() < 0.03,
+                "x{scale}: {before} -> {after} Hz"
+            );
+        }
+        // About half the copies change the pitch; without `pitch` none does.
+        let with = AugmentKinds::parse("all,pitch").unwrap();
+        let (mut r1, mut r2) = (SplitMix64(9), SplitMix64(9));
+        let mut changed = 0;
+        for _ in 0..200 {
+            let a = Augmentation::random(&with, &mut r1);
+            assert!((0.7..=1.45).contains(&a.pitch_scale));
+            changed += usize::from(a.pitch_scale != 1.0);
+            let b = Augmentation::random(&AugmentKinds::ALL, &mut r2);
+            assert_eq!(b.pitch_scale, 1.0);
+        }
+        assert!((60..=140).contains(&changed), "{changed} of 200 copies");
     }
 }
