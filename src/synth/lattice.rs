@@ -60,6 +60,25 @@ impl StageCoefficients {
     /// which maps every norm ρ ≤ 1 to ρ (3 − ρ²) / 2 ≤ 1.
     #[inline]
     pub fn interpolate(&mut self, k0: &[f64], c0: &[f64], k1: &[f64], c1: &[f64], w: f64) {
+        #[cfg(target_arch = "x86_64")]
+        if crate::analysis::kernels::has_avx2_fma() {
+            // SAFETY: the CPU has AVX2 (checked above).
+            unsafe { self.interpolate_avx2(k0, c0, k1, c1, w) };
+            return;
+        }
+        self.interpolate_portable(k0, c0, k1, c1, w);
+    }
+
+    /// [`Self::interpolate`] compiled for AVX2: four stages per instruction, the same IEEE
+    /// operations in the same order (no FMA), so the same bits.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn interpolate_avx2(&mut self, k0: &[f64], c0: &[f64], k1: &[f64], c1: &[f64], w: f64) {
+        self.interpolate_portable(k0, c0, k1, c1, w);
+    }
+
+    #[inline(always)]
+    fn interpolate_portable(&mut self, k0: &[f64], c0: &[f64], k1: &[f64], c1: &[f64], w: f64) {
         let order = self.k.len();
         let (k0, c0, k1, c1) = (&k0[..order], &c0[..order], &k1[..order], &c1[..order]);
         for i in 0..order {
@@ -171,8 +190,9 @@ impl LatticeSynthesis {
         }
     }
 
-    /// One sample through the synthesis lattice.
-    #[inline]
+    /// One sample through the synthesis lattice: the reference [`Self::block`] is checked
+    /// against.
+    #[cfg(test)]
     pub fn tick(&mut self, stages: &StageCoefficients, x: f64) -> f64 {
         let p = self.backward.len();
         let (k, c) = (&stages.k[..p], &stages.c[..p]);
@@ -190,6 +210,50 @@ impl LatticeSynthesis {
             g[0] = f;
         }
         f
+    }
+
+    /// The samples of `x` through the filter in place, as [`Self::tick`] on each in turn with
+    /// the same coefficients, except that where the CPU has FMA
+    /// ([`crate::analysis::kernels::has_avx2_fma`]) each stage's `c·f + k·g′` is one fused
+    /// multiply-add (as the analysis kernels are): that halves the chain of dependent
+    /// operations a sample goes through, which is what the lattice's speed is.
+    pub fn block(&mut self, stages: &StageCoefficients, x: &mut [f64]) {
+        #[cfg(target_arch = "x86_64")]
+        if crate::analysis::kernels::has_avx2_fma() {
+            // SAFETY: the CPU has AVX2 and FMA (checked above).
+            unsafe { self.block_fma(stages, x) };
+            return;
+        }
+        self.block_with::<false>(stages, x);
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma")]
+    fn block_fma(&mut self, stages: &StageCoefficients, x: &mut [f64]) {
+        self.block_with::<true>(stages, x);
+    }
+
+    #[inline(always)]
+    fn block_with<const FUSED: bool>(&mut self, stages: &StageCoefficients, x: &mut [f64]) {
+        use crate::analysis::kernels::madd;
+        let p = self.backward.len();
+        let (k, c) = (&stages.k[..p], &stages.c[..p]);
+        let g = &mut self.backward[..];
+        for s in x.iter_mut() {
+            let mut f = *s;
+            for i in (0..p).rev() {
+                let previous = g[i];
+                let next = madd::<FUSED>(c[i], f, k[i] * previous);
+                if i + 1 < p {
+                    g[i + 1] = madd::<FUSED>(-k[i], f, c[i] * previous);
+                }
+                f = next;
+            }
+            if p > 0 {
+                g[0] = f;
+            }
+            *s = f;
+        }
     }
 
     /// The energy held in the filter state, Σ g_i².
@@ -235,6 +299,57 @@ mod tests {
                     );
                 }
                 assert_eq!(by_tick.backward, by_block.backward);
+            }
+        }
+    }
+
+    #[test]
+    fn the_synthesis_lattice_by_blocks_is_the_one_sample_reference() {
+        let mut rng = rand::rngs::ChaCha8Rng::seed_from_u64(12);
+        for order in [0usize, 1, 7, 20, 24] {
+            let mut reference = LatticeSynthesis::new(order);
+            let mut portable = LatticeSynthesis::new(order);
+            let mut chosen = LatticeSynthesis::new(order);
+            for len in (0..=3 * LANES).chain([LANES; 5]) {
+                let stages =
+                    StageCoefficients::from_reflection(&random_reflection(&mut rng, order, 0.99));
+                let x: Vec<f64> = (0..len).map(|_| 2.0 * rng.random::<f64>() - 1.0).collect();
+                let want: Vec<f64> = x.iter().map(|&s| reference.tick(&stages, s)).collect();
+                // Without FMA: bit for bit.
+                let mut got = x.clone();
+                portable.block_with::<false>(&stages, &mut got);
+                for (n, (w, g)) in want.iter().zip(&got).enumerate() {
+                    assert_eq!(w.to_bits(), g.to_bits(), "order {order}, {len}, sample {n}");
+                }
+                // The kernel this CPU runs (fused where it has FMA): the same to rounding.
+                let mut fast = x.clone();
+                chosen.block(&stages, &mut fast);
+                for (n, (w, g)) in want.iter().zip(&fast).enumerate() {
+                    assert!(
+                        (w - g).abs() <= 1e-9 * (1.0 + w.abs()),
+                        "order {order}, {len}, sample {n}: {w} vs {g}"
+                    );
+                }
+                // Each follows its own state; keep the reference's so rounding does not build up
+                // over the blocks.
+                chosen.backward.clone_from(&reference.backward);
+            }
+            assert_eq!(reference.backward, portable.backward);
+        }
+    }
+
+    #[test]
+    fn interpolation_by_the_vector_kernel_gives_the_same_bits() {
+        let mut rng = rand::rngs::ChaCha8Rng::seed_from_u64(13);
+        for order in [1usize, 3, 8, 20, 24, 25] {
+            let a = StageCoefficients::from_reflection(&random_reflection(&mut rng, order, 0.99));
+            let b = StageCoefficients::from_reflection(&random_reflection(&mut rng, order, 0.99));
+            for w in [0.0, 0.125, 0.37, 0.999, 1.0] {
+                let mut chosen = StageCoefficients::identity(order);
+                let mut portable = StageCoefficients::identity(order);
+                chosen.interpolate(&a.k, &a.c, &b.k, &b.c, w);
+                portable.interpolate_portable(&a.k, &a.c, &b.k, &b.c, w);
+                assert_eq!(chosen, portable, "order {order}, w {w}");
             }
         }
     }

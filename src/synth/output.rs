@@ -160,12 +160,13 @@ impl OutputStage {
             let (a, b) = (frames.get(at.m0), frames.get(at.m1));
             self.stages.interpolate(&a.k, &a.c, &b.k, &b.c, at.w);
             self.scratch.clear();
-            for n in start..end {
-                let x = excitation.data[n - excitation.base];
-                let mut y = self.lattice.tick(&self.stages, x);
-                y += self.mu * self.de_emphasis_prev;
-                self.de_emphasis_prev = y;
-                self.scratch.push(y);
+            self.scratch.extend_from_slice(
+                &excitation.data[start - excitation.base..end - excitation.base],
+            );
+            self.lattice.block(&self.stages, &mut self.scratch);
+            for y in &mut self.scratch {
+                *y += self.mu * self.de_emphasis_prev;
+                self.de_emphasis_prev = *y;
             }
             if let Some(level) = &mut self.level {
                 level.apply(&mut self.scratch, a.rms + at.w * (b.rms - a.rms));
