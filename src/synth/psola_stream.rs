@@ -315,12 +315,9 @@ impl PsolaStream {
                 break;
             }
             debug_assert!(lo < 0 || lo as usize >= signal.base.min(residual.base));
-            let frame = w.lay(|n| {
-                if n >= 0 && (n as usize) >= signal.base && (n as usize) < signal.end() {
-                    signal.data[n as usize - signal.base]
-                } else {
-                    0.0
-                }
+            let frame = w.lay(wsola::Padded {
+                data: &signal.data,
+                base: signal.base,
             });
             let hi_out = frame.at + w.frame as isize;
             if hi_out > 0 {

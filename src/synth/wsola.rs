@@ -44,6 +44,29 @@ use crate::audio::RateConverter;
 use crate::error::Result;
 use crate::tail::Tail;
 
+/// A signal known on samples `base..base + data.len()` and zero elsewhere (before its start,
+/// past its end, or forgotten): what WSOLA's search reads.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Padded<'a> {
+    pub(crate) data: &'a [f64],
+    pub(crate) base: usize,
+}
+
+impl Padded<'_> {
+    /// Appends samples `lo..hi` to `out`: the held ones copied, zeros for the rest.
+    pub(crate) fn extend_range(&self, lo: isize, hi: isize, out: &mut Vec<f64>) {
+        let (base, end) = (self.base as isize, (self.base + self.data.len()) as isize);
+        let (from, to) = (lo.clamp(base, end), hi.clamp(base, end));
+        if to <= from {
+            out.resize(out.len() + (hi - lo).max(0) as usize, 0.0);
+            return;
+        }
+        out.resize(out.len() + (from - lo) as usize, 0.0);
+        out.extend_from_slice(&self.data[(from - base) as usize..(to - base) as usize]);
+        out.resize(out.len() + (hi - to) as usize, 0.0);
+    }
+}
+
 /// One laid frame: the residual from source sample `source` (may be negative: zeros) under the
 /// window, added at output sample `at` (may be negative: cut).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -154,7 +177,7 @@ impl Wsola {
 
     /// Lays the next frame: `signal(n)` is the signal at source sample n (0 outside it; every
     /// sample of [`Self::needs`] must be known).
-    pub(crate) fn lay(&mut self, signal: impl Fn(isize) -> f64) -> WsolaFrame {
+    pub(crate) fn lay(&mut self, signal: Padded<'_>) -> WsolaFrame {
         let at = self.at(self.k);
         let nominal = self.nominal(self.k);
         let source = match self.previous {
@@ -163,7 +186,7 @@ impl Wsola {
                 let (lo, hi) = self.needs();
                 let mut scratch = std::mem::take(&mut self.scratch);
                 scratch.clear();
-                scratch.extend((lo..hi).map(&signal));
+                signal.extend_range(lo, hi, &mut scratch);
                 let mut search = std::mem::take(&mut self.search);
                 let best =
                     self.best_source(p + self.hop as isize, nominal, lo, &scratch, &mut search);
@@ -566,12 +589,9 @@ pub(crate) fn wsola_whole(
     let mut out = vec![0.0; len];
     let mut position = vec![0.0; len];
     let mut weight = vec![0.0; len];
-    let at = |n: isize| {
-        if n >= 0 && (n as usize) < signal.len() {
-            signal[n as usize]
-        } else {
-            0.0
-        }
+    let at = Padded {
+        data: signal,
+        base: 0,
     };
     while !w.done(len) {
         let frame = w.lay(at);
@@ -608,6 +628,27 @@ mod tests {
         ))
         .unwrap();
         crate::audio::resample(&audio, 20_000).unwrap().samples
+    }
+
+    #[test]
+    fn a_padded_range_is_the_signal_where_held_and_zero_elsewhere() {
+        let data: Vec<f64> = (1..=20).map(f64::from).collect();
+        for base in [0usize, 5] {
+            let padded = Padded { data: &data, base };
+            for lo in -8isize..35 {
+                for hi in lo - 2..40 {
+                    let mut got = vec![-1.0];
+                    padded.extend_range(lo, hi, &mut got);
+                    let want: Vec<f64> = std::iter::once(-1.0)
+                        .chain((lo..hi).map(|n| {
+                            let held = n >= base as isize && n < (base + data.len()) as isize;
+                            if held { data[n as usize - base] } else { 0.0 }
+                        }))
+                        .collect();
+                    assert_eq!(got, want, "base {base}, {lo}..{hi}");
+                }
+            }
+        }
     }
 
     #[test]
@@ -767,6 +808,7 @@ mod tests {
         for tempo in [0.25, 0.5, 0.8, 0.95, 1.25, 2.0, 4.0] {
             let len = (x.len() as f64 / tempo).round() as usize;
             let mut w = Wsola::new(rate, tempo);
+            let padded = Padded { data: &x, base: 0 };
             let at = |n: isize| {
                 if n >= 0 && (n as usize) < x.len() {
                     x[n as usize]
@@ -778,7 +820,7 @@ mod tests {
             let mut splice_errors = Vec::new();
             let mut nominal_errors = Vec::new();
             while !w.done(len) {
-                let f = w.lay(at);
+                let f = w.lay(padded);
                 let nominal = f.at as f64 * tempo;
                 assert!(
                     (f.source as f64 - nominal).abs() <= tolerance + 1.0,
