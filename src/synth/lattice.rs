@@ -213,29 +213,11 @@ impl LatticeSynthesis {
     }
 
     /// The samples of `x` through the filter in place, as [`Self::tick`] on each in turn with
-    /// the same coefficients, except that where the CPU has FMA
-    /// ([`crate::analysis::kernels::has_avx2_fma`]) each stage's `c·f + k·g′` is one fused
-    /// multiply-add (as the analysis kernels are): that halves the chain of dependent
-    /// operations a sample goes through, which is what the lattice's speed is.
+    /// the same coefficients, bit for bit. (Each stage's `c·f + k·g′` as one fused
+    /// multiply-add would halve the chain a sample goes through and cut `resynth` and `stretch`
+    /// by about a tenth, but it changes the synthesizer's bits, and with them the augmented
+    /// copies the built-in lip-sync set is trained on, which `lpvox train` must reproduce.)
     pub fn block(&mut self, stages: &StageCoefficients, x: &mut [f64]) {
-        #[cfg(target_arch = "x86_64")]
-        if crate::analysis::kernels::has_avx2_fma() {
-            // SAFETY: the CPU has AVX2 and FMA (checked above).
-            unsafe { self.block_fma(stages, x) };
-            return;
-        }
-        self.block_with::<false>(stages, x);
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2,fma")]
-    fn block_fma(&mut self, stages: &StageCoefficients, x: &mut [f64]) {
-        self.block_with::<true>(stages, x);
-    }
-
-    #[inline(always)]
-    fn block_with<const FUSED: bool>(&mut self, stages: &StageCoefficients, x: &mut [f64]) {
-        use crate::analysis::kernels::madd;
         let p = self.backward.len();
         let (k, c) = (&stages.k[..p], &stages.c[..p]);
         let g = &mut self.backward[..];
@@ -243,9 +225,9 @@ impl LatticeSynthesis {
             let mut f = *s;
             for i in (0..p).rev() {
                 let previous = g[i];
-                let next = madd::<FUSED>(c[i], f, k[i] * previous);
+                let next = c[i] * f + k[i] * previous; // f_i[n]
                 if i + 1 < p {
-                    g[i + 1] = madd::<FUSED>(-k[i], f, c[i] * previous);
+                    g[i + 1] = -k[i] * f + c[i] * previous; // g_{i+1}[n]
                 }
                 f = next;
             }
@@ -308,33 +290,19 @@ mod tests {
         let mut rng = rand::rngs::ChaCha8Rng::seed_from_u64(12);
         for order in [0usize, 1, 7, 20, 24] {
             let mut reference = LatticeSynthesis::new(order);
-            let mut portable = LatticeSynthesis::new(order);
-            let mut chosen = LatticeSynthesis::new(order);
+            let mut by_block = LatticeSynthesis::new(order);
             for len in (0..=3 * LANES).chain([LANES; 5]) {
                 let stages =
                     StageCoefficients::from_reflection(&random_reflection(&mut rng, order, 0.99));
                 let x: Vec<f64> = (0..len).map(|_| 2.0 * rng.random::<f64>() - 1.0).collect();
                 let want: Vec<f64> = x.iter().map(|&s| reference.tick(&stages, s)).collect();
-                // Without FMA: bit for bit.
                 let mut got = x.clone();
-                portable.block_with::<false>(&stages, &mut got);
+                by_block.block(&stages, &mut got);
                 for (n, (w, g)) in want.iter().zip(&got).enumerate() {
                     assert_eq!(w.to_bits(), g.to_bits(), "order {order}, {len}, sample {n}");
                 }
-                // The kernel this CPU runs (fused where it has FMA): the same to rounding.
-                let mut fast = x.clone();
-                chosen.block(&stages, &mut fast);
-                for (n, (w, g)) in want.iter().zip(&fast).enumerate() {
-                    assert!(
-                        (w - g).abs() <= 1e-9 * (1.0 + w.abs()),
-                        "order {order}, {len}, sample {n}: {w} vs {g}"
-                    );
-                }
-                // Each follows its own state; keep the reference's so rounding does not build up
-                // over the blocks.
-                chosen.backward.clone_from(&reference.backward);
             }
-            assert_eq!(reference.backward, portable.backward);
+            assert_eq!(reference.backward, by_block.backward);
         }
     }
 

@@ -254,10 +254,8 @@ impl ReferenceFilters {
                 None => block_position(b, tempo),
             };
             self.stages_at(pos, &mut stages);
-            // The lattice's own arithmetic (fused where the CPU has FMA) is checked against its
-            // one-sample reference in `lattice`'s tests; here, one sample at a time.
             for s in block {
-                filter.block(&stages, std::slice::from_mut(s));
+                *s = filter.tick(&stages, *s);
             }
         }
         out

@@ -96,9 +96,17 @@ impl Comb {
         let y = self.buffer[self.index];
         self.store = y * (1.0 - damp) + self.store * damp;
         self.buffer[self.index] = x + self.store * feedback;
-        self.index = (self.index + 1) % self.buffer.len();
+        self.index = next_index(self.index, self.buffer.len());
         y
     }
+}
+
+/// The index after `index` in a circular buffer of `len` samples: (index + 1) mod len, without
+/// the division (a comb and an all-pass step once per sample each).
+#[inline]
+fn next_index(index: usize, len: usize) -> usize {
+    let next = index + 1;
+    if next == len { 0 } else { next }
 }
 
 /// Freeverb's all-pass approximation: y = −x + b, b ← x + g b.
@@ -113,7 +121,7 @@ impl Allpass {
     fn tick(&mut self, x: f64) -> f64 {
         let b = self.buffer[self.index];
         self.buffer[self.index] = x + b * ALLPASS_FEEDBACK;
-        self.index = (self.index + 1) % self.buffer.len();
+        self.index = next_index(self.index, self.buffer.len());
         b - x
     }
 }
