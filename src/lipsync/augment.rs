@@ -116,21 +116,27 @@ pub struct Augmentation {
 }
 
 impl Augmentation {
+    /// The copy that changes nothing.
+    pub const NONE: Augmentation = Augmentation {
+        formant_shift: 1.0,
+        tempo: 1.0,
+        pitch_scale: 1.0,
+        reverb: None,
+        noise: None,
+        band_limit_hz: None,
+        telephone: false,
+        gain_wander_db: None,
+        burst_db: None,
+        seed: 0,
+    };
+
     /// A random copy from `kinds`: each transform is taken with probability ½ (the formant
     /// shift with ¾), and at least one is.
     pub fn random(kinds: &AugmentKinds, rng: &mut SplitMix64) -> Augmentation {
         loop {
             let mut a = Augmentation {
-                formant_shift: 1.0,
-                tempo: 1.0,
-                pitch_scale: 1.0,
-                reverb: None,
-                noise: None,
-                band_limit_hz: None,
-                telephone: false,
-                gain_wander_db: None,
-                burst_db: None,
                 seed: rng.next_u64(),
+                ..Augmentation::NONE
             };
             if kinds.formant && rng.uniform() < 0.75 {
                 // Log-uniform over 0.85–1.2.
@@ -337,6 +343,25 @@ mod tests {
         )
     }
 
+    /// A one-speaker utterance labelled with `(start, end, phone)` spans.
+    fn utterance(phones: &[(f64, f64, &str)]) -> Utterance {
+        Utterance {
+            id: "u".into(),
+            speaker: "s".into(),
+            set: "x".into(),
+            sex: String::new(),
+            wav: "u.wav".into(),
+            phones: phones
+                .iter()
+                .map(|&(start_s, end_s, phone)| PhoneSpan {
+                    start_s,
+                    end_s,
+                    phone: phone.into(),
+                })
+                .collect(),
+        }
+    }
+
     fn rms(x: &[f64]) -> f64 {
         (x.iter().map(|v| v * v).sum::<f64>() / x.len().max(1) as f64).sqrt()
     }
@@ -367,36 +392,11 @@ mod tests {
     fn tempo_copies_scale_the_labels_and_the_length() {
         let rate = 16_000;
         let audio = tone(220.0, rate, 1.0);
-        let utt = Utterance {
-            id: "u".into(),
-            speaker: "s".into(),
-            set: "x".into(),
-            sex: String::new(),
-            wav: "u.wav".into(),
-            phones: vec![
-                PhoneSpan {
-                    start_s: 0.0,
-                    end_s: 0.4,
-                    phone: "AA".into(),
-                },
-                PhoneSpan {
-                    start_s: 0.4,
-                    end_s: 1.0,
-                    phone: "sil".into(),
-                },
-            ],
-        };
+        let utt = utterance(&[(0.0, 0.4, "AA"), (0.4, 1.0, "sil")]);
         let aug = Augmentation {
-            formant_shift: 1.0,
             tempo: 0.8,
-            pitch_scale: 1.0,
-            reverb: None,
-            noise: None,
-            band_limit_hz: None,
-            telephone: false,
-            gain_wander_db: None,
-            burst_db: None,
             seed: 1,
+            ..Augmentation::NONE
         };
         let (out, labels) = aug.apply(&audio, &utt).unwrap();
         let seconds = out.samples.len() as f64 / f64::from(rate);
@@ -448,18 +448,7 @@ mod tests {
             *v = 0.05 * y;
         }
         let audio = Audio::mono(x, rate);
-        let utt = Utterance {
-            id: "u".into(),
-            speaker: "s".into(),
-            set: "x".into(),
-            sex: String::new(),
-            wav: "u.wav".into(),
-            phones: vec![PhoneSpan {
-                start_s: 0.0,
-                end_s: 1.0,
-                phone: "AA".into(),
-            }],
-        };
+        let utt = utterance(&[(0.0, 1.0, "AA")]);
         let f0 = |a: &Audio| {
             let analysis = Analyzer::new(AnalysisConfig {
                 frame_rate_hz: 100.0,
@@ -475,16 +464,9 @@ mod tests {
         assert!((before - 120.0).abs() < 3.0, "{before} Hz");
         for scale in [0.75, 1.4] {
             let aug = Augmentation {
-                formant_shift: 1.0,
-                tempo: 1.0,
                 pitch_scale: scale,
-                reverb: None,
-                noise: None,
-                band_limit_hz: None,
-                telephone: false,
-                gain_wander_db: None,
-                burst_db: None,
                 seed: 1,
+                ..Augmentation::NONE
             };
             let (out, labels) = aug.apply(&audio, &utt).unwrap();
             assert_eq!(out.samples.len(), audio.samples.len());

@@ -17,7 +17,8 @@ use std::path::Path;
 use super::pauses::{PauseReport, TimeMap};
 use super::{Synthesizer, median_of};
 use crate::analysis::{
-    AnalysisConfig, Analyzer, measure_file, measure_file_levels, stream_file, stream_file_envelope,
+    AnalysisConfig, Analyzer, FrameHop, measure_file, measure_file_levels, stream_file,
+    stream_file_envelope,
 };
 use crate::audio::{
     AudioStream, RateConverter, WavFormat, WavStreamWriter, WavWriteReport, ensure_not_input,
@@ -125,31 +126,22 @@ pub fn synthesize_stream(
     mut sink: impl FnMut(&[f64]) -> Result<()>,
 ) -> Result<Option<PauseReport>> {
     let mut analyzer = Analyzer::new(analysis)?;
-    if !synth.config().reads_f0() && !synth.config().retimes_pauses() {
-        // The envelope alone: one pass, no pitch search, no loud level (nothing reads them).
-        let map = TimeMap::Constant(synth.config().tempo);
-        let mut stream = synth.stream_with_map(&analysis, None, 0.0, map)?;
-        let mut out = Vec::new();
-        stream_file_envelope(audio, &mut analyzer, |hop| {
-            stream.push(hop, &mut out);
-            sink(&out)?;
-            out.clear();
-            Ok::<(), Error>(())
-        })?;
-        stream.finish(&mut out);
-        sink(&out)?;
-        return Ok(None);
-    }
-    let (map, pauses, loud) = if synth.config().retimes_pauses() {
+    let config = synth.config();
+    // The envelope alone (nothing reads the F0, the voicing or the loud level): one pass with
+    // no pitch search.
+    let envelope_only = !config.reads_f0() && !config.retimes_pauses();
+    let (map, pauses, loud) = if config.retimes_pauses() {
         let (info, rms) = measure_file_levels(audio, &analyzer)?;
         let (map, pauses) =
             synth.time_map_of_levels(&analysis, &rms, info.loud_level, info.samples);
         (map, pauses, info.loud_level)
+    } else if envelope_only {
+        (TimeMap::Constant(config.tempo), None, 0.0)
     } else {
         let loud = measure_file(audio, &analyzer)?.loud_level;
-        (TimeMap::Constant(synth.config().tempo), None, loud)
+        (TimeMap::Constant(config.tempo), None, loud)
     };
-    let median = if synth.config().needs_median_f0() {
+    let median = if config.needs_median_f0() {
         let mut f0s = Vec::new();
         stream_file(audio, &mut analyzer, loud, |hop| {
             f0s.extend(hop.frame.f0_hz);
@@ -161,12 +153,16 @@ pub fn synthesize_stream(
     };
     let mut stream = synth.stream_with_map(&analysis, median, loud, map)?;
     let mut out = Vec::new();
-    stream_file(audio, &mut analyzer, loud, |hop| {
+    let mut push = |hop: FrameHop<'_>| {
         stream.push(hop, &mut out);
         sink(&out)?;
         out.clear();
         Ok::<(), Error>(())
-    })?;
+    };
+    match envelope_only {
+        true => stream_file_envelope(audio, &mut analyzer, &mut push)?,
+        false => stream_file(audio, &mut analyzer, loud, &mut push)?,
+    }
     stream.finish(&mut out);
     sink(&out)?;
     Ok(pauses)
