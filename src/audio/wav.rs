@@ -275,11 +275,17 @@ impl WavStreamWriter {
                 let mut chunk = vec![0u8; 1 << 16];
                 loop {
                     let n = read_full(&mut reader, &mut chunk).map_err(io)?;
-                    for b in chunk[..n].chunks_exact(8) {
+                    // A chunk's samples converted into hound's 16-bit buffer and written at
+                    // once (its per-sample `write_sample` dispatches on the format each time).
+                    let samples = &chunk[..n - n % 8];
+                    let mut block = writer.get_i16_writer((samples.len() / 8) as u32);
+                    for b in samples.chunks_exact(8) {
                         let s = f64::from_le_bytes(b.try_into().expect("8 bytes"));
-                        let v = (s * scaled_by * 32767.0).round().clamp(-32768.0, 32767.0) as i16;
-                        writer.write_sample(v).map_err(|e| hound_error(&path, e))?;
+                        block.write_sample(
+                            (s * scaled_by * 32767.0).round().clamp(-32768.0, 32767.0) as i16,
+                        );
                     }
+                    block.flush().map_err(|e| hound_error(&path, e))?;
                     if n < chunk.len() {
                         break;
                     }
