@@ -251,7 +251,8 @@ pub struct FrameHop<'a> {
     pub frame: &'a Frame,
     /// The hop's samples of the analysed signal.
     pub signal: &'a [f64],
-    /// The hop's samples of the prediction residual.
+    /// The hop's samples of the prediction residual (empty from the crate's envelope-only
+    /// stream, whose one reader filters the signal itself).
     pub residual: &'a [f64],
 }
 

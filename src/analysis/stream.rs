@@ -279,8 +279,9 @@ impl Analyzer {
     /// A one-pass stream for a consumer that reads only the envelope (the residual
     /// excitation's resynthesis and its WSOLA re-timing): no pitch search, so no loud level
     /// and no first pass either. Every frame leaves as soon as its LPC is done, unvoiced
-    /// (`voiced` false, `f0_hz` `None`, `voicing_error` 1); its coefficients, gain, error and
-    /// hops of the signal and residual are those of [`stream`](Self::stream).
+    /// (`voiced` false, `f0_hz` `None`, `voicing_error` 1), with its coefficients, gain, error
+    /// and hop of the signal those of [`stream`](Self::stream). No residual is computed: every
+    /// [`FrameHop::residual`] is empty (the residual excitation filters the signal itself).
     pub(crate) fn envelope_stream(&mut self) -> AnalysisStream<'_> {
         let mut stream = self.stream(0.0);
         stream.searches_pitch = false;
@@ -524,18 +525,21 @@ impl AnalysisStream<'_> {
                 }
                 None => self.gate,
             };
-            emphasis_into_predictor(&frame.coefficients, self.mu, &mut self.combined);
-            // The residual buffer shadows the signal buffer sample for sample.
-            self.residual.data.resize(self.signal.data.len(), 0.0);
-            self.residual.base = self.signal.base;
-            let base = self.signal.base;
-            inverse_filter(
-                &self.signal.data,
-                &self.combined,
-                start - base,
-                end_sample - base,
-                &mut self.residual.data,
-            );
+            // The residual buffer shadows the signal buffer sample for sample (an envelope
+            // stream has no pitch search, the residual's one reader here, and hands on none).
+            if self.searches_pitch {
+                emphasis_into_predictor(&frame.coefficients, self.mu, &mut self.combined);
+                self.residual.data.resize(self.signal.data.len(), 0.0);
+                self.residual.base = self.signal.base;
+                let base = self.signal.base;
+                inverse_filter(
+                    &self.signal.data,
+                    &self.combined,
+                    start - base,
+                    end_sample - base,
+                    &mut self.residual.data,
+                );
+            }
             self.residual_end = end_sample;
             self.pending.push_back(Pending {
                 frame,
@@ -669,7 +673,10 @@ impl AnalysisStream<'_> {
             frame.f0_hz = f0;
             frame.voiced = f0.is_some();
             let signal = self.signal.slice(frame.start_sample, frame.end_sample);
-            let residual = self.residual.slice(frame.start_sample, frame.end_sample);
+            let residual = match self.searches_pitch {
+                true => self.residual.slice(frame.start_sample, frame.end_sample),
+                false => &[],
+            };
             sink(FrameHop {
                 frame: &frame,
                 signal,

@@ -239,7 +239,10 @@ fn an_envelope_stream_gives_the_frames_unvoiced_as_soon_as_their_window_is_in() 
         residual.extend_from_slice(hop.residual);
     });
     assert_eq!(frames.len(), whole.frames.len());
-    assert_eq!(residual, whole.residual);
+    assert!(
+        residual.is_empty(),
+        "an envelope stream hands on no residual"
+    );
     for (got, want) in frames.iter().zip(&whole.frames) {
         assert!(!got.voiced && got.f0_hz.is_none() && got.voicing_error == 1.0);
         let unvoiced = Frame {
