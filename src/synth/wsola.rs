@@ -175,8 +175,8 @@ impl Wsola {
         self.at(self.k) >= len as isize
     }
 
-    /// Lays the next frame: `signal(n)` is the signal at source sample n (0 outside it; every
-    /// sample of [`Self::needs`] must be known).
+    /// Lays the next frame, reading the source `signal` (zero outside the samples it holds;
+    /// every sample of [`Self::needs`] within the signal must be held).
     pub(crate) fn lay(&mut self, signal: Padded<'_>) -> WsolaFrame {
         let at = self.at(self.k);
         let nominal = self.nominal(self.k);
