@@ -479,7 +479,7 @@ impl AnalysisStream<'_> {
     fn end(&mut self, sink: &mut impl FnMut(FrameHop<'_>)) {
         let len = self.signal.end();
         self.advance(Some(len), sink);
-        if self.deferred.is_some() || !self.searches_pitch {
+        if !self.decides_voicing() {
             debug_assert!(self.pending.is_empty());
             return;
         }
@@ -550,20 +550,9 @@ impl AnalysisStream<'_> {
         }
 
         if !self.searches_pitch {
-            // An envelope stream: every analysed frame leaves now, unvoiced.
+            // An envelope stream: no low-pass waits for the residual, no frame for a search.
+            self.prepare_at = self.residual_end;
             self.next_pitch = self.next_lpc;
-            self.f0s.resize(self.next_lpc - self.first_pending, None);
-            self.voiced.resize(self.f0s.len(), false);
-            self.to_track = self.f0s.len();
-            self.emit(sink);
-            if self.forget {
-                let mut keep = self.grid.first_read(self.next_lpc, order);
-                if let Some(p) = self.pending.front() {
-                    keep = keep.min(p.frame.start_sample);
-                }
-                self.forget_signal_below(keep);
-            }
-            return;
         }
 
         // The voicing low-pass, a decimation step at a time.
@@ -609,8 +598,9 @@ impl AnalysisStream<'_> {
             slot.pitch = Some(pitch);
             self.next_pitch += 1;
         }
-        if self.deferred.is_some() {
-            // Undecided: every searched frame leaves now.
+        if !self.decides_voicing() {
+            // Undecided (deferred, or unvoiced in an envelope stream): every searched frame
+            // leaves now.
             self.f0s.resize(self.next_pitch - self.first_pending, None);
             self.voiced.resize(self.f0s.len(), false);
             self.to_track = self.f0s.len();
@@ -630,16 +620,6 @@ impl AnalysisStream<'_> {
         if let Some(p) = self.pending.front() {
             keep = keep.min(p.frame.start_sample);
         }
-        self.forget_signal_below(keep);
-        let (first, _) = self
-            .analyzer
-            .pitch
-            .frame_span(self.grid.centre(self.next_pitch));
-        self.prepared.forget_below(first.max(0) as usize);
-    }
-
-    /// Drops the signal, and the residual that shadows it, below sample `keep`.
-    fn forget_signal_below(&mut self, keep: usize) {
         self.signal.forget_below(keep);
         if self.residual.base < self.signal.base {
             let drop = self.signal.base - self.residual.base;
@@ -648,6 +628,17 @@ impl AnalysisStream<'_> {
                 .drain(..drop.min(self.residual.data.len()));
             self.residual.base = self.signal.base;
         }
+        let (first, _) = self
+            .analyzer
+            .pitch
+            .frame_span(self.grid.centre(self.next_pitch));
+        self.prepared.forget_below(first.max(0) as usize);
+    }
+
+    /// Whether the stream decides each frame's voicing and F0 as it goes (not deferred to the
+    /// end, and not an envelope stream, which decides none).
+    fn decides_voicing(&self) -> bool {
+        self.deferred.is_none() && self.searches_pitch
     }
 
     /// Feeds the F0 path every frame whose voicing is decided.
@@ -805,11 +796,7 @@ pub fn stream_file<E: From<crate::error::Error>>(
     sink: impl FnMut(FrameHop<'_>) -> std::result::Result<(), E>,
 ) -> std::result::Result<(), E> {
     let rate = analyzer.config.sample_rate_hz;
-    let stream = analyzer.stream(loud_level);
-    run_pass(input, rate, stream, sink, |stream, mut deliver| {
-        stream.finish(&mut deliver)
-    })?;
-    Ok(())
+    run_stream(input, rate, analyzer.stream(loud_level), sink)
 }
 
 /// [`stream_file`] of an [envelope stream](Analyzer::envelope_stream): one pass, no loud level,
@@ -820,8 +807,17 @@ pub(crate) fn stream_file_envelope<E: From<crate::error::Error>>(
     sink: impl FnMut(FrameHop<'_>) -> std::result::Result<(), E>,
 ) -> std::result::Result<(), E> {
     let rate = analyzer.config.sample_rate_hz;
-    let stream = analyzer.envelope_stream();
-    run_pass(input, rate, stream, sink, |stream, mut deliver| {
+    run_stream(input, rate, analyzer.envelope_stream(), sink)
+}
+
+/// [`run_pass`] ended by [`AnalysisStream::finish`].
+fn run_stream<E: From<crate::error::Error>>(
+    input: &mut AudioStream,
+    rate_hz: u32,
+    stream: AnalysisStream<'_>,
+    sink: impl FnMut(FrameHop<'_>) -> std::result::Result<(), E>,
+) -> std::result::Result<(), E> {
+    run_pass(input, rate_hz, stream, sink, |stream, mut deliver| {
         stream.finish(&mut deliver)
     })?;
     Ok(())

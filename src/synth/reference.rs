@@ -254,9 +254,7 @@ impl ReferenceFilters {
                 None => block_position(b, tempo),
             };
             self.stages_at(pos, &mut stages);
-            for s in block {
-                *s = filter.tick(&stages, *s);
-            }
+            filter.block(&stages, block);
         }
         out
     }

@@ -91,7 +91,7 @@ impl SynthConfig {
     /// does LP-PSOLA (its marks and period scale). The residual excitation, as it is or re-timed
     /// by WSOLA (with or without resampling), reads only the envelope, so its analysis needs no
     /// pitch search ([`super::file::synthesize_stream`] then makes one pass, not two).
-    pub fn reads_f0(&self) -> bool {
+    pub(crate) fn reads_f0(&self) -> bool {
         self.excitation != Excitation::Residual || self.retiming() == Retiming::Psola
     }
 
