@@ -5,7 +5,7 @@
 //!   source): a crude vocal-tract length perturbation (Jaitly & Hinton 2013);
 //! * tempo ×0.9–1.1 by WSOLA on the residual, the labels' times scaled with it (Ko et al. 2015
 //!   perturb speed for the same reason);
-//! * pitch ×0.7–1.45 with the formants kept (`pitch`, not in [`AugmentKinds::ALL`]: the
+//! * pitch ×0.85–1.2 with the formants kept (`pitch`, not in [`AugmentKinds::ALL`]: the
 //!   synthesizer's WSOLA and resampling of the residual), so a phone is heard at the F0 of
 //!   other voices, and the envelope's harmonics move under its formants;
 //! * reverb (the synthesizer's room, hall and plate);
@@ -168,8 +168,10 @@ impl Augmentation {
             }
             // Drawn last, so the other kinds' draws are those of a set without it.
             if kinds.pitch && rng.uniform() < 0.5 {
-                // Log-uniform over 0.7–1.45: a 120 Hz voice to 84–174 Hz, 190 Hz to 133–276 Hz.
-                a.pitch_scale = (0.7f64.ln() + rng.uniform() * (1.45f64 / 0.7).ln()).exp();
+                // Log-uniform over 0.85–1.2 (the formant shift's range): a 120 Hz voice to
+                // 102–144 Hz, 190 Hz to 162–228 Hz. ×0.7–1.45 made more false closures
+                // (docs/lipsync-model.md, "Pitch-changed copies").
+                a.pitch_scale = (0.85f64.ln() + rng.uniform() * (1.2f64 / 0.85).ln()).exp();
             }
             if a.formant_shift != 1.0
                 || a.pitch_scale != 1.0
@@ -483,7 +485,7 @@ mod tests {
         let mut changed = 0;
         for _ in 0..200 {
             let a = Augmentation::random(&with, &mut r1);
-            assert!((0.7..=1.45).contains(&a.pitch_scale));
+            assert!((0.85..=1.2).contains(&a.pitch_scale));
             changed += usize::from(a.pitch_scale != 1.0);
             let b = Augmentation::random(&AugmentKinds::ALL, &mut r2);
             assert_eq!(b.pitch_scale, 1.0);
