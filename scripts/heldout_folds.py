@@ -3,7 +3,7 @@
 training change is judged on voices no set has heard by many sets instead of one.
 
     python3 scripts/heldout_folds.py --lpvox target/release/lpvox \\
-        --data /work/corpus/heldout NAME=DIR [NAME=DIR ...]
+        --data /work/corpus/heldout [--eval-args=--closure-bias=0.5] NAME=DIR [NAME=DIR ...]
 
 Each DIR is an `lpvox eval --loso --models-dir` folder (seed-N/<speaker>.json). Every set in it
 (7 speakers x the seeds) is scored with `lpvox eval --data DATA --refs SET --json`. A fold set
@@ -25,9 +25,9 @@ import sys
 KEYS = ["shape_macro", "balanced_recall", "closures_caught", "closures_false", "strict_macro"]
 
 
-def score(lpvox, data, refs):
+def score(lpvox, data, refs, extra):
     out = subprocess.run(
-        [lpvox, "eval", "--data", data, "--refs", refs, "--json"],
+        [lpvox, "eval", "--data", data, "--refs", refs, "--json"] + extra,
         check=True,
         capture_output=True,
         text=True,
@@ -39,6 +39,11 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--lpvox", default="target/release/lpvox")
     ap.add_argument("--data", default="/work/corpus/heldout")
+    ap.add_argument(
+        "--eval-args",
+        default="",
+        help="more `lpvox eval` flags for every set, given with '=', e.g. --eval-args=--shape-prior-exponent=0.7",
+    )
     ap.add_argument("configs", nargs="+", help="NAME=DIR")
     args = ap.parse_args()
     rows = []
@@ -47,7 +52,7 @@ def main():
         sets = sorted(glob.glob(os.path.join(folder, "seed-*", "*.json")))
         if not sets:
             sys.exit(f"heldout_folds.py: no seed-*/*.json in {folder}")
-        summaries = [score(args.lpvox, args.data, s) for s in sets]
+        summaries = [score(args.lpvox, args.data, s, args.eval_args.split()) for s in sets]
         voices = sorted(k[len("shape_"):] for k in summaries[0] if k.startswith("shape_")
                         and k not in ("shape_macro", "shape_pooled", "shape_macro_F", "shape_macro_M"))
         stats = {}
