@@ -32,7 +32,7 @@ def score(lpvox, data, refs, extra):
         capture_output=True,
         text=True,
     ).stdout
-    return json.loads(out)["summary"]
+    return json.loads(out)
 
 
 def main():
@@ -52,9 +52,9 @@ def main():
         sets = sorted(glob.glob(os.path.join(folder, "seed-*", "*.json")))
         if not sets:
             sys.exit(f"heldout_folds.py: no seed-*/*.json in {folder}")
-        summaries = [score(args.lpvox, args.data, s, args.eval_args.split()) for s in sets]
-        voices = sorted(k[len("shape_"):] for k in summaries[0] if k.startswith("shape_")
-                        and k not in ("shape_macro", "shape_pooled", "shape_macro_F", "shape_macro_M"))
+        reports = [score(args.lpvox, args.data, s, args.eval_args.split()) for s in sets]
+        summaries = [r["summary"] for r in reports]
+        voices = sorted(reports[0]["per_speaker"])
         stats = {}
         for k in KEYS + [f"shape_{v}" for v in voices]:
             vals = [s[k] for s in summaries]
