@@ -10,6 +10,7 @@ recall and closures caught, and the per-speaker table with --per-speaker.
 
   cargo build --release --bin lpvox --example live_predict
   python3 scripts/live_eval.py --models /tmp/lm2/models/syn --seeds 1,2 --lookaheads 80,0
+  python3 scripts/live_eval.py --models OFFLINE_SETS --live-models CAUSAL_SETS --seeds 1
 """
 import argparse
 import json
@@ -59,6 +60,9 @@ def short_cues(pred):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument('--models', default='/tmp/lm2/models/syn')
+    ap.add_argument('--live-models', default=None,
+                    help='fold sets for the live rows (default: --models), e.g. sets trained '
+                         'with a short right context')
     ap.add_argument('--seeds', default='1,2')
     ap.add_argument('--lookaheads', default='80,0')
     ap.add_argument('--per-speaker', action='store_true')
@@ -71,8 +75,10 @@ def main():
         for seed in args.seeds.split(','):
             for speaker, files in sorted(spk.items()):
                 fold = os.path.join(args.models, 'seed-' + seed, speaker + '.json')
-                if not os.path.isfile(fold):
-                    print('no fold model', fold, file=sys.stderr)
+                live_fold = os.path.join(args.live_models or args.models, 'seed-' + seed,
+                                         speaker + '.json')
+                if not (os.path.isfile(fold) and os.path.isfile(live_fold)):
+                    print('no fold model', fold, 'or', live_fold, file=sys.stderr)
                     continue
                 row = {'seed': seed, 'speaker': speaker}
                 for mode in modes:
@@ -83,7 +89,7 @@ def main():
                                        + files, check=True, capture_output=True)
                     else:
                         hold = ['--min-hold', args.min_hold] if args.min_hold else []
-                        subprocess.run([PREDICT] + hold + [fold, mode[4:], pred] + files,
+                        subprocess.run([PREDICT] + hold + [live_fold, mode[4:], pred] + files,
                                        check=True)
                     row[mode] = metrics(score(pred, speaker))
                     row[mode]['cues'], row[mode]['short'] = short_cues(pred)
