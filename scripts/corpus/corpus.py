@@ -106,6 +106,15 @@ SETS = [
     dict(name="espeak-ng-en-us-f", split="heldout", engine="espeak-ng", voice="en-us+f1",
          speaker="espeak_en_us_f1", sex="F", accent="US (synthetic)", utts=55,
          stretch=[1.0, 0.85, 1.2], f0=[50, 35, 70], resample=[1.0]),
+    # Optional (built only when named in --sets; needs festvox-kdlpc16k), into extra/: measured
+    # as a fifth training voice in session 10 and not adopted (docs/lipsync-model.md, "A fifth
+    # synthetic voice"). Appended last so that every set above keeps its sentences (plan_sets
+    # takes consecutive runs of the pool in this order). ked is a diphone voice cut from one
+    # real speaker's recordings (CSTR); it is not kal, which stays held out.
+    dict(name="festival-ked-diphone", split="extra", optional=True, engine="festival",
+         voice="ked_diphone",
+         speaker="festival_ked_diphone", sex="M", accent="US (synthetic)", utts=330,
+         stretch=[1.0, 0.85, 1.15, 1.3], f0=[100, 85, 125], resample=[1.0, 0.93, 1.08]),
 ]
 
 # Sentences per utterance, cycled (mean 1.83): a mix of short and long utterances, with pauses
@@ -571,7 +580,7 @@ def finish_set(st, utts, rawdir, setdir, raw_counts):
     os.makedirs(os.path.join(setdir, "align"), exist_ok=True)
     meta = ["utt\tspeaker\tsex\taccent\tduration_s\tsuggested_split\ttext"]
     conds = ["utt\tduration_stretch\tf0_target_hz\tresample_factor\tsynth_end_minus_wave_ms"]
-    split = "train" if st["split"] == "train" else "test"
+    split = "train" if st["split"] in ("train", "extra") else "test"
     for u in utts:
         raw_wav = os.path.join(rawdir, u["utt"] + ".wav")
         out_wav = os.path.join(setdir, "wav", u["utt"] + ".wav")
@@ -634,6 +643,12 @@ LICENSES = {
         "GPL-3+ (/usr/share/doc/espeak-ng/copyright); the speech it outputs is program "
         "output, not a copy of the program."
     ),
+    "ked_diphone": (
+        "festival 2.5 with festvox-kdlpc16k: ked_diphone, Centre for Speech Technology "
+        "Research, University of Edinburgh, Copyright (c) 1997. Licence: use and distribute "
+        "without restriction, keep the notice, mark modifications, keep the authors' names, do "
+        "not use them to endorse products (/usr/share/doc/festvox-kdlpc16k/copyright)."
+    ),
     "kal_diphone": (
         "festival 2.5 with festvox-kallpc16k: kal_diphone, Alan W Black and Kevin Lenzo, "
         "Copyright (c) 1998 (with a file Copyright CSTR, University of Edinburgh). Licence: "
@@ -647,7 +662,8 @@ LICENSES = {
 def write_license(st, setdir, pool_stats, wordnet_dir):
     key = st["engine"] if st["engine"] in ("flite", "espeak-ng") else st["voice"]
     use = ("TRAINING material." if st["split"] == "train" else
-           "HELD-OUT TEST material: never train on it.")
+           "Optional training material (not in the default training corpus)."
+           if st["split"] == "extra" else "HELD-OUT TEST material: never train on it.")
     text = f"""SET
   {st['name']}: synthetic speech, speaker {st['speaker']} ({st['sex']}, {st['accent']}). {use}
   Made by scripts/make_training_corpus.sh in the lpvox repository (deterministic; rerun it to
@@ -822,7 +838,7 @@ def check_set(setdir):
 
 def set_dirs(outdir):
     found = []
-    for split in ("train", "heldout"):
+    for split in ("train", "heldout", "extra"):
         d = os.path.join(outdir, split)
         if os.path.isdir(d):
             found += [(split, n, os.path.join(d, n)) for n in sorted(os.listdir(d))
@@ -909,7 +925,7 @@ def build(args):
     work = tempfile.mkdtemp(prefix="lpvox-corpus-")
     try:
         for st in SETS:
-            if wanted and st["name"] not in wanted:
+            if (wanted and st["name"] not in wanted) or (st.get("optional") and not wanted):
                 continue
             rawdir = os.path.join(work, st["name"])
             os.makedirs(rawdir)
@@ -923,6 +939,9 @@ def build(args):
             elif st["engine"] == "espeak-ng":
                 synth_espeak(st, plans[st["name"]], rawdir, espeak_counts)
             else:
+                voice_dir = os.path.join("/usr/share/festival/voices/english", st["voice"])
+                if st["voice"] == "ked_diphone" and not os.path.isdir(voice_dir):
+                    die(f"{st['name']} needs festvox-kdlpc16k (apt-get install festvox-kdlpc16k)")
                 synth_festival(st, plans[st["name"]], rawdir)
             finish_set(st, plans[st["name"]], rawdir, setdir, raw_counts)
             write_license(st, setdir, stats, args.wordnet_dir)
