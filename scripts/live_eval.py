@@ -74,9 +74,10 @@ def main():
     with tempfile.TemporaryDirectory() as tmp:
         for seed in args.seeds.split(','):
             for speaker, files in sorted(spk.items()):
-                fold = os.path.join(args.models, 'seed-' + seed, speaker + '.json')
-                live_fold = os.path.join(args.live_models or args.models, 'seed-' + seed,
-                                         speaker + '.json')
+                def fold_set(models):
+                    return os.path.join(models, 'seed-' + seed, speaker + '.json')
+                fold = fold_set(args.models)
+                live_fold = fold_set(args.live_models or args.models)
                 if not (os.path.isfile(fold) and os.path.isfile(live_fold)):
                     print('no fold model', fold, 'or', live_fold, file=sys.stderr)
                     continue

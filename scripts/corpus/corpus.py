@@ -106,13 +106,13 @@ SETS = [
     dict(name="espeak-ng-en-us-f", split="heldout", engine="espeak-ng", voice="en-us+f1",
          speaker="espeak_en_us_f1", sex="F", accent="US (synthetic)", utts=55,
          stretch=[1.0, 0.85, 1.2], f0=[50, 35, 70], resample=[1.0]),
-    # Optional (built only when named in --sets; needs festvox-kdlpc16k), into extra/: measured
-    # as a fifth training voice in session 10 and not adopted (docs/lipsync-model.md, "A fifth
+    # Split "extra": optional, built only when named in --sets, into extra/. Measured as a
+    # fifth training voice in session 10 and not adopted (docs/lipsync-model.md, "A fifth
     # synthetic voice"). Appended last so that every set above keeps its sentences (plan_sets
     # takes consecutive runs of the pool in this order). ked is a diphone voice cut from one
     # real speaker's recordings (CSTR); it is not kal, which stays held out.
-    dict(name="festival-ked-diphone", split="extra", optional=True, engine="festival",
-         voice="ked_diphone",
+    dict(name="festival-ked-diphone", split="extra", engine="festival", voice="ked_diphone",
+         needs=("/usr/share/festival/voices/english/ked_diphone", "festvox-kdlpc16k"),
          speaker="festival_ked_diphone", sex="M", accent="US (synthetic)", utts=330,
          stretch=[1.0, 0.85, 1.15, 1.3], f0=[100, 85, 125], resample=[1.0, 0.93, 1.08]),
 ]
@@ -661,9 +661,11 @@ LICENSES = {
 
 def write_license(st, setdir, pool_stats, wordnet_dir):
     key = st["engine"] if st["engine"] in ("flite", "espeak-ng") else st["voice"]
-    use = ("TRAINING material." if st["split"] == "train" else
-           "Optional training material (not in the default training corpus)."
-           if st["split"] == "extra" else "HELD-OUT TEST material: never train on it.")
+    use = {
+        "train": "TRAINING material.",
+        "extra": "Optional training material (not in the default training corpus).",
+        "heldout": "HELD-OUT TEST material: never train on it.",
+    }[st["split"]]
     text = f"""SET
   {st['name']}: synthetic speech, speaker {st['speaker']} ({st['sex']}, {st['accent']}). {use}
   Made by scripts/make_training_corpus.sh in the lpvox repository (deterministic; rerun it to
@@ -925,8 +927,10 @@ def build(args):
     work = tempfile.mkdtemp(prefix="lpvox-corpus-")
     try:
         for st in SETS:
-            if (wanted and st["name"] not in wanted) or (st.get("optional") and not wanted):
+            if (wanted and st["name"] not in wanted) or (st["split"] == "extra" and not wanted):
                 continue
+            if "needs" in st and not os.path.exists(st["needs"][0]):
+                die(f"{st['name']} needs {st['needs'][1]} (apt-get install {st['needs'][1]})")
             rawdir = os.path.join(work, st["name"])
             os.makedirs(rawdir)
             setdir = os.path.join(args.outdir, st["split"], st["name"])
@@ -939,9 +943,6 @@ def build(args):
             elif st["engine"] == "espeak-ng":
                 synth_espeak(st, plans[st["name"]], rawdir, espeak_counts)
             else:
-                voice_dir = os.path.join("/usr/share/festival/voices/english", st["voice"])
-                if st["voice"] == "ked_diphone" and not os.path.isdir(voice_dir):
-                    die(f"{st['name']} needs festvox-kdlpc16k (apt-get install festvox-kdlpc16k)")
                 synth_festival(st, plans[st["name"]], rawdir)
             finish_set(st, plans[st["name"]], rawdir, setdir, raw_counts)
             write_license(st, setdir, stats, args.wordnet_dir)
